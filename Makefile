@@ -1,0 +1,57 @@
+# hga_pointing: the two commands are 'make campaign' and 'make test'.
+# Every target sets everything up first through 'setup', which is
+# idempotent: stamp files under .stamps/ make a second run take seconds,
+# and a change to a .msg file rebuilds hga_msgs.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -euo pipefail -c
+.DEFAULT_GOAL := help
+
+STAMPS := .stamps
+WITH_ENV := scripts/with-env
+COLCON := $(WITH_ENV) colcon build --paths . hga_msgs --event-handlers console_cohesion+
+
+MSG_SOURCES := $(shell find hga_msgs -type f -not -name '*~')
+PY_SOURCES := $(shell find hga_pointing -name '*.py') setup.py setup.cfg package.xml \
+              resource/hga_pointing $(wildcard config/*.yaml config/*.xml)
+
+PYTEST_ARGS ?=
+
+.PHONY: help setup build test campaign bench clean distclean
+
+help:
+	@echo "make campaign   set up everything, run the full MVM'73 calibration campaign through the node graph"
+	@echo "make test       set up everything, run the whole test suite"
+	@echo "make setup      create .venv, install pinned ROS 2 Kilted wheels and dependencies, colcon-build"
+	@echo "make clean      remove build/, install/, log/ and the build stamps (keeps .venv)"
+	@echo "make distclean  clean, and remove .venv"
+
+setup: $(STAMPS)/hga_pointing.built
+
+$(STAMPS)/venv.ok: requirements.txt requirements-lock.txt scripts/bootstrap.sh scripts/fix_cmake_paths.py
+	@mkdir -p $(STAMPS)
+	scripts/bootstrap.sh
+	@touch $@
+
+$(STAMPS)/hga_msgs.built: $(STAMPS)/venv.ok $(MSG_SOURCES)
+	$(COLCON) --packages-select hga_msgs --cmake-args -DBUILD_TESTING=OFF
+	@touch $@
+
+$(STAMPS)/hga_pointing.built: $(STAMPS)/hga_msgs.built $(PY_SOURCES)
+	$(COLCON) --packages-select hga_pointing
+	@touch $@
+
+build: setup
+
+test: setup
+	$(WITH_ENV) python -m pytest test $(PYTEST_ARGS)
+
+campaign: setup
+	@echo "make campaign: the node-graph campaign (issue 4) is not built yet; nothing was run." >&2
+	@exit 1
+
+clean:
+	rm -rf build install log $(STAMPS)
+
+distclean: clean
+	rm -rf .venv

@@ -1,0 +1,20 @@
+# The live estimate of z1..z11 (memo Section III, Eq. 13 Kalman filter).
+# Published by the calibration node on /ground/calibration/estimate,
+# reliable + transient_local (latched: late joiners get the latest).
+
+std_msgs/Header header            # stamp: sim time of the last sample used
+uint64 sequence
+
+uint32 calibration_number         # Table A1 numbering (1, 2, 4, 5, 7, ...)
+bool final                        # true once the calibration's pass is complete
+hga_msgs/ErrorParameters value    # estimate, SI (see ErrorParameters.msg)
+hga_msgs/ErrorParameters sigma    # 1-sigma, SI
+float64[121] covariance           # full 11x11 covariance, row-major, SI units
+                                  # (products of the units of z_i and z_j)
+uint32 samples_used               # accepted into the filter, this calibration
+uint32 samples_rejected           # gated, transient or invalid, this calibration
+uint32 samples_used_total         # accepted since the first calibration
+float64 mean_nis                  # mean normalised innovation squared (expect ~1)
+float64 last_innovation_db        # last accepted innovation, dB
+float64 external_backlash_boom_rad  # estimated structural backlash (revised pattern)
+float64 external_backlash_dish_rad

@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>hga_msgs</name>
+  <version>0.1.0</version>
+  <description>Typed interfaces of the Mariner 10 HGA pointing-calibration node graph
+    (JPL TM 33-740): telemetry, truth, AGC, navigation, estimate, status,
+    pointing correction, the Slew action and the mission-clock service.</description>
+  <maintainer email="hga-pointing@example.invalid">hga_pointing team</maintainer>
+  <license>Apache-2.0</license>
+
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+
+  <depend>builtin_interfaces</depend>
+  <depend>std_msgs</depend>
+  <depend>action_msgs</depend>
+
+  <exec_depend>rosidl_default_runtime</exec_depend>
+
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
+  <export>
+    <build_type>ament_cmake</build_type>
+  </export>
+</package>
