@@ -14,6 +14,7 @@ PACKAGE = "hga_pointing"
 # name -> module:function.  One entry per executable; the list is the single
 # description of what the package installs (the README's table mirrors it).
 CONSOLE_SCRIPTS = {
+    "mission_clock": "hga_pointing.nodes.mission_clock:main",
 }
 
 setup(

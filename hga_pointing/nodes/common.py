@@ -1,0 +1,232 @@
+"""What every node shares: QoS profiles, parameters with descriptors,
+diagnostics at ~1 Hz wall time, and a clean ``main`` (SIGINT/SIGTERM).
+
+Nodes are thin shells: they declare parameters, wire topics and timers, and
+call into the pure core.  Nothing in this module computes physics.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from hga_pointing import topics
+from hga_pointing.ros_env import ensure_loopback_dds
+
+
+def qos_profile(role: topics.Qos) -> QoSProfile:
+    """The rclpy profile of a QoS role (documented in :class:`hga_pointing.topics.Qos`)."""
+    if role is topics.Qos.TELEMETRY:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+    if role is topics.Qos.LATCHED:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    if role is topics.Qos.CLOCK:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """A declared parameter: default, meaning with unit, and allowed range."""
+
+    name: str
+    default: Any
+    description: str
+    min_value: float | int | None = None
+    max_value: float | int | None = None
+    read_only: bool = False
+
+    def descriptor(self) -> ParameterDescriptor:
+        descriptor = ParameterDescriptor(description=self.description, read_only=self.read_only)
+        if self.min_value is not None and self.max_value is not None:
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                descriptor.integer_range = [IntegerRange(from_value=int(self.min_value),
+                                                         to_value=int(self.max_value), step=0)]
+            elif isinstance(self.default, float):
+                descriptor.floating_point_range = [FloatingPointRange(from_value=float(self.min_value),
+                                                                      to_value=float(self.max_value), step=0.0)]
+        return descriptor
+
+
+@dataclass
+class Health:
+    """What a node reports on /diagnostics (Issue 6 reads it)."""
+
+    level: bytes = DiagnosticStatus.OK  # OK, WARN, ERROR or STALE (bytes in Kilted)
+    message: str = "starting"
+    values: dict[str, str] = field(default_factory=dict)
+    rejected: int = 0
+    last_rejection: str = ""
+
+    def reject(self, reason: str) -> None:
+        """Count a refused input and keep its reason."""
+        self.rejected += 1
+        self.last_rejection = reason
+
+
+class HgaNode(Node):
+    """Base of every node of the graph: sim time, parameters, diagnostics.
+
+    Args:
+        name: node name.
+        segment: "spacecraft", "ground" or "infrastructure" (diagnostics hardware id).
+        params: parameters to declare (a bad value at start raises with the
+            parameter named; a bad runtime set is refused with the reason).
+        use_sim_time: every node but the mission clock runs on /clock.
+    """
+
+    def __init__(self, name: str, segment: str, params: Sequence[ParamSpec] = (), *,
+                 use_sim_time: bool = True, **kwargs: Any) -> None:
+        overrides = list(kwargs.pop("parameter_overrides", []))
+        overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
+        super().__init__(name, parameter_overrides=overrides, **kwargs)
+        self.segment = segment
+        self.health = Health()
+        self._specs = {spec.name: spec for spec in params}
+        for spec in params:
+            self.declare_parameter(spec.name, spec.default, spec.descriptor())
+        self.add_on_set_parameters_callback(self._check_runtime_set)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                               qos_profile(topics.DIAGNOSTICS.qos))
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._publish_diagnostics, clock=self._wall)
+
+    # -- parameters -------------------------------------------------------------
+    def param(self, name: str) -> Any:
+        """Current value of a declared parameter."""
+        return self.get_parameter(name).value
+
+    def _check_runtime_set(self, params: list[Parameter]) -> SetParametersResult:
+        """Refuse non-finite values and values out of range, naming the parameter."""
+        for p in params:
+            spec = self._specs.get(p.name)
+            if spec is None:
+                continue
+            value = p.value
+            if isinstance(value, float) and not math.isfinite(value):
+                return SetParametersResult(successful=False, reason=f"{p.name}: must be finite, got {value}")
+            if spec.min_value is not None and isinstance(value, (int, float)) and not isinstance(value, bool):
+                if not spec.min_value <= value <= spec.max_value:  # type: ignore[operator]
+                    return SetParametersResult(
+                        successful=False,
+                        reason=f"{p.name}: {value} outside [{spec.min_value}, {spec.max_value}]")
+        return SetParametersResult(successful=True)
+
+    # -- diagnostics ------------------------------------------------------------
+    def fill_diagnostics(self, health: Health) -> None:
+        """Subclasses update ``health.values``/``level``/``message`` here."""
+
+    def _publish_diagnostics(self) -> None:
+        self.fill_diagnostics(self.health)
+        status = DiagnosticStatus(
+            level=self.health.level,
+            name=self.get_fully_qualified_name(),
+            message=self.health.message,
+            hardware_id=self.segment,
+        )
+        values = dict(self.health.values)
+        values["rejected"] = str(self.health.rejected)
+        if self.health.last_rejection:
+            values["last_rejection"] = self.health.last_rejection
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
+
+    # -- helpers ----------------------------------------------------------------
+    def sim_now_s(self) -> float:
+        """Current sim time, seconds since the mission epoch (launch)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+
+def stamp_from_s(time_s: float) -> Any:
+    """builtin_interfaces/Time for a sim time in seconds."""
+    from builtin_interfaces.msg import Time
+
+    sec = math.floor(time_s)
+    return Time(sec=int(sec), nanosec=int(round((time_s - sec) * 1e9)) % 1_000_000_000)
+
+
+def stamp_to_s(stamp: Any) -> float:
+    """Seconds from a builtin_interfaces/Time."""
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+
+
+def make_executor(kind: str) -> Any:
+    """single | multi | events (the benchmark measures the choice)."""
+    if kind == "single":
+        return SingleThreadedExecutor()
+    if kind == "multi":
+        return MultiThreadedExecutor(num_threads=2)
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    raise ValueError(f"--executor must be single, multi or events, got {kind!r}")
+
+
+def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
+    """``main`` of every executable: init, spin, and stop cleanly on SIGINT/SIGTERM.
+
+    Returns 0 on a clean stop, 2 when the node refused its configuration
+    (the reason is logged, naming the parameter or file).
+    """
+    ensure_loopback_dds()
+    args = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--executor", default="single", choices=("single", "multi", "events"))
+    known, rest = parser.parse_known_args(args[1:])
+    rclpy.init(args=[args[0], *rest])
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = None
+    try:
+        try:
+            node = factory()
+        except Exception as exc:  # noqa: BLE001 - any refusal at start is reported, not a traceback
+            print(f"[{getattr(factory, '__name__', 'node')}] refused to start: {exc}", file=sys.stderr, flush=True)
+            return 2
+        executor = make_executor(known.executor)
+        executor.add_node(node)
+        try:
+            executor.spin()
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        return 0
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if callable(close):
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def wait_until(predicate: Callable[[], bool], node: Node, timeout_s: float) -> bool:
+    """Spin ``node`` until ``predicate`` holds or ``timeout_s`` of wall time passes."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return predicate()

@@ -1,0 +1,90 @@
+"""mission_clock: the only publisher of /clock.
+
+Steps sim time (seconds since launch) by ``step_s`` every ``step_s /
+speedup`` seconds of wall time, and jumps over the cruise on request
+(service /mission_clock/jump_to).  The stepping logic is
+:class:`hga_pointing.sim.clock.MissionClock`.
+"""
+
+from __future__ import annotations
+
+from rosgraph_msgs.msg import Clock as ClockMsg
+from rclpy.clock import Clock, ClockType
+
+from hga_msgs.srv import JumpTo
+from hga_pointing import topics
+from hga_pointing.errors import CommandError
+from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node, stamp_from_s
+from hga_pointing.sim.clock import SECONDS_PER_DAY, MissionClock
+
+PARAMS = (
+    ParamSpec("start_days_from_launch", 0.0, "sim time at start, days from launch", 0.0, 400.0),
+    ParamSpec("end_days_from_launch", 160.0, "the clock stops here, days from launch", 0.0, 400.0),
+    ParamSpec("step_s", 1.0, "sim-time step per /clock message, s (<= shortest timer period)", 0.01, 10.0),
+    ParamSpec("speedup", 360.0, "sim seconds per wall second", 0.1, 100000.0),
+)
+
+
+class MissionClockNode(HgaNode):
+    def __init__(self) -> None:
+        super().__init__("mission_clock", "infrastructure", PARAMS, use_sim_time=False)
+        self.clock = MissionClock(
+            now_s=self.param("start_days_from_launch") * SECONDS_PER_DAY,
+            step_s=self.param("step_s"),
+            end_s=self.param("end_days_from_launch") * SECONDS_PER_DAY,
+        )
+        self._pub = self.create_publisher(ClockMsg, topics.CLOCK.name, qos_profile(topics.CLOCK.qos))
+        self.create_service(JumpTo, topics.JUMP_SERVICE, self._on_jump)
+        self._steps = 0
+        self._jumps = 0
+        period = self.param("step_s") / self.param("speedup")
+        self.create_timer(period, self._on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._publish()
+        self.get_logger().info(
+            f"sim time from day {self.clock.days_from_launch:.3f} to day "
+            f"{self.clock.end_s / SECONDS_PER_DAY:.3f}, step {self.clock.step_s} s, x{self.param('speedup')}")
+
+    def _publish(self) -> None:
+        self._pub.publish(ClockMsg(clock=stamp_from_s(self.clock.now_s)))
+
+    def _on_tick(self) -> None:
+        if self.clock.finished:
+            self.health.message = "end of mission window reached"
+            self._publish()
+            return
+        self.clock.tick()
+        self._steps += 1
+        self._publish()
+
+    def _on_jump(self, request: JumpTo.Request, response: JumpTo.Response) -> JumpTo.Response:
+        try:
+            self.clock.jump_to_days(request.days_from_launch)
+        except CommandError as exc:
+            response.success = False
+            response.reason = str(exc)
+            self.health.reject(str(exc))
+            self.get_logger().warning(str(exc))
+        else:
+            response.success = True
+            self._jumps += 1
+            self._publish()
+            self.get_logger().info(f"jumped to day {self.clock.days_from_launch:.4f}")
+        response.now_days_from_launch = self.clock.days_from_launch
+        return response
+
+    def fill_diagnostics(self, health) -> None:  # type: ignore[no-untyped-def]
+        if not self.clock.finished:
+            health.message = "running"
+        health.values.update({
+            "days_from_launch": f"{self.clock.days_from_launch:.6f}",
+            "steps": str(self._steps),
+            "jumps": str(self._jumps),
+        })
+
+
+def main() -> int:
+    return run_node(MissionClockNode)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,73 @@
+"""The mission clock: sim time in seconds since launch, stepped and jumped.
+
+Sim time 0 is launch (1973-11-03, Table A1); ``days_from_launch = t / 86400``.
+The clock advances in fixed steps (no step may exceed the shortest timer
+period of the graph: an rclpy timer on sim time fires at most once per
+/clock update) and jumps forward over the cruise between calibration
+windows.  Pure Python; the mission_clock node publishes it on /clock.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from hga_pointing.errors import CommandError
+
+SECONDS_PER_DAY = 86400.0
+
+
+@dataclass
+class MissionClock:
+    """Stepped sim time.
+
+    Attributes:
+        now_s: current sim time, s since launch.
+        step_s: advance per tick, s.
+        end_s: the clock stops advancing here (end of the mission window).
+    """
+
+    now_s: float
+    step_s: float
+    end_s: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.step_s) and self.step_s > 0.0):
+            raise CommandError(f"mission clock: step_s must be > 0, got {self.step_s}")
+        if not (math.isfinite(self.now_s) and self.now_s >= 0.0):
+            raise CommandError(f"mission clock: start must be >= 0 s (launch), got {self.now_s}")
+        if not (math.isfinite(self.end_s) and self.end_s >= self.now_s):
+            raise CommandError(f"mission clock: end_s {self.end_s} must be >= start {self.now_s}")
+
+    @property
+    def days_from_launch(self) -> float:
+        return self.now_s / SECONDS_PER_DAY
+
+    @property
+    def finished(self) -> bool:
+        return self.now_s >= self.end_s
+
+    def tick(self) -> float:
+        """Advance one step (not past the end); return the new time."""
+        self.now_s = min(self.now_s + self.step_s, self.end_s)
+        return self.now_s
+
+    def jump_to_days(self, days_from_launch: float) -> float:
+        """Jump forward to a later time.
+
+        Raises:
+            CommandError: if the target is not finite, not later than now, or
+                beyond the end of the mission window.  The clock is unchanged.
+        """
+        target_s = days_from_launch * SECONDS_PER_DAY
+        if not math.isfinite(target_s):
+            raise CommandError(f"jump_to: days_from_launch must be finite, got {days_from_launch}")
+        if target_s <= self.now_s:
+            raise CommandError(
+                f"jump_to: target day {days_from_launch:.6f} is not later than now ({self.days_from_launch:.6f})")
+        if target_s > self.end_s:
+            raise CommandError(
+                f"jump_to: target day {days_from_launch:.6f} is beyond the end "
+                f"({self.end_s / SECONDS_PER_DAY:.6f})")
+        self.now_s = target_s
+        return self.now_s
