@@ -1,0 +1,103 @@
+"""Sequence-gap and time-order checks on incoming sample streams.
+
+Every rate message carries a header stamp and a ``sequence`` that its
+publisher increments by one (hga_msgs).  The ground keeps one
+:class:`StreamMonitor` per stream: a gap (lost messages), a repeated or
+backwards sequence (a restarted publisher, a replay) and time going
+backwards are detected and reported, and the caller decides whether the
+sample may be used (a sample older than the newest one seen is stale and is
+never used silently).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+
+class Verdict(enum.Enum):
+    """What a monitor says of one sample."""
+
+    OK = "ok"
+    GAP = "gap"                    # usable, but messages were lost before it
+    RESTART = "restart"            # sequence went back to a low value: publisher restarted
+    DUPLICATE = "duplicate"        # the same sequence again: drop
+    TIME_BACKWARDS = "time_backwards"  # stamp older than the newest seen: drop (stale)
+    NOT_FINITE = "not_finite"      # stamp is NaN/inf: drop
+
+
+USABLE = frozenset({Verdict.OK, Verdict.GAP, Verdict.RESTART})
+
+
+@dataclass
+class StreamMonitor:
+    """Tracks one stream's sequence numbers and stamps.
+
+    Attributes:
+        name: stream name for messages (a topic name).
+        restart_below: a sequence at or below this after a higher one is read
+            as a publisher restart rather than a reorder.
+    """
+
+    name: str
+    restart_below: int = 2
+    last_sequence: int | None = None
+    last_time_s: float | None = None
+    received: int = 0
+    lost: int = 0
+    gaps: int = 0
+    restarts: int = 0
+    dropped: int = 0
+    last_problem: str = ""
+    _history: list[str] = field(default_factory=list, repr=False)
+
+    def check(self, sequence: int, time_s: float) -> Verdict:
+        """Classify a sample and update the counters.
+
+        Args:
+            sequence: the message's ``sequence`` field.
+            time_s: its header stamp, s.
+        """
+        if not math.isfinite(time_s):
+            return self._drop(Verdict.NOT_FINITE, f"{self.name}: stamp is not finite ({time_s})")
+        verdict = Verdict.OK
+        if self.last_sequence is not None:
+            if sequence == self.last_sequence:
+                return self._drop(Verdict.DUPLICATE, f"{self.name}: sequence {sequence} repeated")
+            if sequence < self.last_sequence:
+                if sequence <= self.restart_below:
+                    verdict = Verdict.RESTART
+                    self.restarts += 1
+                    self._note(f"{self.name}: publisher restarted (sequence {self.last_sequence} -> {sequence})")
+                else:
+                    return self._drop(Verdict.TIME_BACKWARDS,
+                                      f"{self.name}: sequence went back {self.last_sequence} -> {sequence}")
+            elif sequence > self.last_sequence + 1:
+                missing = sequence - self.last_sequence - 1
+                self.lost += missing
+                self.gaps += 1
+                verdict = Verdict.GAP
+                self._note(f"{self.name}: {missing} message(s) lost before sequence {sequence}")
+        if self.last_time_s is not None and time_s < self.last_time_s and verdict is not Verdict.RESTART:
+            return self._drop(Verdict.TIME_BACKWARDS,
+                              f"{self.name}: time went backwards {self.last_time_s:.3f} -> {time_s:.3f} s")
+        self.last_sequence = sequence
+        self.last_time_s = time_s
+        self.received += 1
+        return verdict
+
+    def _drop(self, verdict: Verdict, reason: str) -> Verdict:
+        self.dropped += 1
+        self._note(reason)
+        return verdict
+
+    def _note(self, reason: str) -> None:
+        self.last_problem = reason
+        self._history.append(reason)
+        del self._history[:-50]
+
+    @property
+    def problems(self) -> list[str]:
+        """The last (up to 50) problems seen, oldest first."""
+        return list(self._history)
