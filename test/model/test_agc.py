@@ -1,0 +1,161 @@
+"""Tests of the DSS-14 AGC receiver model (hga_pointing/model/agc.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hga_pointing.constants import (
+    AGC_AVERAGING_S,
+    AGC_TRANSIENT_MAX_S,
+    AGC_TRANSIENT_MIN_S,
+    ANTENNA_NOISE_DB,
+    PATTERN_MODEL_RESIDUAL_DB,
+)
+from hga_pointing.errors import ConfigError, HgaError, MeasurementError
+from hga_pointing.model.agc import (
+    AgcConfig,
+    AgcReceiver,
+    AgcSample,
+    second_order_step_response,
+    simulate_agc,
+    transient_metrics,
+    validate_sample,
+)
+
+NOISELESS = AgcConfig(antenna_noise_db=0.0, pattern_residual_db=0.0, quantisation_step_db=0.0)
+
+
+def test_noise_of_averaged_samples_matches_stated_sigma() -> None:
+    """1-sigma = hypot(0.14, 0.1) = 0.172 dB, within 10 %, over 2000 seeded samples."""
+    receiver = AgcReceiver("X", np.random.default_rng(2024))
+    samples = receiver.advance_to(2000 * AGC_AVERAGING_S, -150.0)
+    values = np.array([s.signal_dbm for s in samples])
+    assert len(values) == 2000
+    expected = math.hypot(ANTENNA_NOISE_DB, PATTERN_MODEL_RESIDUAL_DB)
+    assert expected == pytest.approx(0.172, abs=5e-4)
+    assert float(np.std(values, ddof=1)) == pytest.approx(expected, rel=0.10)
+    assert float(np.mean(values)) == pytest.approx(-150.0, abs=4.0 * expected / math.sqrt(len(values)))
+    # white: lag-1 autocorrelation of the sample stream is small
+    centred = values - values.mean()
+    rho = float(np.dot(centred[:-1], centred[1:]) / np.dot(centred, centred))
+    assert abs(rho) < 0.1
+
+
+def _step_run(config: AgcConfig, step_time_s: float = 100.0, low: float = -150.0, high: float = -145.0):
+    receiver = AgcReceiver("X", np.random.default_rng(0), config, record_trace=True)
+    samples = receiver.advance_to(200.0, lambda t: low if t < step_time_s else high)
+    times, trace = receiver.trace
+    return samples, times, trace
+
+
+def test_step_input_shows_lag_and_overshoot_of_5_to_10_s() -> None:
+    """Section IV: delay before and overshoot after a transient, each 5-10 s."""
+    step_time = 100.0
+    samples, times, trace = _step_run(NOISELESS, step_time)
+    fraction = (trace - -150.0) / 5.0
+    half_time = float(times[np.argmax(fraction >= 0.5)]) - step_time
+    lag = half_time + 0.5 * AGC_AVERAGING_S  # electronics + mean delay of the 5-s boxcar
+    first_above = int(np.argmax(fraction > 1.0))
+    back_below = first_above + int(np.argmax(fraction[first_above:] <= 1.0))
+    overshoot = float(times[back_below] - times[first_above])  # first lobe, on the 0.5-s grid
+    assert AGC_TRANSIENT_MIN_S <= lag <= AGC_TRANSIENT_MAX_S
+    assert AGC_TRANSIENT_MIN_S <= overshoot <= AGC_TRANSIENT_MAX_S
+    metrics = transient_metrics(NOISELESS)
+    assert metrics.lag_s == pytest.approx(lag, abs=0.5)
+    assert metrics.overshoot_s == pytest.approx(overshoot, abs=0.5)
+    assert AGC_TRANSIENT_MIN_S <= metrics.lag_s <= AGC_TRANSIENT_MAX_S
+    assert AGC_TRANSIENT_MIN_S <= metrics.overshoot_s <= AGC_TRANSIENT_MAX_S
+    # the averaged samples show both: the first window after the step still
+    # reads (nearly) the old level, and one window overshoots the new one
+    by_time = {s.time_s: s.signal_dbm for s in samples}
+    assert by_time[step_time + 5.0] < -149.0
+    assert max(by_time.values()) > -145.0 + 0.04 * 5.0  # 5-s averaging smooths the 16 % peak to ~5 %
+    assert by_time[195.0] == pytest.approx(-145.0, abs=1e-6)
+
+
+def test_fine_trace_matches_analytic_step_response() -> None:
+    samples, times, trace = _step_run(NOISELESS, 100.0)
+    after = times > 100.0
+    analytic = -150.0 + 5.0 * second_order_step_response(NOISELESS, times[after] - 100.0)
+    np.testing.assert_allclose(trace[after], analytic, atol=1e-9)
+
+
+def test_quantisation_default_and_custom_steps() -> None:
+    for step in (0.05, 0.2):
+        config = AgcConfig(quantisation_step_db=step)
+        samples = AgcReceiver("S", np.random.default_rng(1), config).advance_to(500.0, -151.234)
+        counts = np.array([s.signal_dbm for s in samples]) / step
+        np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
+        assert all(s.quantisation_step_db == step for s in samples)
+        assert all(s.band == "S" for s in samples)
+    raw = AgcReceiver("X", np.random.default_rng(1), NOISELESS).advance_to(20.0, -151.234)
+    assert raw[-1].signal_dbm == pytest.approx(-151.234, abs=1e-9)
+
+
+def test_determinism_and_chopping_invariance() -> None:
+    levels = -150.0 - 3.0 * np.sin(np.arange(4000) * 0.01)
+    first = simulate_agc(levels, "X", np.random.default_rng(42))
+    second = simulate_agc(levels, "X", np.random.default_rng(42))
+    assert first == second
+    receiver = AgcReceiver("X", np.random.default_rng(42))
+    chopped: list[AgcSample] = []
+    t = 0.0
+    for dt in np.random.default_rng(7).uniform(0.0, 12.0, size=400):
+        t = min(t + float(dt), 2000.0)
+        chopped += receiver.advance_to(t, lambda s: float(levels[round(s / 0.5)]))
+    chopped += receiver.advance_to(2000.0, lambda s: float(levels[round(s / 0.5)]))
+    assert chopped == first
+    assert [s.time_s for s in first[:3]] == [5.0, 10.0, 15.0]
+
+
+def test_scale_factor_error() -> None:
+    config = AgcConfig(
+        antenna_noise_db=0.0, pattern_residual_db=0.0, quantisation_step_db=0.0,
+        scale_factor_ratio=1.1, scale_reference_dbm=-150.0,
+    )
+    samples = AgcReceiver("X", np.random.default_rng(0), config).advance_to(20.0, -140.0)
+    assert samples[-1].signal_dbm == pytest.approx(-150.0 + 1.1 * 10.0, abs=1e-9)
+
+
+def test_out_of_lock_and_bad_inputs() -> None:
+    receiver = AgcReceiver("X", np.random.default_rng(0), AgcConfig(threshold_dbm=-170.0))
+    samples = receiver.advance_to(10.0, -180.0)
+    assert [(s.valid, s.reason) for s in samples] == [(False, "out of lock")] * 2
+    samples = receiver.advance_to(20.0, -math.inf)  # pattern null: clamped, still out of lock
+    assert all(not s.valid and math.isfinite(s.signal_dbm) for s in samples)
+    with pytest.raises(MeasurementError, match="not usable"):
+        receiver.step(float("nan"))
+    with pytest.raises(HgaError, match="cannot advance"):
+        receiver.advance_to(5.0, -150.0)
+
+
+def test_validate_sample() -> None:
+    ok = AgcSample(time_s=5.0, band="X", signal_dbm=-150.0, quantisation_step_db=0.05)
+    assert validate_sample(ok, expected_boresight_dbm=-150.0) is ok
+    nan = AgcSample(time_s=5.0, band="X", signal_dbm=float("nan"), quantisation_step_db=0.05)
+    assert (validate_sample(nan, -150.0).valid, validate_sample(nan, -150.0).reason) == (False, "not finite")
+    inf = AgcSample(time_s=5.0, band="X", signal_dbm=float("inf"), quantisation_step_db=0.05)
+    assert validate_sample(inf, -150.0).reason == "not finite"
+    sigma = AgcConfig().noise_sigma_db
+    high = AgcSample(time_s=5.0, band="X", signal_dbm=-150.0 + 5.0 * sigma + 0.1, quantisation_step_db=0.05)
+    checked = validate_sample(high, -150.0)
+    assert (checked.valid, checked.reason) == (False, "above boresight level")
+    assert validate_sample(high, -150.0, k_sigma=10.0).valid
+    locked_out = AgcSample(5.0, "X", -200.0, 0.05, valid=False, reason="out of lock")
+    assert validate_sample(locked_out, -150.0).reason == "out of lock"
+    with pytest.raises(MeasurementError, match="expected_boresight_dbm"):
+        validate_sample(ok, float("nan"))
+
+
+def test_config_errors() -> None:
+    with pytest.raises(ConfigError, match="delay_s"):
+        AgcConfig(delay_s=0.3)
+    with pytest.raises(ConfigError, match="damping_ratio"):
+        AgcConfig(damping_ratio=1.0)
+    with pytest.raises(ConfigError, match="averaging_s"):
+        AgcConfig(averaging_s=5.2)
+    with pytest.raises(ConfigError, match="band"):
+        AgcReceiver("K", np.random.default_rng(0))
