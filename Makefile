@@ -9,7 +9,7 @@ SHELL := /bin/bash
 
 STAMPS := .stamps
 WITH_ENV := scripts/with-env
-COLCON := $(WITH_ENV) colcon build --paths . hga_msgs --event-handlers console_cohesion+
+COLCON := mkdir -p $(STAMPS) && flock $(STAMPS)/colcon.lock $(WITH_ENV) colcon build --paths . hga_msgs --event-handlers console_cohesion+
 
 MSG_SOURCES := $(shell find hga_msgs -type f -not -name '*~')
 PY_SOURCES := $(shell find hga_pointing -name '*.py') setup.py setup.cfg package.xml \

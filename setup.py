@@ -14,7 +14,21 @@ PACKAGE = "hga_pointing"
 # name -> module:function.  One entry per executable; the list is the single
 # description of what the package installs (the README's table mirrors it).
 CONSOLE_SCRIPTS = {
+    # nodes of the graph
     "mission_clock": "hga_pointing.nodes.mission_clock:main",
+    "navigation": "hga_pointing.nodes.navigation:main",
+    "attitude_control": "hga_pointing.nodes.attitude_control:main",
+    "aps_emulator": "hga_pointing.nodes.aps_emulator:main",
+    "dss14_agc": "hga_pointing.nodes.dss14_agc:main",
+    "calibration": "hga_pointing.nodes.calibration:main",
+    "recorder": "hga_pointing.nodes.recorder:main",
+    "replay": "hga_pointing.nodes.replay:main",
+    "foxglove_bridge": "hga_pointing.nodes.foxglove_bridge:main",
+    # command-line tools
+    "hga-campaign": "hga_pointing.cli.campaign:main",
+    "hga-reduce": "hga_pointing.cli.reduce:main",
+    "hga-bag": "hga_pointing.cli.bag:main",
+    "hga-monitor": "hga_pointing.cli.monitor:main",
 }
 
 setup(
