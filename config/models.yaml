@@ -9,7 +9,7 @@ measurement_noise:
   pattern_residual_db: 0.1      # memo Section II: main-lobe model residual < 0.1 dB 1-sigma
 
 agc:                            # DSS-14 AGC (memo Sections II and IV, Fig. 8); hga_pointing.model.agc.AgcConfig
-  step_s: 0.5                   # internal step at which the true level is sampled
+  step_s: 1.0                   # internal step at which the true level is sampled: the 1-Hz truth telemetry period
   averaging_s: 5.0              # memo: voltages averaged over five-second intervals
   delay_s: 2.0                  # pure delay of the AGC electronics; with the 5 s average the lag is 7 s (memo: 5-10 s)
   damping_ratio: 0.5            # underdamped second-order electronics: 16 % overshoot ...
@@ -24,7 +24,7 @@ transient_rejection:            # memo Section IV; hga_pointing.sequencing.trans
   post_margin_s: 20.0           # after the stop: lag + overshoot, 2 x 10 s (memo: ~2.5 of 3 min stay valid)
   jump_sigmas: 5.0              # jump threshold, in sigmas of a difference of two samples
   settle_sigmas: 3.0            # stability threshold, same units
-  pre_samples: 1                # samples before a jump also rejected
+  pre_samples: 2                # samples before a jump also rejected (= streaming decision delay)
   post_samples: 4               # samples after a jump rejected before settling is tested
 
 limit_cycle:                    # attitude control, cold-gas jets (memo Sections II and V);
@@ -58,6 +58,12 @@ link:                           # hga_pointing.model.link: S_pred = C - 20 log10
 filter:
   gate_sigma: 5.0               # innovation gate, in innovation standard deviations
   iterations: 3                 # iterated-EKF linearisations per sample (1 = plain EKF)
+  # External (structural) backlash the ground allows for until it has
+  # measured it with the revised pattern (assumption: the memo's flight
+  # values, the size the ground learnt to expect after calibrations 1-2).
+  # Samples on either side of the hysteresis then carry an unknown +-g/2.
+  backlash_allowance_boom_deg: 0.25
+  backlash_allowance_dish_deg: 0.10
 
 flip_flop_reset:
   # What the flip-flop (day 111) throws away (memo Section V; see

@@ -716,6 +716,8 @@ class FilterSettings:
 
     gate_sigma: float
     iterations: int
+    backlash_allowance_boom_rad: float
+    backlash_allowance_dish_rad: float
 
 
 class ResetPolicy(enum.Enum):
@@ -891,6 +893,8 @@ _MODEL_SECTIONS: dict[str, dict[str, Callable[[Any, _Where], Any]]] = {
     "filter": {
         "gate_sigma": _ranged(1.0, 0.0, None, exclusive_minimum=True),
         "iterations": lambda node, where: _integer(node, where, minimum=1),
+        "backlash_allowance_boom_deg": _ranged(DEG, 0.0, MAX_ANGLE_DEG),
+        "backlash_allowance_dish_deg": _ranged(DEG, 0.0, MAX_ANGLE_DEG),
     },
     "flip_flop_reset": {
         "policy": lambda node, where: ResetPolicy(_choice(node, where, (p.value for p in ResetPolicy))),
@@ -924,6 +928,8 @@ _SI_FIELD_NAMES = {
     "s_band_max_step_boom_deg": "s_band_max_step_boom_rad",
     "s_band_max_step_dish_deg": "s_band_max_step_dish_rad",
     "x_band_profile_and_update_deg": "x_band_profile_and_update_rad",
+    "backlash_allowance_boom_deg": "backlash_allowance_boom_rad",
+    "backlash_allowance_dish_deg": "backlash_allowance_dish_rad",
 }
 """File key (human unit) -> dataclass field (SI) where they differ."""
 

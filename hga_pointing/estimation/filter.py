@@ -151,12 +151,12 @@ def _map_cost(
     signals: FloatArray,
     batch: MeasurementGeometry,
     accepted: NDArray[np.bool_],
-    noise_var: float,
+    noise_var: FloatArray,
 ) -> float:
-    """MAP cost (z - x0)' P0^-1 (z - x0) + sum over accepted samples of residual^2 / R."""
+    """MAP cost (z - x0)' P0^-1 (z - x0) + sum over accepted samples of residual^2 / R_i."""
     deviation = z - prior_mean
     residual = (signals - signal_from_geometry(z, batch))[accepted]
-    return float(deviation @ prior_info @ deviation + residual @ residual / noise_var)
+    return float(deviation @ prior_info @ deviation + np.sum(residual * residual / noise_var[accepted]))
 
 
 def numpy_update(
@@ -360,7 +360,8 @@ class CalibrationFilter:
     def update(self, obs: Observation, iterations: int = 1) -> UpdateResult:
         """Process one AGC sample (Eq. 13); ``iterations > 1`` is the iterated EKF."""
         return self.update_geometry(
-            obs.signal_dbm, geometry(obs, self.mounting, self.alpha_x_rad), obs.time_s, iterations
+            obs.signal_dbm, geometry(obs, self.mounting, self.alpha_x_rad), obs.time_s, iterations,
+            obs.extra_variance_db2,
         )
 
     def process(self, observations: Sequence[Observation], iterations: int = 1) -> list[UpdateResult]:
@@ -372,6 +373,7 @@ class CalibrationFilter:
                 MeasurementGeometry(batch.xi0[i], batch.xi_jacobian[i]),
                 obs.time_s,
                 iterations,
+                obs.extra_variance_db2,
             )
             for i, obs in enumerate(observations)
         ]
@@ -403,6 +405,7 @@ class CalibrationFilter:
             raise MeasurementError(f"max_passes must be >= 1, got {max_passes}")
         batch = geometry_batch(observations, self.mounting, self.alpha_x_rad)
         signals = np.array([obs.signal_dbm for obs in observations], dtype=float)
+        variances = self.noise_variance_db2 + np.array([obs.extra_variance_db2 for obs in observations], dtype=float)
         times = [obs.time_s for obs in observations]
         x0, p0, time0 = self._x.copy(), self._P.copy(), self.last_time_s
         prior_info = np.linalg.pinv(p0, hermitian=True)
@@ -411,15 +414,15 @@ class CalibrationFilter:
         converged = False
         passes = 0
         for passes in range(1, max_passes + 1):
-            results = self._linearised_pass(signals, batch, times, reference, x0, p0, time0)
+            results = self._linearised_pass(signals, variances, batch, times, reference, x0, p0, time0)
             accepted = np.array([r.accepted for r in results], dtype=bool)
             step = self._x - reference
-            cost_ref = _map_cost(reference, x0, prior_info, signals, batch, accepted, self.noise_variance_db2)
+            cost_ref = _map_cost(reference, x0, prior_info, signals, batch, accepted, variances)
             fraction = 1.0
             while fraction > 1.0 / 1024.0:
                 trial = reference + fraction * step
                 if trial[Z10] > 0.0 and _map_cost(
-                    trial, x0, prior_info, signals, batch, accepted, self.noise_variance_db2
+                    trial, x0, prior_info, signals, batch, accepted, variances
                 ) <= cost_ref:
                     break
                 fraction *= 0.5
@@ -427,12 +430,13 @@ class CalibrationFilter:
             if float(np.max(np.abs(fraction * step) / prior_sigma)) < step_tolerance_sigma:
                 converged = True
                 break
-        results = self._linearised_pass(signals, batch, times, reference, x0, p0, time0)
+        results = self._linearised_pass(signals, variances, batch, times, reference, x0, p0, time0)
         return GlobalSolution(converged=converged, passes=passes, results=results)
 
     def _linearised_pass(
         self,
         signals: FloatArray,
+        variances: FloatArray,
         batch: MeasurementGeometry,
         times: Sequence[float],
         reference: FloatArray,
@@ -449,22 +453,24 @@ class CalibrationFilter:
         for i, signal in enumerate(signals):
             jac = jac_ref[i]
             results.append(
-                self._linear_update(float(signal), float(h_ref[i]) - float(jac @ reference), jac, times[i])
+                self._linear_update(float(signal), float(h_ref[i]) - float(jac @ reference), jac, times[i],
+                                    float(variances[i]))
             )
         return results
 
-    def _linear_update(self, signal_dbm: float, offset_db: float, jac: FloatArray, time_s: float) -> UpdateResult:
-        """Scalar update with the linear model h(x) = offset + jac . x."""
+    def _linear_update(self, signal_dbm: float, offset_db: float, jac: FloatArray, time_s: float,
+                       noise_var: float) -> UpdateResult:
+        """Scalar update with the linear model h(x) = offset + jac . x and R = noise_var."""
         self._propagate(time_s)
         prediction = offset_db + float(jac @ self._x)
         innovation = signal_dbm - prediction
-        innovation_sigma = math.sqrt(float(jac @ self._P @ jac) + self.noise_variance_db2)
+        innovation_sigma = math.sqrt(float(jac @ self._P @ jac) + noise_var)
         self.last_innovation_db = innovation
         self.last_innovation_sigma_db = innovation_sigma
         reason = self._rejection_reason(innovation, innovation_sigma)
         if reason:
             return self._reject(reason, innovation, innovation_sigma)
-        x_post, p_post = self._scalar_update(self._x, self._P, prediction, jac, signal_dbm, self.noise_variance_db2)
+        x_post, p_post = self._scalar_update(self._x, self._P, prediction, jac, signal_dbm, noise_var)
         self._x = x_post
         self._P = 0.5 * (p_post + p_post.T)
         self.n_accepted += 1
@@ -472,7 +478,8 @@ class CalibrationFilter:
         return UpdateResult(True, innovation, innovation_sigma, REASON_ACCEPTED, 1)
 
     def update_geometry(
-        self, signal_dbm: float, geom: MeasurementGeometry, time_s: float, iterations: int = 1
+        self, signal_dbm: float, geom: MeasurementGeometry, time_s: float, iterations: int = 1,
+        extra_variance_db2: float = 0.0,
     ) -> UpdateResult:
         """Process one sample whose z-independent geometry is already known.
 
@@ -485,7 +492,7 @@ class CalibrationFilter:
         if iterations < 1:
             raise MeasurementError(f"iterations must be >= 1, got {iterations}")
         self._propagate(time_s)
-        x0, p0, noise_var = self._x, self._P, self.noise_variance_db2
+        x0, p0, noise_var = self._x, self._P, self.noise_variance_db2 + extra_variance_db2
         h0, jac0 = signal_and_jacobian(x0, geom)
         innovation = signal_dbm - h0
         innovation_sigma = math.sqrt(float(jac0 @ p0 @ jac0) + noise_var)
@@ -494,7 +501,7 @@ class CalibrationFilter:
         reason = self._rejection_reason(innovation, innovation_sigma)
         if reason:
             return self._reject(reason, innovation, innovation_sigma)
-        x_lin, h_lin, jac_lin, used = self._iterate(signal_dbm, geom, x0, p0, h0, jac0, iterations)
+        x_lin, h_lin, jac_lin, used = self._iterate(signal_dbm, geom, x0, p0, h0, jac0, iterations, noise_var)
         # Linearised prediction about x_lin, evaluated at x0 (Bell & Cathey).
         h_at_x0 = h_lin + float(jac_lin @ (x0 - x_lin))
         x_post, p_post = self._scalar_update(x0, p0, h_at_x0, jac_lin, signal_dbm, noise_var)
@@ -543,6 +550,7 @@ class CalibrationFilter:
         h0: float,
         jac0: FloatArray,
         iterations: int,
+        noise_var: float,
     ) -> tuple[FloatArray, float, FloatArray, int]:
         """Gauss-Newton iterates of the IEKF; returns the last linearisation point.
 
@@ -550,7 +558,6 @@ class CalibrationFilter:
             (x_i, h(x_i), H(x_i), number of linearisations) for the final step.
         """
         x_lin, h_lin, jac_lin = x0, h0, jac0
-        noise_var = self.noise_variance_db2
         for used in range(1, iterations):
             pht = p0 @ jac_lin
             gain = pht / (float(jac_lin @ pht) + noise_var)
@@ -575,7 +582,7 @@ class CalibrationFilter:
         ekf.P = p0.copy()
         jac_row = jac.reshape(1, N_PARAMS)
         prediction = np.array([h])
-        ekf.update(np.array([signal_dbm]), lambda _x: jac_row, lambda _x: prediction)
+        ekf.update(np.array([signal_dbm]), lambda _x: jac_row, lambda _x: prediction, R=np.array([[noise_var]]))
         return np.asarray(ekf.x, dtype=float).reshape(N_PARAMS), np.asarray(ekf.P, dtype=float)
 
     # --- between calibrations (Section V) ------------------------------------

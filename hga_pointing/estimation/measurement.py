@@ -71,6 +71,11 @@ class Observation:
         backlash_offset_boom_rad: known correction added to the telemetered
             boom angle (estimated external backlash, signed by approach side).
         backlash_offset_dish_rad: same for the dish.
+        extra_variance_db2: variance added to R for this sample, dB^2: the
+            attitude and actuator telemetry noise mapped into the expected
+            signal (Section III: "Random noise ... in attitude and actuator
+            angle telemetry measurements mapped into noise in expected value
+            of signal strength measurements").
 
     Raises:
         MeasurementError: on a non-finite field, a non-unit Earth vector or a
@@ -88,12 +93,13 @@ class Observation:
     beta_s_rad: float
     backlash_offset_boom_rad: float = 0.0
     backlash_offset_dish_rad: float = 0.0
+    extra_variance_db2: float = 0.0
 
     def __post_init__(self) -> None:
         """Check every field and store earth_unit_a as a normalised tuple."""
         for name in (
             "time_s", "signal_dbm", "boom_rad", "dish_rad", "pitch_rad", "yaw_rad", "roll_rad",
-            "beta_s_rad", "backlash_offset_boom_rad", "backlash_offset_dish_rad",
+            "beta_s_rad", "backlash_offset_boom_rad", "backlash_offset_dish_rad", "extra_variance_db2",
         ):
             value = getattr(self, name)
             if not math.isfinite(value):
@@ -102,6 +108,10 @@ class Observation:
         if earth.shape != (3,) or not np.all(np.isfinite(earth)):
             raise MeasurementError(
                 f"Observation at t={self.time_s} s: earth_unit_a must be 3 finite numbers, got {self.earth_unit_a!r}"
+            )
+        if self.extra_variance_db2 < 0.0:
+            raise MeasurementError(
+                f"Observation at t={self.time_s} s: extra_variance_db2 must be >= 0, got {self.extra_variance_db2}"
             )
         norm = float(np.linalg.norm(earth))
         if abs(norm - 1.0) > UNIT_NORM_TOLERANCE:

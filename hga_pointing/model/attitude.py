@@ -30,7 +30,9 @@ period from the caller's Generator (order: pitch, yaw, roll).
 Telemetry (Section II, Eq. 7): the sensors report the true angle minus the
 null offsets ``e1 = error_vector_matrices(beta_s)[0] @ z[:9]`` (for roll this
 includes Eq. (7)'s Canopus coupling), quantised to 0.02 deg (pitch, yaw) and
-0.03 deg (roll).  True geometry (the Table 1 chain) uses the true angles.
+0.03 deg (roll).  The control loop regulates the *sensed* angle, so the limit
+cycle runs about the sensor null: true = limit cycle + e1.  True geometry (the
+Table 1 chain) uses the true angles.
 """
 
 from __future__ import annotations
@@ -341,9 +343,22 @@ class AttitudeControl:
         for cycle in self._axes.values():
             cycle.advance_to(t_s)
 
-    def true_attitude(self) -> AttitudeAngles:
-        """Truth: the limit-cycle angles, for the Table 1 chain."""
+    def limit_cycle_angles(self) -> AttitudeAngles:
+        """The controlled (sensed) angles: the limit cycle about the sensor nulls."""
         return AttitudeAngles(*(self._axes[name].angle_rad for name in ATTITUDE_AXES))
+
+    def true_attitude(self, beta_s_rad: float) -> AttitudeAngles:
+        """Truth for the Table 1 chain: the limit cycle plus the sensor nulls.
+
+        The control loop regulates what the sensors sense, so the deadband is
+        centred on the sensor null: true = sensed + e1 (Eq. 7), and the
+        telemetry (:meth:`attitude_telemetry`) is the sensed angle quantised.
+        A ground that points with zero telemetered attitude therefore has the
+        true attitude at e1, which is what the error model assumes.
+        """
+        offsets = null_offsets_rad(self._z, beta_s_rad)
+        sensed = self.limit_cycle_angles().as_array()
+        return AttitudeAngles(*(float(v) for v in sensed + offsets))
 
     def true_rates_rad_per_s(self) -> tuple[float, float, float]:
         """Truth: (pitch, yaw, roll) rates."""
@@ -359,8 +374,8 @@ class AttitudeControl:
         Args:
             beta_s_rad: Canopus cone angle from orbit determination (Eq. 7).
         """
+        true = self.true_attitude(beta_s_rad).as_array()
         offsets = null_offsets_rad(self._z, beta_s_rad)
-        true = self.true_attitude().as_array()
         values = [
             _quantise(float(true[i] - offsets[i]), TELEMETRY_RESOLUTION_RAD[name])
             for i, name in enumerate(ATTITUDE_AXES)

@@ -124,7 +124,7 @@ def test_determinism_with_seed() -> None:
         out = []
         for _ in range(50):
             control.advance(37.0)
-            att = control.true_attitude()
+            att = control.limit_cycle_angles()
             out.append((att.pitch_rad, att.yaw_rad, att.roll_rad))
         return out
 
@@ -147,7 +147,8 @@ def test_telemetry_is_true_minus_null_offsets_quantised(t_s: float, beta_s_deg: 
     control.advance_to(t_s)
     beta_s = beta_s_deg * DEG
     tele = control.attitude_telemetry(beta_s).as_array()
-    true = control.true_attitude().as_array()
+    true = control.true_attitude(beta_s).as_array()
+    np.testing.assert_allclose(true - control.limit_cycle_angles().as_array(), null_offsets_rad(z, beta_s), atol=1e-15)
     cot_b = math.cos(beta_s) / math.sin(beta_s)
     e1 = np.array([z[0], z[1], z[2] + z[0] * math.cos(ALPHA_X_RAD) * cot_b - z[1] * math.sin(ALPHA_X_RAD) * cot_b])
     np.testing.assert_allclose(null_offsets_rad(z, beta_s), e1, atol=1e-15)

@@ -1,0 +1,410 @@
+"""The offline campaign: the memo's whole schedule on the core alone.
+
+The loop below steps the same model objects the emulator nodes wrap
+(attitude control, APS, DSS-14 AGC, navigation) at the graph's telemetry
+rate (1 s of sim time), feeds the same records to the same ground segment
+(sequencer, pipeline, ground state) and scores the result against the
+hidden truth.  It is what ``hga-campaign --offline`` runs, what the Monte
+Carlo runs repeat, and what the node graph's campaign is compared with.
+
+Results per calibration (JSON keys, Table 3 units): ``number``, ``day``,
+``estimate``/``sigma``/``truth`` (``z1``..``z11``), ``nees``,
+``ellipse_3sigma_semimajor_arcmin``, ``boresight_error_deg``,
+``worst_case_pointing_deg`` (``x``, ``s``) and more (see :func:`calibration_report`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from hga_pointing import constants as memo
+from hga_pointing.config import SECONDS_PER_DAY, Truth
+from hga_pointing.errors import CommandError
+from hga_pointing.estimation.compensation import gimbal_compensation
+from hga_pointing.estimation.ground import GroundSegment, compensation_reset
+from hga_pointing.estimation.pipeline import PassResult, PassSettings
+from hga_pointing.estimation.scoring import accuracy_at, boresight_error, budget_at, nees, truth_vector
+from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, covariance_to_table_units, to_table_units
+from hga_pointing.model.pointing import Solution, direction_in_n, nominal_solutions
+from hga_pointing.model.trajectory import Trajectory
+from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.sequencing.sequencer import (
+    CalibrationFinished,
+    CalibrationSequencer,
+    CalibrationStarted,
+    IssueCommand,
+    Phase,
+    RequestJump,
+    SequencerConfig,
+)
+from hga_pointing.sim import seeds
+from hga_pointing.sim.world import (
+    Navigation,
+    TruthSignal,
+    WorldConfig,
+    make_agc_receivers,
+    make_aps,
+    make_attitude,
+    true_z11_offset_dbm,
+    z11_calibration_at,
+)
+
+STEP_S = 1.0
+"""Sim-time step of the loop = the telemetry period of the graph."""
+NAV_PERIOD_S = 10.0
+"""Navigation product period."""
+
+
+def pass_settings(world: WorldConfig, sequencer: SequencerConfig | None = None) -> PassSettings:
+    """The ground's reduction settings from the configuration."""
+    return PassSettings(
+        mounting=world.mounting, noise_sigma_db=world.noise_sigma_db, gate_sigma=world.models.filter.gate_sigma,
+        transient=world.transient_config, sequencer=sequencer or SequencerConfig(),
+        telemetry_period_s=STEP_S,
+        backlash_allowance_rad=(world.models.filter.backlash_allowance_boom_rad,
+                                world.models.filter.backlash_allowance_dish_rad),
+    )
+
+
+def make_ground(world: WorldConfig, sequencer: SequencerConfig | None = None) -> GroundSegment:
+    return GroundSegment(world.prior_mean, world.prior_cov, pass_settings(world, sequencer),
+                         world.models.flip_flop_reset)
+
+
+def make_sequencer(world: WorldConfig, config: SequencerConfig | None = None) -> CalibrationSequencer:
+    return CalibrationSequencer(world.schedule, world.mounting, config or SequencerConfig(),
+                                compensation_reset(world.models.flip_flop_reset.policy))
+
+
+def initial_gimbal_angles(world: WorldConfig, nav: NavRecord) -> tuple[float, float]:
+    """Where the antenna is when the emulation starts: the nominal primary angles."""
+    primary, _ = nominal_solutions(direction_in_n(world.mounting, nav.earth_unit_a_array))
+    return primary.boom_rad, primary.dish_rad
+
+
+def _table(z_si: np.ndarray) -> dict[str, float]:
+    values = to_table_units(z_si)
+    return {name: float(v) for name, v in zip(PARAMETER_NAMES, values, strict=True)}
+
+
+def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: PassResult,
+                       nav: NavRecord) -> dict[str, Any]:
+    """The per-calibration JSON record (residual error and budget filled later)."""
+    plan = result.plan
+    truth = truth_vector(world, plan.number, nav)
+    sigma = np.sqrt(np.diag(result.cov))
+    acc = accuracy_at(world, nav, plan.solution, result.cov, result.mean)
+    comp = gimbal_compensation(result.mean, world.mounting, nav.earth_unit_a_array, nav.beta_s_rad, plan.solution)
+    backlash = (result.backlash["boom"].value_rad if "boom" in result.backlash else 0.0,
+                result.backlash["dish"].value_rad if "dish" in result.backlash else 0.0)
+    err = boresight_error(world, truth_signal, nav, plan.solution, result.mean, backlash)
+    return {
+        "number": plan.number,
+        "day": plan.day_from_launch,
+        "solution": plan.solution.value,
+        "pattern": plan.pattern,
+        "start_time_s": plan.start_time_s,
+        "estimate": _table(result.mean),
+        "sigma": _table(sigma),
+        "truth": _table(truth),
+        "nees": nees(result.mean, result.cov, truth),
+        "covariance_table_units": covariance_to_table_units(result.cov).tolist(),
+        "ellipse_1sigma_semimajor_arcmin": acc.ellipse_1sigma.semi_major_arcmin,
+        "ellipse_1sigma_semiminor_arcmin": acc.ellipse_1sigma.semi_minor_arcmin,
+        "ellipse_3sigma_semimajor_arcmin": acc.ellipse_3sigma.semi_major_arcmin,
+        "sigma_dish_arcmin": acc.sigma_dish_arcmin,
+        "sigma_cross_dish_arcmin": acc.sigma_cross_dish_arcmin,
+        "compensation_boom_deg": math.degrees(comp.boom_rad),
+        "compensation_dish_deg": math.degrees(comp.dish_rad),
+        "boresight_error_deg": math.degrees(err.error_rad),
+        "samples_used": result.samples_used,
+        "samples_rejected": result.samples_rejected,
+        "rejections": dict(result.rejections),
+        "samples_per_point": {str(k): v for k, v in result.samples_per_point.items()},
+        "mean_nis": result.mean_nis,
+        "converged": result.converged,
+        "degraded_points": list(result.degraded_points),
+        "external_backlash_deg": {axis: math.degrees(b.value_rad) for axis, b in result.backlash.items()},
+        "external_backlash_sigma_deg": {axis: math.degrees(b.sigma_rad) for axis, b in result.backlash.items()},
+    }
+
+
+@dataclass
+class CampaignRun:
+    """Everything a campaign produced."""
+
+    seed: int
+    calibrations: list[dict[str, Any]]
+    summary: dict[str, Any]
+    wall_time_s: float
+    sim_time_s: float
+    results: list[PassResult] = field(default_factory=list, repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"seed": self.seed, "calibrations": self.calibrations, "summary": self.summary,
+                "wall_time_s": self.wall_time_s, "sim_time_s": self.sim_time_s}
+
+
+def _nav_for_day(navigation: Navigation, day: float) -> NavRecord:
+    return navigation.record(day * SECONDS_PER_DAY)
+
+
+def finish_reports(world: WorldConfig, truth_signal: TruthSignal, navigation: Navigation,
+                   reports: list[dict[str, Any]], results: list[PassResult]) -> dict[str, Any]:
+    """Residual calibration error at the next calibration (Table 4 item 1), the
+    budgets, the encounter ellipses and the comparison with the memo."""
+    if not reports:
+        return {}
+    first = reports[0]
+    nav_first = navigation.record(first["start_time_s"])
+    sol_first = Solution(first["solution"])
+    a_priori_error = boresight_error(world, truth_signal, nav_first, sol_first, None, (0.0, 0.0)).error_rad
+    backlash = (0.0, 0.0)
+    for k, (rep, res) in enumerate(zip(reports, results, strict=True)):
+        if res.backlash:
+            backlash = (res.backlash["boom"].value_rad if "boom" in res.backlash else backlash[0],
+                        res.backlash["dish"].value_rad if "dish" in res.backlash else backlash[1])
+        if k + 1 < len(reports):
+            nxt = reports[k + 1]
+            nav_next, sol_next, at = navigation.record(nxt["start_time_s"]), Solution(nxt["solution"]), nxt["number"]
+        else:
+            nav_next = _nav_for_day(navigation, memo.MERCURY_ENCOUNTER_DAY)
+            sol_next, at = Solution(rep["solution"]), "mercury"
+        residual = boresight_error(world, truth_signal, nav_next, sol_next, res.mean, backlash).error_rad
+        rep["residual_calibration_error_deg"] = math.degrees(residual)
+        rep["residual_evaluated_at"] = at
+        nav_here = navigation.record(rep["start_time_s"])
+        budget = budget_at(world, nav_here, Solution(rep["solution"]), residual, bool(res.backlash) or k > 2,
+                           rep["number"] if rep["number"] in memo.MEMO_WORST_CASE_X_DEG else None)
+        rep["worst_case_pointing_deg"] = {"x": budget.x_band.total_deg, "s": budget.s_band.total_deg}
+        rep["worst_case_items_deg"] = {
+            "x": dict(budget.x_band.items()), "s": dict(budget.s_band.items()),
+        }
+    prior_budget = budget_at(world, nav_first, sol_first, a_priori_error, False, "a_priori")
+    acc_prior = accuracy_at(world, _nav_for_day(navigation, 0.0), Solution.PRIMARY, world.prior_cov)
+
+    def last_before(day: float) -> dict[str, Any] | None:
+        chosen = None
+        for k, rep in enumerate(reports):
+            if rep["day"] <= day:
+                chosen = (k, rep)
+        return None if chosen is None else {"index": chosen[0], **chosen[1]}
+
+    encounters: dict[str, Any] = {}
+    for name, day in (("venus", memo.VENUS_ENCOUNTER_DAY), ("mercury", memo.MERCURY_ENCOUNTER_DAY)):
+        rep = last_before(day)
+        if rep is None:
+            continue
+        res = results[rep["index"]]
+        acc = accuracy_at(world, _nav_for_day(navigation, day), Solution(rep["solution"]), res.cov, res.mean)
+        encounters[name] = {
+            "day": day, "from_calibration": rep["number"],
+            "ellipse_1sigma_semimajor_arcmin": acc.ellipse_1sigma.semi_major_arcmin,
+            "ellipse_1sigma_semiminor_arcmin": acc.ellipse_1sigma.semi_minor_arcmin,
+            "ellipse_3sigma_semimajor_arcmin": acc.ellipse_3sigma.semi_major_arcmin,
+            "sigma_dish_arcmin": acc.sigma_dish_arcmin, "sigma_cross_dish_arcmin": acc.sigma_cross_dish_arcmin,
+            "ellipse_orientation_deg": math.degrees(acc.ellipse_1sigma.orientation_rad),
+        }
+    last = reports[-1]
+    return {
+        "a_priori": {
+            "ellipse_3sigma_semimajor_arcmin": acc_prior.ellipse_3sigma.semi_major_arcmin,
+            "ellipse_1sigma_semimajor_arcmin": acc_prior.ellipse_1sigma.semi_major_arcmin,
+            "ellipse_1sigma_semiminor_arcmin": acc_prior.ellipse_1sigma.semi_minor_arcmin,
+            "sigma_dish_arcmin": acc_prior.sigma_dish_arcmin,
+            "sigma_cross_dish_arcmin": acc_prior.sigma_cross_dish_arcmin,
+            "residual_calibration_error_deg": math.degrees(a_priori_error),
+            "worst_case_pointing_deg": {"x": prior_budget.x_band.total_deg, "s": prior_budget.s_band.total_deg},
+            "worst_case_items_deg": {"x": dict(prior_budget.x_band.items()), "s": dict(prior_budget.s_band.items())},
+        },
+        "encounters": encounters,
+        "final": {
+            "calibration": last["number"],
+            "residual_calibration_error_deg": last["residual_calibration_error_deg"],
+            "worst_case_pointing_deg": last["worst_case_pointing_deg"],
+        },
+        "memo": {
+            "ellipse_3sigma_semimajor_arcmin": memo.MEMO_ELLIPSE_3SIGMA_SEMIMAJOR_ARCMIN,
+            "residual_calibration_error_deg": {str(k): v for k, v in memo.MEMO_RESIDUAL_CALIBRATION_ERROR_DEG.items()},
+            "worst_case_x_deg": {str(k): v for k, v in memo.MEMO_WORST_CASE_X_DEG.items()},
+            "worst_case_s_deg": {str(k): v for k, v in memo.MEMO_WORST_CASE_S_DEG.items()},
+        },
+    }
+
+
+ProgressFn = Callable[[str], None]
+
+
+def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = None,
+                progress: ProgressFn | None = None, max_calibrations: int | None = None) -> CampaignRun:
+    """Run the schedule on the core alone (see the module docstring)."""
+    wall0 = time.perf_counter()
+    seq_conf = sequencer_config or SequencerConfig()
+    trajectory = Trajectory.default()
+    navigation = Navigation(world, trajectory)
+    truth_signal = TruthSignal(world)
+    ground = make_ground(world, seq_conf)
+    sequencer = make_sequencer(world, seq_conf)
+    t = max(0.0, sequencer.window_start_s(0) - seq_conf.lead_s)
+    nav = navigation.record(t)
+    boom0, dish0 = initial_gimbal_angles(world, nav)
+    aps = make_aps(world, boom0, dish0, t)
+    attitude = make_attitude(world, t)
+    restart = 0
+    receivers = make_agc_receivers(world, t, restart)
+    counters = {"attitude": 0, "gimbal": 0, "status": 0, "X": 0, "S": 0}
+    current = None
+    last_gimbal: GimbalRecord | None = None
+    reports: list[dict[str, Any]] = []
+    sim_time = 0.0
+    while sequencer.phase is not Phase.DONE:
+        if max_calibrations is not None and len(reports) >= max_calibrations:
+            break
+        if t - nav.time_s >= NAV_PERIOD_S:
+            nav = navigation.record(t)
+            if current is not None:
+                current.on_nav(nav)
+        jump_to: float | None = None
+        for action in sequencer.tick(t, nav, last_gimbal, ground.estimate(), ground.backlash_rad):
+            if isinstance(action, IssueCommand):
+                try:
+                    aps.command(action.command)
+                except CommandError as exc:
+                    sequencer.command_finished(action.command.axis, False, str(exc))
+            elif isinstance(action, RequestJump):
+                jump_to = action.days_from_launch * SECONDS_PER_DAY
+            elif isinstance(action, CalibrationStarted):
+                current = ground.begin(action.plan, nav)
+                current.on_nav(nav)
+                if progress:
+                    progress(f"calibration {action.plan.number} ({action.plan.index} of {action.plan.total}), "
+                             f"day {action.plan.day_from_launch:g}, {action.plan.solution.value}, "
+                             f"{action.plan.pattern}")
+            elif isinstance(action, CalibrationFinished):
+                assert current is not None
+                result = ground.end(current, action.degraded_points)
+                reports.append(calibration_report(world, truth_signal, result, navigation.record(action.plan.start_time_s)))
+                current = None
+                if progress:
+                    rep = reports[-1]
+                    progress(f"  calibration {rep['number']} done: {rep['samples_used']} samples used, "
+                             f"3-sigma ellipse {rep['ellipse_3sigma_semimajor_arcmin']:.1f} arcmin, "
+                             f"boresight error {rep['boresight_error_deg']:.3f} deg, NEES {rep['nees']:.1f}")
+        if jump_to is not None and jump_to > t + STEP_S:
+            t = jump_to
+            aps.advance_to(t)
+            attitude.advance_to(t)
+            restart += 1
+            receivers = make_agc_receivers(world, t, restart)
+            nav = navigation.record(t)
+            continue
+        aps.advance_to(t)
+        attitude.advance_to(t)
+        for axis in ("boom", "dish"):
+            if sequencer.axis_busy(axis) and not aps.axis(axis).moving:
+                sequencer.command_finished(axis, True)
+        truth_att = attitude.true_attitude(nav.beta_s_rad)
+        boom_a, dish_a = aps.antenna_angles_rad()
+        number = z11_calibration_at(world.schedule, t)
+        offset = true_z11_offset_dbm(world, number) if number is not None else 0.0
+        levels = truth_signal.levels_dbm(nav, offset, (truth_att.pitch_rad, truth_att.yaw_rad, truth_att.roll_rad),
+                                         boom_a, dish_a)
+        for band, receiver in receivers.items():
+            sample = receiver.step(levels[band])
+            if sample is not None:
+                counters[band] += 1
+                rec = AgcRecord(sample.time_s, counters[band], band, sample.signal_dbm, receiver.config.averaging_s,
+                                sample.quantisation_step_db, sample.valid, sample.reason)
+                if current is not None:
+                    current.on_agc(rec)
+        tm = attitude.attitude_telemetry(nav.beta_s_rad)
+        counters["attitude"] += 1
+        counters["gimbal"] += 1
+        counters["status"] += 1
+        boom, dish = aps.boom, aps.dish
+        last_gimbal = GimbalRecord(t, counters["gimbal"], boom.pot_angle_rad(), dish.pot_angle_rad(),
+                                   boom.moving, dish.moving)
+        if current is not None:
+            current.on_attitude(AttitudeRecord(t, counters["attitude"], tm.pitch_rad, tm.yaw_rad, tm.roll_rad))
+            current.on_gimbal(last_gimbal)
+            current.on_status(status_record(sequencer, t, counters["status"]))
+        t += STEP_S
+        sim_time += STEP_S
+    summary = finish_reports(world, truth_signal, navigation, reports, ground.results)
+    return CampaignRun(world.seed, reports, summary, time.perf_counter() - wall0, sim_time, list(ground.results))
+
+
+def status_record(sequencer: CalibrationSequencer, time_s: float, sequence: int) -> StatusRecord:
+    """The sequencer's status at ``time_s`` (what the calibration node publishes)."""
+    plan = sequencer.plan
+    return StatusRecord(
+        time_s=time_s, sequence=sequence, phase=int(sequencer.phase),
+        calibration_number=plan.number if plan else (sequencer.current.number if sequencer.current else 0),
+        calibration_index=plan.index if plan else sequencer.index + 1,
+        calibrations_total=len(sequencer.calibrations), point_index=sequencer.point_index(time_s),
+        points_total=sequencer.points_total, degraded_points=len(sequencer.degraded), message=sequencer.message,
+    )
+
+
+# --- Monte Carlo ---------------------------------------------------------------------
+
+
+def draw_truth(world: WorldConfig, run: int) -> Truth:
+    """A truth drawn from the prior (z1..z10), z11 offsets N(0, 1 dBm) per calibration."""
+    rng = seeds.generator(world.seed, "monte_carlo", run)
+    z = rng.multivariate_normal(world.prior_mean, world.prior_cov)
+    z[Z11] = 0.0
+    offsets = {c.number: float(rng.normal(0.0, 1.0)) for c in world.schedule.calibrations}
+    return Truth(z, offsets, 1.0)
+
+
+def _mc_run(args: tuple[WorldConfig, int, SequencerConfig | None, bool]) -> dict[str, Any]:
+    world, run, seq_conf, draw = args
+    w = world.with_seed(world.seed * 1000 + run)
+    if draw:
+        w = w.with_truth(draw_truth(world, run))
+    result = run_offline(w, seq_conf)
+    return {"run": run, "nees": [c["nees"] for c in result.calibrations],
+            "numbers": [c["number"] for c in result.calibrations],
+            "final_boresight_error_deg": result.calibrations[-1]["boresight_error_deg"] if result.calibrations else None,
+            "wall_time_s": result.wall_time_s}
+
+
+def nees_band(runs: int, dof: int = N_PARAMS, confidence: float = 0.95) -> tuple[float, float]:
+    """The two-sided chi-square band of the mean NEES over ``runs`` runs."""
+    lo = stats.chi2.ppf((1.0 - confidence) / 2.0, dof * runs) / runs
+    hi = stats.chi2.ppf(1.0 - (1.0 - confidence) / 2.0, dof * runs) / runs
+    return float(lo), float(hi)
+
+
+def run_monte_carlo(world: WorldConfig, runs: int, sequencer_config: SequencerConfig | None = None,
+                    draw_from_prior: bool = True, workers: int | None = None) -> dict[str, Any]:
+    """``runs`` campaigns spread over all cores; mean NEES per calibration with its band."""
+    wall0 = time.perf_counter()
+    jobs = [(world, run, sequencer_config, draw_from_prior) for run in range(runs)]
+    workers = workers or os.cpu_count() or 1
+    if workers == 1:
+        outcomes = [_mc_run(job) for job in jobs]
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            outcomes = list(pool.map(_mc_run, jobs))
+    numbers = outcomes[0]["numbers"]
+    nees_matrix = np.array([o["nees"] for o in outcomes], dtype=float)
+    lo, hi = nees_band(runs)
+    per_cal = []
+    for k, number in enumerate(numbers):
+        mean_nees = float(np.mean(nees_matrix[:, k]))
+        per_cal.append({"number": number, "mean_nees": mean_nees, "band_95": [lo, hi],
+                        "in_band": bool(lo <= mean_nees <= hi)})
+    return {"runs": runs, "workers": workers, "draw_from_prior": draw_from_prior, "calibrations": per_cal,
+            "wall_time_s": time.perf_counter() - wall0,
+            "final_boresight_error_deg": [o["final_boresight_error_deg"] for o in outcomes]}

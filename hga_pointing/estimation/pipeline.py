@@ -1,0 +1,503 @@
+"""The ground's reduction of a calibration pass: AGC + telemetry -> estimate.
+
+One :class:`CalibrationPass` per calibration.  It is fed records (live from
+topics, from a bag, or from the offline loop) and decides deterministically
+from their *contents*, never from their arrival order: an AGC sample is
+processed only once telemetry and status stamped at or after it have
+arrived, so the live node, ``hga-reduce`` on the recorded bag and the
+offline campaign accept the same samples and get the same estimate.
+
+Per AGC sample (X band, Section IV):
+
+1. sequence/time checks (:class:`~hga_pointing.sequencing.streams.StreamMonitor`);
+2. validity: non-finite or above the boresight level by more than the noise
+   allows -> invalid, never fed to the filter (kept in the bag);
+3. transient rejection from the data and the slew windows seen in the gimbal
+   telemetry (:mod:`hga_pointing.sequencing.transients`);
+4. pairing with the telemetry averaged over the same 5-s window (attitude,
+   gimbal; a window with missing telemetry or a moving gimbal is rejected as
+   stale), and the navigation product;
+5. the point it belongs to (from the sequencer status) decides its use:
+   pointing points (memo: 1, 2, 3, 5, 7, 8, 9) go to the filter, backlash
+   points (4, 5, 6, 7) to the external-backlash solution.
+
+At the end of the pass the external backlash is solved from the pairs of
+points reached from both sides (revised pattern), the pointing samples are
+corrected for it, and the whole pass is re-linearised about the solution
+(:meth:`~hga_pointing.estimation.filter.CalibrationFilter.process_global`,
+the Eq. 13 Kalman filter run to convergence).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, deque
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize_scalar
+
+from hga_pointing.constants import (
+    DEG,
+    FINE_POT_RESOLUTION_RAD,
+    MAIN_LOBE_CALIBRATION_DB,
+    PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
+    ROLL_TELEMETRY_RESOLUTION_RAD,
+)
+from hga_pointing.errors import MeasurementError
+from hga_pointing.estimation.filter import CalibrationFilter
+from hga_pointing.estimation.measurement import Observation, expected_signal_dbm_batch, jacobian_batch
+from hga_pointing.model.agc import AgcSample, validate_sample
+from hga_pointing.model.error_model import Z11
+from hga_pointing.model.frames import HgaMounting
+from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.sequencing.patterns import PatternPoint
+from hga_pointing.sequencing.sequencer import CalibrationPlan, Phase, SequencerConfig, pattern_points
+from hga_pointing.sequencing.streams import USABLE, StreamMonitor
+from hga_pointing.sequencing.transients import TransientConfig, TransientRejector
+
+HISTORY_S = 120.0
+"""Telemetry kept for pairing, s."""
+MAX_BACKLASH_RAD = 1.0 * DEG
+"""Upper bound of the external-backlash solution."""
+MIN_BACKLASH_SAMPLES = 6
+"""Samples needed at each of the two points of a backlash pair."""
+QUANTISATION_SIGMA = 1.0 / math.sqrt(12.0)
+"""1-sigma of a uniform quantisation error, in quanta."""
+TELEMETRY_SIGMA_RAD = (
+    PITCH_YAW_TELEMETRY_RESOLUTION_RAD * QUANTISATION_SIGMA,
+    PITCH_YAW_TELEMETRY_RESOLUTION_RAD * QUANTISATION_SIGMA,
+    ROLL_TELEMETRY_RESOLUTION_RAD * QUANTISATION_SIGMA,
+)
+"""Attitude telemetry resolution noise (pitch, yaw, roll), rad."""
+POT_SIGMA_RAD = FINE_POT_RESOLUTION_RAD * QUANTISATION_SIGMA
+"""Fine-pot resolution noise, rad."""
+
+
+@dataclass(frozen=True)
+class PassSettings:
+    """Ground-side settings of the reduction.
+
+    Attributes:
+        mounting: HGA clock/cone.
+        noise_sigma_db: 1-sigma noise of one AGC sample (0.172 dB).
+        gate_sigma: innovation gate of the filter.
+        transient: transient-rejection settings.
+        sequencer: pattern settings (shortened patterns in tests).
+        validity_k_sigma: "physically impossible" above the boresight level.
+        telemetry_period_s: nominal telemetry period.
+        estimate_backlash: solve the external backlash from the backlash pairs.
+        backlash_allowance_rad: (boom, dish) external backlash the ground must
+            allow for while it has no estimate of it: samples taken on either
+            side of the hysteresis carry an unknown +-g/2 pointing error.
+    """
+
+    mounting: HgaMounting
+    noise_sigma_db: float
+    gate_sigma: float
+    transient: TransientConfig
+    sequencer: SequencerConfig = field(default_factory=SequencerConfig)
+    validity_k_sigma: float = 5.0
+    telemetry_period_s: float = 1.0
+    estimate_backlash: bool = True
+    backlash_allowance_rad: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class PointSample:
+    """An accepted AGC sample with its point and approach sides."""
+
+    point_index: int
+    boom_side: int
+    dish_side: int
+    observation: Observation
+
+
+@dataclass(frozen=True)
+class BacklashEstimate:
+    """External (structural) backlash from a pair of points, rad."""
+
+    axis: str
+    value_rad: float
+    sigma_rad: float
+    samples: int
+
+
+@dataclass
+class PassResult:
+    """Outcome of one calibration pass."""
+
+    plan: CalibrationPlan
+    mean: NDArray[np.float64]
+    cov: NDArray[np.float64]
+    samples_used: int
+    samples_rejected: int
+    rejections: dict[str, int]
+    mean_nis: float
+    last_innovation_db: float
+    backlash: dict[str, BacklashEstimate]
+    degraded_points: tuple[int, ...]
+    converged: bool
+    samples_per_point: dict[int, int]
+
+
+def _side_offset(side: int, gap_rad: float) -> float:
+    """Telemetry -> antenna correction: the antenna lags the shaft by half the gap
+    behind the direction of the last motion (side +1 after clockwise motion)."""
+    return -0.5 * side * gap_rad
+
+
+class CalibrationPass:
+    """The reduction of one calibration (see the module docstring).
+
+    Args:
+        plan: the sequencer's plan (number, pattern, solution, expected angles).
+        prior_mean, prior_cov: the prior of this calibration (SI; z11 absolute).
+        settings: ground settings.
+        backlash_rad: external backlash known before this pass (boom, dish);
+            used for the pointing correction when the pattern cannot solve it.
+    """
+
+    def __init__(self, plan: CalibrationPlan, prior_mean: NDArray[np.float64], prior_cov: NDArray[np.float64],
+                 settings: PassSettings, backlash_rad: tuple[float, float] = (0.0, 0.0)) -> None:
+        self.plan = plan
+        self.settings = settings
+        self.prior_mean = np.array(prior_mean, dtype=float)
+        self.prior_cov = np.array(prior_cov, dtype=float)
+        self.backlash_rad = {"boom": float(backlash_rad[0]), "dish": float(backlash_rad[1])}
+        self._backlash_known = {axis: value > 0.0 for axis, value in self.backlash_rad.items()}
+        self.points: dict[int, PatternPoint] = pattern_points(plan.pattern, settings.sequencer)
+        self.rejector = TransientRejector(settings.transient)
+        self.monitors = {name: StreamMonitor(name) for name in ("attitude", "gimbal", "agc_x", "status", "nav")}
+        self._attitude: deque[AttitudeRecord] = deque()
+        self._gimbal: deque[GimbalRecord] = deque()
+        self._status: deque[StatusRecord] = deque()
+        self._nav: NavRecord | None = None
+        self._nav_history: deque[NavRecord] = deque(maxlen=64)
+        self._agc_pending: deque[AgcRecord] = deque()
+        self._awaiting: dict[float, AgcRecord] = {}
+        self._was_moving: bool | None = None
+        self._last_still_s: float | None = None
+        self.samples: list[PointSample] = []
+        self.rejections: Counter[str] = Counter()
+        self.processed_agc = 0
+        self.last_agc_time_s = -math.inf
+        self.finished = False
+
+    # --- inputs -----------------------------------------------------------------
+    def on_nav(self, rec: NavRecord) -> None:
+        if self.monitors["nav"].check(rec.sequence, rec.time_s) in USABLE:
+            self._nav = rec
+            self._nav_history.append(rec)
+
+    def on_attitude(self, rec: AttitudeRecord) -> None:
+        if self.monitors["attitude"].check(rec.sequence, rec.time_s) in USABLE:
+            self._attitude.append(rec)
+            self._prune(self._attitude, rec.time_s)
+            self._drain()
+
+    def on_gimbal(self, rec: GimbalRecord) -> None:
+        if self.monitors["gimbal"].check(rec.sequence, rec.time_s) not in USABLE:
+            return
+        moving = rec.moving
+        if moving and self._was_moving is False:
+            # The slew began after the last telemetry that showed the gimbal still.
+            self.rejector.slew_started(self._last_still_s if self._last_still_s is not None else rec.time_s)
+        elif not moving and self._was_moving:
+            self.rejector.slew_stopped(rec.time_s)
+        elif moving and self._was_moving is None:
+            self.rejector.slew_started(rec.time_s)
+        if not moving:
+            self._last_still_s = rec.time_s
+        self._was_moving = moving
+        self._gimbal.append(rec)
+        self._prune(self._gimbal, rec.time_s)
+        self._drain()
+
+    def on_status(self, rec: StatusRecord) -> None:
+        if rec.calibration_number != self.plan.number:
+            return
+        if self.monitors["status"].check(rec.sequence, rec.time_s) in USABLE:
+            self._status.append(rec)
+            self._prune(self._status, rec.time_s, keep=HISTORY_S * 4)
+            self._drain()
+
+    def on_agc(self, rec: AgcRecord) -> None:
+        """An AGC sample of either band; only X band is used (Section II)."""
+        if rec.band != "X":
+            return
+        if self.monitors["agc_x"].check(rec.sequence, rec.time_s) not in USABLE:
+            self.rejections["sequence"] += 1
+            return
+        if rec.time_s <= self.last_agc_time_s:
+            self.rejections["already processed"] += 1
+            return
+        self._agc_pending.append(rec)
+        self._drain()
+
+    # --- processing ---------------------------------------------------------------
+    @staticmethod
+    def _prune(buffer: deque, now_s: float, keep: float = HISTORY_S) -> None:
+        while buffer and buffer[0].time_s < now_s - keep:
+            buffer.popleft()
+
+    def _covered_until_s(self) -> float:
+        if not (self._attitude and self._gimbal and self._status):
+            return -math.inf
+        return min(self._attitude[-1].time_s, self._gimbal[-1].time_s, self._status[-1].time_s)
+
+    def _drain(self, final: bool = False) -> None:
+        limit = math.inf if final else self._covered_until_s()
+        while self._agc_pending and self._agc_pending[0].time_s <= limit:
+            rec = self._agc_pending.popleft()
+            self.last_agc_time_s = rec.time_s
+            self.processed_agc += 1
+            sample = validate_sample(
+                AgcSample(rec.time_s, rec.band, rec.signal_dbm, rec.quantisation_step_db, rec.valid,
+                          rec.invalid_reason),
+                expected_boresight_dbm=self._boresight_limit_dbm(),
+                noise_sigma_db=self.settings.noise_sigma_db,
+                k_sigma=self.settings.validity_k_sigma,
+            )
+            self._awaiting[rec.time_s] = replace(rec, valid=sample.valid, invalid_reason=sample.reason)
+            for decision in self.rejector.feed(rec.time_s, rec.signal_dbm, sample.valid, sample.reason):
+                self._decide(decision.time_s, decision.valid, decision.reason)
+        if final:
+            for decision in self.rejector.flush():
+                self._decide(decision.time_s, decision.valid, decision.reason)
+
+    def _boresight_limit_dbm(self) -> float:
+        sigma = math.sqrt(max(self.prior_cov[Z11, Z11], 0.0))
+        return float(self.prior_mean[Z11] + 3.0 * sigma)
+
+    def _decide(self, time_s: float, valid: bool, reason: str) -> None:
+        rec = self._awaiting.pop(time_s, None)
+        if rec is None:
+            return
+        if not valid:
+            self.rejections[reason or "invalid"] += 1
+            return
+        point = self._point_at(time_s)
+        if point is None:
+            self.rejections["not in a pattern point"] += 1
+            return
+        if not (point.for_pointing or point.backlash_axis is not None):
+            self.rejections["set-up slot"] += 1
+            return
+        if rec.signal_dbm < self.prior_mean[Z11] + MAIN_LOBE_CALIBRATION_DB:
+            # Only the main lobe, 0 to -10 dB, was calibrated and modelled (Section II).
+            self.rejections["below the main lobe"] += 1
+            return
+        observation = self._pair(rec, point)
+        if observation is None:
+            return
+        self.samples.append(PointSample(point.index, point.boom_side, point.dish_side, observation))
+
+    def _point_at(self, time_s: float) -> PatternPoint | None:
+        """The pattern point flown during the whole window (t - 5 s, t], else None."""
+        start = time_s - self.settings.transient.averaging_s
+        relevant = [s for s in self._status if start - self.settings.telemetry_period_s <= s.time_s <= time_s]
+        before = [s for s in self._status if s.time_s <= start]
+        if before:
+            relevant.insert(0, before[-1])
+        if not relevant:
+            return None
+        indices = {s.point_index for s in relevant}
+        phases = {s.phase for s in relevant}
+        if len(indices) != 1 or phases != {int(Phase.PATTERN)}:
+            return None
+        return self.points.get(indices.pop())
+
+    def _pair(self, rec: AgcRecord, point: PatternPoint) -> Observation | None:
+        start = rec.time_s - self.settings.transient.averaging_s
+        att = [a for a in self._attitude if start < a.time_s <= rec.time_s]
+        gim = [g for g in self._gimbal if start < g.time_s <= rec.time_s]
+        needed = max(1, int(round(self.settings.transient.averaging_s / self.settings.telemetry_period_s)) - 1)
+        if len(att) < needed or len(gim) < needed:
+            self.rejections["stale telemetry"] += 1
+            return None
+        if any(g.moving for g in gim):
+            self.rejections["slew"] += 1
+            return None
+        nav = self._nav_at(rec.time_s)
+        if nav is None:
+            self.rejections["no navigation"] += 1
+            return None
+        try:
+            return Observation(
+                time_s=rec.time_s, signal_dbm=rec.signal_dbm,
+                boom_rad=float(np.mean([g.boom_rad for g in gim])),
+                dish_rad=float(np.mean([g.dish_rad for g in gim])),
+                pitch_rad=float(np.mean([a.pitch_rad for a in att])),
+                yaw_rad=float(np.mean([a.yaw_rad for a in att])),
+                roll_rad=float(np.mean([a.roll_rad for a in att])),
+                earth_unit_a=nav.earth_unit_a, beta_s_rad=nav.beta_s_rad,
+                backlash_offset_boom_rad=_side_offset(point.boom_side, self.backlash_rad["boom"]),
+                backlash_offset_dish_rad=_side_offset(point.dish_side, self.backlash_rad["dish"]),
+            )
+        except MeasurementError as exc:
+            self.rejections[f"bad observation: {exc}"] += 1
+            return None
+
+    def _nav_at(self, time_s: float) -> NavRecord | None:
+        best = None
+        for nav in self._nav_history:
+            if nav.time_s <= time_s + 1e-9:
+                best = nav
+        return best or self._nav
+
+    # --- estimates -------------------------------------------------------------------
+    def _filter(self) -> CalibrationFilter:
+        return CalibrationFilter(self.settings.mounting, self.prior_mean, self.prior_cov,
+                                 noise_sigma_db=self.settings.noise_sigma_db, gate_sigma=self.settings.gate_sigma)
+
+    def _pointing(self) -> list[PointSample]:
+        return [s for s in self.samples if self.points[s.point_index].for_pointing]
+
+    def _corrected(self, samples: list[PointSample], reference: NDArray[np.float64]) -> list[Observation]:
+        """Pointing observations with the backlash correction and the telemetry
+        resolution noise mapped into the signal (Section III).
+
+        The fine-pot quantisation error of a commanded position is common to
+        every sample taken there, and the pattern's positions differ by whole
+        steps (box) or a fixed grid (revised), so most of it is common to the
+        calibration: it is absorbed by z7/z9 ("telemetry data resolution
+        error", Section III) and re-drawn at every calibration, which
+        :meth:`~hga_pointing.estimation.ground.GroundSegment.pass_prior` models
+        as process noise on z7 and z9.  The revised pattern's Position-mode
+        targets sit at different phases of the fine-pot grid, which adds a
+        per-point error (an equivalent white variance n_point x
+        (dS/dpsi)^2 sigma_q^2, the same information on the point as the
+        correlated error).  What varies from sample to sample is
+        the attitude telemetry resolution (the attitude drifts through several
+        quanta during a point), mapped per sample through dS/dz1..z3 at
+        ``reference``.
+        """
+        observations = [replace(s.observation,
+                                backlash_offset_boom_rad=_side_offset(s.boom_side, self.backlash_rad["boom"]),
+                                backlash_offset_dish_rad=_side_offset(s.dish_side, self.backlash_rad["dish"]))
+                        for s in samples]
+        if not observations:
+            return observations
+        jac = jacobian_batch(reference, observations, self.settings.mounting)
+        extra = np.zeros(len(observations))
+        per_point = Counter(s.point_index for s in samples)
+        counts = np.array([per_point[s.point_index] for s in samples], dtype=float)
+        if self.plan.pattern == "revised_backlash":
+            # Position-mode targets on the 0.125 deg grid fall on different
+            # phases of the 0.04 deg fine-pot grid: a resolution error of its
+            # own at every point, common to the point's samples.
+            extra = extra + counts * (jac[:, 6] ** 2 + jac[:, 8] ** 2) * POT_SIGMA_RAD**2
+        unknown = [axis for axis, known in (("boom", self._backlash_known["boom"]), ("dish", self._backlash_known["dish"]))
+                   if not known]
+        if unknown:
+            # The unknown +-g/2 is the same for every sample of a point: an
+            # equivalent white variance n_point x (dS/dpsi x g/2)^2.
+            for axis in unknown:
+                column, allowance = (6, self.settings.backlash_allowance_rad[0]) if axis == "boom" else (
+                    8, self.settings.backlash_allowance_rad[1])
+                extra = extra + counts * (jac[:, column] * 0.5 * allowance) ** 2
+        for axis in range(3):
+            extra = extra + jac[:, axis] ** 2 * TELEMETRY_SIGMA_RAD[axis] ** 2
+        return [replace(o, extra_variance_db2=float(v)) for o, v in zip(observations, extra, strict=True)]
+
+    def solve(self) -> tuple[CalibrationFilter, bool]:
+        """The pass's estimate from the pointing samples so far (prior if none).
+
+        Two rounds: the telemetry-noise variances are evaluated at the prior
+        mean, then again at the first solution.
+        """
+        flt = self._filter()
+        pointing = self._pointing()
+        if not pointing:
+            return flt, True
+        reference = self.prior_mean
+        converged = False
+        for _ in range(2):
+            flt = self._filter()
+            converged = flt.process_global(self._corrected(pointing, reference)).converged
+            reference = flt.x
+        return flt, converged
+
+    def _solve_backlash(self, z: NDArray[np.float64]) -> dict[str, BacklashEstimate]:
+        estimates: dict[str, BacklashEstimate] = {}
+        for axis in ("boom", "dish"):
+            pair = [s for s in self.samples if self.points[s.point_index].backlash_axis == axis]
+            sides = {s.boom_side if axis == "boom" else s.dish_side for s in pair}
+            counts = Counter(s.point_index for s in pair)
+            if sides != {-1, 1} or len(counts) < 2 or min(counts.values()) < MIN_BACKLASH_SAMPLES:
+                continue
+            signals = np.array([s.observation.signal_dbm for s in pair])
+            side = np.array([s.boom_side if axis == "boom" else s.dish_side for s in pair], dtype=float)
+
+            def predicted(gap: float) -> NDArray[np.float64]:
+                obs = [replace(s.observation, **{f"backlash_offset_{axis}_rad": _side_offset(
+                    s.boom_side if axis == "boom" else s.dish_side, gap)}) for s in pair]
+                return expected_signal_dbm_batch(z, obs, self.settings.mounting)
+
+            result = minimize_scalar(lambda g: float(np.sum((signals - predicted(g)) ** 2)),
+                                     bounds=(0.0, MAX_BACKLASH_RAD), method="bounded",
+                                     options={"xatol": 1.0e-7})
+            gap = float(result.x)
+            h = 1.0e-5
+            slope = (predicted(gap + h) - predicted(gap - h)) / (2.0 * h)
+            information = float(np.sum(slope**2)) / self.settings.noise_sigma_db**2
+            sigma = math.inf if information <= 0.0 else 1.0 / math.sqrt(information)
+            del side
+            estimates[axis] = BacklashEstimate(axis, gap, sigma, len(pair))
+        return estimates
+
+    def finish(self, degraded_points: tuple[int, ...] = ()) -> PassResult:
+        """Process what is left, solve the backlash, and return the pass's result."""
+        self._drain(final=True)
+        flt, converged = self.solve()
+        backlash: dict[str, BacklashEstimate] = {}
+        if self.settings.estimate_backlash:
+            for _ in range(3):
+                found = self._solve_backlash(flt.x)
+                if not found:
+                    break
+                backlash = found
+                for axis, est in found.items():
+                    self.backlash_rad[axis] = est.value_rad
+                    self._backlash_known[axis] = True
+                flt, converged = self.solve()
+        self.finished = True
+        per_point = Counter(s.point_index for s in self.samples)
+        used = flt.n_accepted
+        gated = flt.n_rejected
+        rejections = dict(self.rejections)
+        if gated:
+            rejections["innovation gate"] = rejections.get("innovation gate", 0) + gated
+        return PassResult(
+            plan=self.plan, mean=flt.x, cov=flt.P, samples_used=used,
+            samples_rejected=sum(rejections.values()), rejections=rejections, mean_nis=flt.mean_nis,
+            last_innovation_db=flt.last_innovation_db if flt.last_innovation_db is not None else float("nan"),
+            backlash=backlash, degraded_points=tuple(degraded_points), converged=converged,
+            samples_per_point=dict(sorted(per_point.items())),
+        )
+
+    # --- persistence ---------------------------------------------------------------
+    def to_state_dict(self) -> dict[str, Any]:
+        """The accepted samples and counters (JSON-able), for a restarted node."""
+        return {
+            "samples": [{"point_index": s.point_index, "boom_side": s.boom_side, "dish_side": s.dish_side,
+                         "observation": asdict(s.observation)} for s in self.samples],
+            "rejections": dict(self.rejections),
+            "last_agc_time_s": self.last_agc_time_s if math.isfinite(self.last_agc_time_s) else None,
+            "backlash_rad": dict(self.backlash_rad),
+        }
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Continue from a saved state: accepted samples are neither lost nor counted twice."""
+        self.samples = [
+            PointSample(int(s["point_index"]), int(s["boom_side"]), int(s["dish_side"]),
+                        Observation(**{**s["observation"], "earth_unit_a": tuple(s["observation"]["earth_unit_a"])}))
+            for s in state["samples"]
+        ]
+        self.rejections = Counter({k: int(v) for k, v in state["rejections"].items()})
+        last = state.get("last_agc_time_s")
+        self.last_agc_time_s = -math.inf if last is None else float(last)
+        self.backlash_rad = {k: float(v) for k, v in state["backlash_rad"].items()}

@@ -1,0 +1,96 @@
+"""Plain records of what flows between the segments (the pure twins of hga_msgs).
+
+The ground pipeline consumes these, whether they come from live topics
+(:mod:`hga_pointing.nodes.convert` builds them from messages), from a bag
+(decoded by rosbags, same field names) or from the offline campaign loop.
+One record type per message, same fields and units, so the live node, the
+bag reduction and the offline campaign run the same code on the same data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+@dataclass(frozen=True)
+class AttitudeRecord:
+    """Attitude telemetry (AttitudeTelemetry.msg), telemetered limit-cycle angles, rad."""
+
+    time_s: float
+    sequence: int
+    pitch_rad: float
+    yaw_rad: float
+    roll_rad: float
+
+
+@dataclass(frozen=True)
+class GimbalRecord:
+    """APS gimbal telemetry (GimbalTelemetry.msg): combined pot angles, rad."""
+
+    time_s: float
+    sequence: int
+    boom_rad: float
+    dish_rad: float
+    boom_moving: bool
+    dish_moving: bool
+    boom_target_rad: float = float("nan")
+    dish_target_rad: float = float("nan")
+
+    @property
+    def moving(self) -> bool:
+        return self.boom_moving or self.dish_moving
+
+
+@dataclass(frozen=True)
+class AgcRecord:
+    """One 5-s AGC sample (AgcMeasurement.msg); ``time_s`` is the end of the window."""
+
+    time_s: float
+    sequence: int
+    band: str
+    signal_dbm: float
+    averaging_s: float
+    quantisation_step_db: float
+    valid: bool
+    invalid_reason: str = ""
+
+
+@dataclass(frozen=True)
+class NavRecord:
+    """Navigation product (Navigation.msg)."""
+
+    time_s: float
+    sequence: int
+    days_from_launch: float
+    earth_unit_a: tuple[float, float, float]
+    beta_s_rad: float
+    earth_range_m: float
+    sun_distance_m: float
+    earth_cone_rad: float
+    earth_clock_rad: float
+    predicted_x_level_dbm: float
+
+    @property
+    def earth_unit_a_array(self) -> NDArray[np.float64]:
+        return np.asarray(self.earth_unit_a, dtype=float)
+
+
+@dataclass(frozen=True)
+class StatusRecord:
+    """Sequencer status (CalibrationStatus.msg); phases as in :class:`hga_pointing.sequencing.sequencer.Phase`."""
+
+    time_s: float
+    sequence: int
+    phase: int
+    calibration_number: int
+    calibration_index: int
+    calibrations_total: int
+    point_index: int
+    points_total: int
+    samples_accepted: int = 0
+    samples_rejected: int = 0
+    degraded_points: int = 0
+    message: str = ""
