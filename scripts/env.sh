@@ -38,4 +38,7 @@ if [ -f "${_hga_root}/install/setup.bash" ] && [ -n "${BASH_VERSION:-}" ]; then
   [ -n "${_hga_nounset}" ] && set -u
   unset _hga_nounset
 fi
+# The package's executables (ros2 run looks here too) on PATH, for hga-campaign & co.
+case ":${PATH}:" in *":${_hga_root}/install/hga_pointing/lib/hga_pointing:"*) ;;
+  *) export PATH="${_hga_root}/install/hga_pointing/lib/hga_pointing:${PATH}" ;; esac
 unset _hga_root

@@ -34,9 +34,9 @@ from hga_pointing.estimation.ground import GroundSegment, compensation_reset
 from hga_pointing.estimation.pipeline import PassResult, PassSettings
 from hga_pointing.estimation.scoring import accuracy_at, boresight_error, budget_at, nees, truth_vector
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, covariance_to_table_units, to_table_units
-from hga_pointing.model.pointing import Solution, direction_in_n, nominal_solutions
+from hga_pointing.model.pointing import Solution
 from hga_pointing.model.trajectory import Trajectory
-from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord
 from hga_pointing.sequencing.sequencer import (
     CalibrationFinished,
     CalibrationSequencer,
@@ -54,6 +54,7 @@ from hga_pointing.sim.world import (
     make_agc_receivers,
     make_aps,
     make_attitude,
+    initial_gimbal_angles,
     true_z11_offset_dbm,
     z11_calibration_at,
 )
@@ -83,12 +84,6 @@ def make_ground(world: WorldConfig, sequencer: SequencerConfig | None = None) ->
 def make_sequencer(world: WorldConfig, config: SequencerConfig | None = None) -> CalibrationSequencer:
     return CalibrationSequencer(world.schedule, world.mounting, config or SequencerConfig(),
                                 compensation_reset(world.models.flip_flop_reset.policy))
-
-
-def initial_gimbal_angles(world: WorldConfig, nav: NavRecord) -> tuple[float, float]:
-    """Where the antenna is when the emulation starts: the nominal primary angles."""
-    primary, _ = nominal_solutions(direction_in_n(world.mounting, nav.earth_unit_a_array))
-    return primary.boom_rad, primary.dish_rad
 
 
 def _table(z_si: np.ndarray) -> dict[str, float]:
@@ -255,16 +250,20 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
     ground = make_ground(world, seq_conf)
     sequencer = make_sequencer(world, seq_conf)
     t = max(0.0, sequencer.window_start_s(0) - seq_conf.lead_s)
+    boom0, dish0 = initial_gimbal_angles(world, navigation.record(0.0))
     nav = navigation.record(t)
-    boom0, dish0 = initial_gimbal_angles(world, nav)
-    aps = make_aps(world, boom0, dish0, t)
-    attitude = make_attitude(world, t)
+    # Both emulators start at launch (as the nodes do), whatever the first sim time.
+    aps = make_aps(world, boom0, dish0, 0.0)
+    aps.advance_to(t)
+    attitude = make_attitude(world, 0.0)
+    attitude.advance_to(t)
     restart = 0
     receivers = make_agc_receivers(world, t, restart)
     counters = {"attitude": 0, "gimbal": 0, "status": 0, "X": 0, "S": 0}
     current = None
     last_gimbal: GimbalRecord | None = None
     reports: list[dict[str, Any]] = []
+    z11_offsets: dict[int | None, float] = {}
     sim_time = 0.0
     while sequencer.phase is not Phase.DONE:
         if max_calibrations is not None and len(reports) >= max_calibrations:
@@ -315,7 +314,9 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
         truth_att = attitude.true_attitude(nav.beta_s_rad)
         boom_a, dish_a = aps.antenna_angles_rad()
         number = z11_calibration_at(world.schedule, t)
-        offset = true_z11_offset_dbm(world, number) if number is not None else 0.0
+        if number not in z11_offsets:
+            z11_offsets[number] = true_z11_offset_dbm(world, number) if number is not None else 0.0
+        offset = z11_offsets[number]
         levels = truth_signal.levels_dbm(nav, offset, (truth_att.pitch_rad, truth_att.yaw_rad, truth_att.roll_rad),
                                          boom_a, dish_a)
         for band, receiver in receivers.items():
@@ -336,23 +337,11 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
         if current is not None:
             current.on_attitude(AttitudeRecord(t, counters["attitude"], tm.pitch_rad, tm.yaw_rad, tm.roll_rad))
             current.on_gimbal(last_gimbal)
-            current.on_status(status_record(sequencer, t, counters["status"]))
+            current.on_status(sequencer.status(t, counters["status"]))
         t += STEP_S
         sim_time += STEP_S
     summary = finish_reports(world, truth_signal, navigation, reports, ground.results)
     return CampaignRun(world.seed, reports, summary, time.perf_counter() - wall0, sim_time, list(ground.results))
-
-
-def status_record(sequencer: CalibrationSequencer, time_s: float, sequence: int) -> StatusRecord:
-    """The sequencer's status at ``time_s`` (what the calibration node publishes)."""
-    plan = sequencer.plan
-    return StatusRecord(
-        time_s=time_s, sequence=sequence, phase=int(sequencer.phase),
-        calibration_number=plan.number if plan else (sequencer.current.number if sequencer.current else 0),
-        calibration_index=plan.index if plan else sequencer.index + 1,
-        calibrations_total=len(sequencer.calibrations), point_index=sequencer.point_index(time_s),
-        points_total=sequencer.points_total, degraded_points=len(sequencer.degraded), message=sequencer.message,
-    )
 
 
 # --- Monte Carlo ---------------------------------------------------------------------

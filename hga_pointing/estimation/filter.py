@@ -383,6 +383,7 @@ class CalibrationFilter:
         observations: Sequence[Observation],
         max_passes: int = DEFAULT_MAX_PASSES,
         step_tolerance_sigma: float = DEFAULT_STEP_TOLERANCE_SIGMA,
+        initial_reference: ArrayLike | None = None,
     ) -> GlobalSolution:
         """Globally iterated filter over one calibration (Eq. 13 relinearised per pass).
 
@@ -398,6 +399,10 @@ class CalibrationFilter:
         comparable to the beamwidth (the first, on-boresight samples have no
         pointing sensitivity at the prior and otherwise lock z11).
 
+        ``initial_reference`` starts the relinearisation somewhere else than
+        the prior mean (a coarse search's best point, when the prior pointing
+        uncertainty is comparable to the beamwidth); the prior stays the same.
+
         Returns:
             :class:`GlobalSolution` with the final pass's per-sample results.
         """
@@ -410,7 +415,7 @@ class CalibrationFilter:
         x0, p0, time0 = self._x.copy(), self._P.copy(), self.last_time_s
         prior_info = np.linalg.pinv(p0, hermitian=True)
         prior_sigma = np.maximum(np.sqrt(np.diag(p0)), 1.0e-300)
-        reference = x0.copy()
+        reference = x0.copy() if initial_reference is None else _as_vector(initial_reference, "initial_reference")
         converged = False
         passes = 0
         for passes in range(1, max_passes + 1):

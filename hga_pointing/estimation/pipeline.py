@@ -48,7 +48,13 @@ from hga_pointing.constants import (
 )
 from hga_pointing.errors import MeasurementError
 from hga_pointing.estimation.filter import CalibrationFilter
-from hga_pointing.estimation.measurement import Observation, expected_signal_dbm_batch, jacobian_batch
+from hga_pointing.estimation.measurement import (
+    Observation,
+    expected_signal_dbm_batch,
+    geometry_batch,
+    jacobian_batch,
+    signal_from_geometry,
+)
 from hga_pointing.model.agc import AgcSample, validate_sample
 from hga_pointing.model.error_model import Z11
 from hga_pointing.model.frames import HgaMounting
@@ -74,6 +80,8 @@ TELEMETRY_SIGMA_RAD = (
 """Attitude telemetry resolution noise (pitch, yaw, roll), rad."""
 POT_SIGMA_RAD = FINE_POT_RESOLUTION_RAD * QUANTISATION_SIGMA
 """Fine-pot resolution noise, rad."""
+SEARCH_SIGMAS = np.arange(-3.0, 3.01, 0.5)
+"""Coarse search grid over z7 and z9, in prior sigmas."""
 
 
 @dataclass(frozen=True)
@@ -415,11 +423,45 @@ class CalibrationPass:
             return flt, True
         reference = self.prior_mean
         converged = False
-        for _ in range(2):
+        for round_ in range(2):
             flt = self._filter()
-            converged = flt.process_global(self._corrected(pointing, reference)).converged
+            observations = self._corrected(pointing, reference)
+            start = self._coarse_start(observations) if round_ == 0 else reference
+            converged = flt.process_global(observations, initial_reference=start).converged
             reference = flt.x
         return flt, converged
+
+    def _coarse_start(self, observations: list[Observation]) -> NDArray[np.float64]:
+        """Where to start the relinearisation: the best point of a coarse grid.
+
+        With the a priori pointing error comparable to the 0.9 deg
+        half-beamwidth (calibration 1: 1.6 deg), Gauss-Newton from the prior
+        mean can settle in a wrong basin.  The MAP cost is evaluated on a grid
+        of z7 (boom) and z9 (dish) offsets of -3..+3 prior sigmas, with z11
+        profiled out in closed form (the signal is linear in it), and the
+        best grid point starts the iteration.  The prior is unchanged.
+        """
+        x0 = self.prior_mean
+        sigma = np.sqrt(np.diag(self.prior_cov))
+        info = np.linalg.pinv(self.prior_cov, hermitian=True)
+        batch = geometry_batch(observations, self.settings.mounting)
+        signals = np.array([o.signal_dbm for o in observations])
+        weights = 1.0 / (self.settings.noise_sigma_db**2 + np.array([o.extra_variance_db2 for o in observations]))
+        best, best_cost = x0.copy(), math.inf
+        for a in SEARCH_SIGMAS:
+            for b in SEARCH_SIGMAS:
+                z = x0.copy()
+                z[6] += a * sigma[6]
+                z[8] += b * sigma[8]
+                residual = signals - signal_from_geometry(z, batch)
+                shift = float(np.sum(weights * residual)) / (float(np.sum(weights)) + 1.0 / sigma[Z11] ** 2)
+                z[Z11] += shift
+                residual = residual - shift
+                deviation = z - x0
+                cost = float(np.sum(weights * residual**2) + deviation @ info @ deviation)
+                if cost < best_cost:
+                    best, best_cost = z, cost
+        return best
 
     def _solve_backlash(self, z: NDArray[np.float64]) -> dict[str, BacklashEstimate]:
         estimates: dict[str, BacklashEstimate] = {}

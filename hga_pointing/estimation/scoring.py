@@ -26,13 +26,13 @@ from hga_pointing.model.error_model import Z11
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import NavRecord
 from hga_pointing.sequencing.sequencer import expected_direction
-from hga_pointing.sim.world import TruthSignal, WorldConfig, true_z11_offset_dbm
+from hga_pointing.sim.world import TruthSignal, WorldConfig, true_z11_offset_dbm, z11_pass_number
 
 
 def truth_vector(world: WorldConfig, calibration: int, nav: NavRecord) -> NDArray[np.float64]:
     """The true z of a calibration in the filter's convention (z11 absolute, dBm)."""
     z = np.array(world.truth.z_si, dtype=float)
-    z[Z11] = nav.predicted_x_level_dbm + true_z11_offset_dbm(world, calibration)
+    z[Z11] = nav.predicted_x_level_dbm + true_z11_offset_dbm(world, z11_pass_number(world.schedule, calibration))
     return z
 
 

@@ -38,7 +38,7 @@ from hga_pointing.estimation.compensation import compensated_angles
 from hga_pointing.model.actuator import ApsCommand
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution, direction_in_n, in_range, nominal_solutions
-from hga_pointing.records import GimbalRecord, NavRecord
+from hga_pointing.records import GimbalRecord, NavRecord, StatusRecord
 from hga_pointing.sequencing.patterns import (
     CalibrationPattern,
     PatternPoint,
@@ -375,6 +375,19 @@ class CalibrationSequencer:
         for timed in reversed(held):
             self._pending.appendleft(timed)
         return actions
+
+    def status(self, time_s: float, sequence: int, samples_accepted: int = 0, samples_rejected: int = 0) -> StatusRecord:
+        """The status at ``time_s`` (what the calibration node publishes)."""
+        plan = self.plan
+        current = self.current
+        return StatusRecord(
+            time_s=time_s, sequence=sequence, phase=int(self.phase),
+            calibration_number=plan.number if plan else (current.number if current else 0),
+            calibration_index=plan.index if plan else min(self.index + 1, len(self.calibrations)),
+            calibrations_total=len(self.calibrations), point_index=self.point_index(time_s),
+            points_total=self.points_total, samples_accepted=samples_accepted, samples_rejected=samples_rejected,
+            degraded_points=len(self.degraded), message=self.message,
+        )
 
     # --- persistence -----------------------------------------------------------
     def to_state_dict(self) -> dict:

@@ -27,6 +27,7 @@ from hga_pointing.model.error_model import Z10, Z11, earth_direction_g
 from hga_pointing.model.frames import HgaMounting, frame_chain
 from hga_pointing.model.link import LinkModel
 from hga_pointing.model.pattern import BandPattern
+from hga_pointing.model.pointing import direction_in_n, nominal_solutions
 from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.records import NavRecord
 from hga_pointing.sequencing.transients import TransientConfig
@@ -274,3 +275,15 @@ def z11_calibration_at(schedule: cfg.Schedule, time_s: float) -> int | None:
             if chosen is None or cal.day_from_launch != chosen.day_from_launch:
                 chosen = cal
     return None if chosen is None else chosen.number
+
+
+def initial_gimbal_angles(world: WorldConfig, nav: NavRecord) -> tuple[float, float]:
+    """Where the antenna is at launch: the nominal primary angles (after boom deployment)."""
+    primary, _ = nominal_solutions(direction_in_n(world.mounting, nav.earth_unit_a_array))
+    return primary.boom_rad, primary.dish_rad
+
+
+def z11_pass_number(schedule: cfg.Schedule, calibration: int) -> int:
+    """The calibration whose z11 offset calibration ``calibration`` sees (same-day calibrations share a pass)."""
+    day = schedule.calibration(calibration).day_from_launch
+    return next(c.number for c in schedule.calibrations if c.day_from_launch == day)

@@ -1,0 +1,299 @@
+"""The node-graph campaign: every node its own OS process, as a launch file would.
+
+:func:`graph_processes` is the single description of the processes and
+their parameters (the orchestrator starts it; ``hga-campaign
+--print-launch`` prints it as a ROS 2 Python launch file for normal installs).
+The orchestrator watches the graph like any monitor would (status, estimate
+and correction topics), prints progress, and at the end scores the final
+estimates against the truth it configured, printing the same summary and
+writing the same JSON as ``hga-campaign --offline``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hga_pointing.config import SECONDS_PER_DAY
+from hga_pointing.estimation.campaign import calibration_report, finish_reports
+from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
+from hga_pointing.estimation.summary import summary_lines
+from hga_pointing.model.pointing import Solution
+from hga_pointing.ros_env import ensure_loopback_dds
+from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
+from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
+
+NODE_EXECUTABLES = ("mission_clock", "navigation", "attitude_control", "aps_emulator", "dss14_agc", "calibration")
+"""The graph's nodes, in the order the orchestrator starts them (any order works)."""
+
+
+@dataclass(frozen=True)
+class Process:
+    """One process of the graph: executable name and its ROS parameters."""
+
+    executable: str
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+
+def exe_dir() -> Path:
+    """Where the installed executables are (``ros2 run`` looks there too)."""
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        return Path(get_package_prefix("hga_pointing")) / "lib" / "hga_pointing"
+    except Exception:  # noqa: BLE001
+        return Path(__file__).resolve().parents[2] / "install" / "hga_pointing" / "lib" / "hga_pointing"
+
+
+def graph_processes(args: Any, world: WorldConfig, out_dir: Path, record: bool = True) -> list[Process]:
+    """The processes of a campaign and their parameters (the one description)."""
+    common = {"seed": int(args.seed)}
+    for key, value in (("truth_file", args.truth), ("schedule_file", args.schedule), ("prior_file", args.prior),
+                       ("models_file", args.models), ("mission_file", args.mission)):
+        if value:
+            common[key] = str(Path(value).resolve())
+    seq = SequencerConfig()
+    first = world.schedule.calibrations[0].time_from_launch_s
+    start_days = max(0.0, (first - seq.lead_s) / SECONDS_PER_DAY)
+    last_day = world.schedule.calibrations[-1].day_from_launch
+    processes = [
+        Process("mission_clock", {"start_days_from_launch": start_days, "end_days_from_launch": float(last_day + 12.0),
+                                  "speedup": float(args.speedup), "step_s": 1.0}),
+        Process("navigation", dict(common)),
+        Process("attitude_control", dict(common)),
+        Process("aps_emulator", dict(common)),
+        Process("dss14_agc", dict(common)),
+        Process("calibration", {**common, "short_points": int(args.short or 0),
+                                "short_dwell_s": float(args.short_dwell),
+                                "max_calibrations": int(args.max_calibrations or 0),
+                                "state_file": str(out_dir / "calibration_state.json"), "resume": False}),
+    ]
+    if record:
+        processes.insert(0, Process("recorder", {"output_dir": str(Path(args.bags).resolve()),
+                                                 "campaign": out_dir.name}))
+    return processes
+
+
+def write_params(processes: list[Process], path: Path) -> None:
+    """One --params-file with a section per node."""
+    doc = {p.executable: {"ros__parameters": p.parameters} for p in processes}
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+
+
+def launch_file_text(processes: list[Process], params_path: Path) -> str:
+    """A ROS 2 Python launch file for the same processes (for normal installs)."""
+    lines = ["from launch import LaunchDescription", "from launch_ros.actions import Node", "",
+             "", "def generate_launch_description():", "    return LaunchDescription(["]
+    for p in processes:
+        lines.append(f"        Node(package='hga_pointing', executable='{p.executable}', name='{p.executable}',"
+                     f" parameters=['{params_path}'], output='screen'),")
+    lines += ["    ])", ""]
+    return "\n".join(lines)
+
+
+class GraphWatcher:
+    """An rclpy node that follows the campaign through the public topics."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from hga_msgs.msg import CalibrationEstimate, CalibrationStatus, PointingCorrection
+
+        from hga_pointing import topics
+        from hga_pointing.nodes.common import qos_profile
+
+        self._rclpy = rclpy
+        self.node = rclpy.create_node("campaign_orchestrator")
+        self.status = None
+        self.finals: dict[int, Any] = {}
+        self.starts: dict[int, float] = {}
+        self.corrections: dict[int, Any] = {}
+        self.lines: list[str] = []
+        self._last_key: tuple | None = None
+        self._last_stamp: float | None = None
+        self.sim_elapsed_s = 0.0
+        self.node.create_subscription(CalibrationStatus, topics.STATUS.name, self._on_status,
+                                      qos_profile(topics.STATUS.qos))
+        self.node.create_subscription(CalibrationEstimate, topics.ESTIMATE.name, self._on_estimate,
+                                      qos_profile(topics.ESTIMATE.qos))
+        self.node.create_subscription(PointingCorrection, topics.CORRECTION.name, self._on_correction,
+                                      qos_profile(topics.CORRECTION.qos))
+
+    def _on_status(self, msg: Any) -> None:
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self._last_stamp is not None and 0.0 < stamp - self._last_stamp <= 5.0:
+            self.sim_elapsed_s += stamp - self._last_stamp  # the jumps over the cruise do not count
+        self._last_stamp = stamp
+        self.status = msg
+        key = (msg.calibration_number, msg.phase, msg.point_index)
+        if key != self._last_key:
+            self._last_key = key
+            phase = {0: "idle", 1: "waiting", 2: "set-up", 3: "pattern", 4: "reducing", 5: "done", 6: "paused",
+                     7: "degraded"}.get(msg.phase, str(msg.phase))
+            point = f" point {msg.point_index}/{msg.points_total}" if msg.phase == 3 else ""
+            self.lines.append(f"calibration {msg.calibration_number} ({msg.calibration_index} of "
+                              f"{msg.calibrations_total}) {phase}{point}, samples accepted {msg.samples_accepted}")
+
+    def _on_estimate(self, msg: Any) -> None:
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if msg.samples_used == 0 and not msg.final:
+            self.starts.setdefault(msg.calibration_number, stamp)
+        if msg.final:
+            self.finals[msg.calibration_number] = msg
+        elif msg.samples_used:
+            z = msg.value
+            self.lines.append(f"  live estimate: {msg.samples_used} samples, z7 {z.z1_to_z9_rad[6] * 1e3:+.2f} "
+                              f"+/- {msg.sigma.z1_to_z9_rad[6] * 1e3:.2f} mrad, z9 {z.z1_to_z9_rad[8] * 1e3:+.2f}"
+                              f" +/- {msg.sigma.z1_to_z9_rad[8] * 1e3:.2f} mrad, z11 {z.z11_dbm:.2f} dBm")
+
+    def _on_correction(self, msg: Any) -> None:
+        self.corrections[msg.calibration_number] = msg
+
+    def spin(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self._rclpy.spin_once(self.node, timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+
+    def drain_lines(self) -> list[str]:
+        lines, self.lines = self.lines, []
+        return lines
+
+
+def _vector(params: Any) -> np.ndarray:
+    return np.array([*params.z1_to_z9_rad, params.z10_per_rad, params.z11_dbm], dtype=float)
+
+
+def result_from_message(world: WorldConfig, msg: Any, start_s: float) -> PassResult:
+    """A PassResult rebuilt from a final CalibrationEstimate message."""
+    cal = world.schedule.calibration(int(msg.calibration_number))
+    plan = CalibrationPlan(number=cal.number, index=world.schedule.numbers.index(cal.number) + 1,
+                           total=len(world.schedule.calibrations), day_from_launch=cal.day_from_launch,
+                           solution=cal.solution, pattern=cal.pattern.value, start_time_s=start_s,
+                           expected_boom_rad=math.nan, expected_dish_rad=math.nan, compensated=True)
+    backlash = {}
+    if cal.pattern.value == "revised_backlash":
+        backlash = {"boom": BacklashEstimate("boom", msg.external_backlash_boom_rad, math.nan, 0),
+                    "dish": BacklashEstimate("dish", msg.external_backlash_dish_rad, math.nan, 0)}
+    return PassResult(plan=plan, mean=_vector(msg.value), cov=np.array(msg.covariance, dtype=float).reshape(11, 11),
+                      samples_used=int(msg.samples_used), samples_rejected=int(msg.samples_rejected), rejections={},
+                      mean_nis=float(msg.mean_nis), last_innovation_db=float(msg.last_innovation_db),
+                      backlash=backlash, degraded_points=(), converged=True, samples_per_point={})
+
+
+def run_graph_campaign(args: Any) -> int:
+    """Start the graph, follow it, score it; 0 on success."""
+    import rclpy
+
+    from hga_pointing.cli.campaign import load_world, write_json
+
+    ensure_loopback_dds()
+    world = load_world(args)
+    name = args.name or time.strftime("campaign_%Y%m%dT%H%M%S")
+    out_dir = Path(args.bags).resolve() / name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    processes = graph_processes(args, world, out_dir, record=not getattr(args, "no_record", False)
+                                and importlib.util.find_spec("hga_pointing.nodes.recorder") is not None)
+    params_path = out_dir / "params.yaml"
+    write_params(processes, params_path)
+    (out_dir / "launch.py").write_text(launch_file_text(processes, params_path))
+    expected = len(world.schedule.calibrations) if not args.max_calibrations else min(
+        args.max_calibrations, len(world.schedule.calibrations))
+    print(f"campaign {name}: {expected} calibration(s), seed {args.seed}, x{args.speedup:g}; "
+          f"bags and logs in {out_dir}", flush=True)
+    env = dict(os.environ)
+    procs: dict[str, subprocess.Popen] = {}
+    logs = []
+    rclpy.init()
+    watcher = GraphWatcher()
+    wall0 = time.perf_counter()
+    interrupted = False
+    try:
+        for p in processes:
+            log = open(out_dir / f"{p.executable}.log", "w")  # noqa: SIM115 - closed below
+            logs.append(log)
+            procs[p.executable] = subprocess.Popen(
+                [str(exe_dir() / p.executable), "--ros-args", "--params-file", str(params_path)],
+                stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        timeout_s = float(getattr(args, "timeout_s", 0) or 3600.0)
+        while len(watcher.finals) < expected:
+            watcher.spin(0.5)
+            if not args.quiet:
+                for line in watcher.drain_lines():
+                    print(line, flush=True)
+            dead = [n for n, p in procs.items() if p.poll() is not None]
+            if dead:
+                raise RuntimeError(f"node(s) exited early: {', '.join(dead)} (see {out_dir}/<node>.log)")
+            if time.perf_counter() - wall0 > timeout_s:
+                raise RuntimeError(f"campaign did not finish within {timeout_s:.0f} s wall time")
+        watcher.spin(1.0)
+    except KeyboardInterrupt:
+        interrupted = True
+        print("hga-campaign: interrupted, stopping every node", file=sys.stderr)
+    finally:
+        wall = time.perf_counter() - wall0
+        codes = _stop_all(procs)
+        for log in logs:
+            log.close()
+        watcher.node.destroy_node()
+        rclpy.try_shutdown()
+    if interrupted:
+        return 130
+    bad = {n: c for n, c in codes.items() if c not in (0, -signal.SIGINT)}
+    navigation = Navigation(world)
+    truth_signal = TruthSignal(world)
+    results, reports = [], []
+    for number in world.schedule.numbers:
+        msg = watcher.finals.get(number)
+        if msg is None:
+            continue
+        start = watcher.starts.get(number, world.schedule.calibration(number).time_from_launch_s)
+        result = result_from_message(world, msg, start)
+        results.append(result)
+        reports.append(calibration_report(world, truth_signal, result, navigation.record(start)))
+    summary = finish_reports(world, truth_signal, navigation, reports, results)
+    sim_s = watcher.sim_elapsed_s
+    payload = {"mode": "graph", "seed": world.seed, "calibrations": reports, "summary": summary,
+               "wall_time_s": wall, "sim_time_s": sim_s, "real_time_factor": sim_s / wall if wall > 0 else math.nan,
+               "sources": world.sources, "bag": str(out_dir), "node_exit_codes": codes}
+    for line in summary_lines(payload):
+        print(line)
+    print(f"graph campaign: {sim_s:.0f} s of calibration sim time in {wall:.1f} s wall "
+          f"(real-time factor {payload['real_time_factor']:.0f})")
+    if args.json:
+        write_json(args.json, payload)
+        print(f"wrote {args.json}")
+    write_json(out_dir / "campaign.json", payload)
+    if bad:
+        print(f"hga-campaign: node(s) did not stop cleanly: {bad}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0) -> dict[str, int]:
+    """SIGINT every process (calibration first, recorder last) and wait."""
+    order = [n for n in ("calibration", "dss14_agc", "aps_emulator", "attitude_control", "navigation",
+                         "mission_clock", "foxglove_bridge", "recorder") if n in procs]
+    for name in order:
+        if procs[name].poll() is None:
+            procs[name].send_signal(signal.SIGINT)
+    codes = {}
+    deadline = time.monotonic() + timeout_s
+    for name in order:
+        proc = procs[name]
+        try:
+            proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=5)
+        codes[name] = proc.returncode
+    return codes

@@ -1,0 +1,83 @@
+"""attitude_control: the spacecraft's attitude-control emulator.
+
+The cold-gas limit cycle (:class:`hga_pointing.model.attitude.AttitudeControl`)
+advanced to the sim time every ``period_s``; publishes the celestial-sensor
+telemetry (nulls z1..z3 and quantisation in it) on
+/spacecraft/attitude/telemetry and the true angles on /truth/attitude.
+beta_s (the Canopus cone angle in the roll-null coupling of Eq. 7) comes
+from the true trajectory, as the real sensors would see it.
+"""
+
+from __future__ import annotations
+
+from hga_msgs.msg import AttitudeTelemetry, AttitudeTruth
+from hga_pointing import topics
+from hga_pointing.constants import PITCH_YAW_TELEMETRY_RESOLUTION_RAD, ROLL_TELEMETRY_RESOLUTION_RAD
+from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.convert import fill_header
+from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
+from hga_pointing.sim.world import Navigation, make_attitude
+
+PARAMS = (
+    *WORLD_PARAMS,
+    ParamSpec("period_s", 1.0, "telemetry period, s of sim time", 0.1, 60.0),
+)
+NAV_REFRESH_S = 10.0
+
+
+class AttitudeControlNode(HgaNode):
+    def __init__(self) -> None:
+        super().__init__("attitude_control", "spacecraft", PARAMS)
+        self.world = world_from_node(self)
+        self.navigation = Navigation(self.world)
+        self.attitude = None
+        self._nav = None
+        self._sequence = 0
+        self._tm_pub = self.create_publisher(AttitudeTelemetry, topics.ATTITUDE_TELEMETRY.name,
+                                             qos_profile(topics.ATTITUDE_TELEMETRY.qos))
+        self._truth_pub = self.create_publisher(AttitudeTruth, topics.ATTITUDE_TRUTH.name,
+                                                qos_profile(topics.ATTITUDE_TRUTH.qos))
+        self.create_timer(self.param("period_s"), self._on_timer)
+        self.get_logger().info("waiting for /clock")
+
+    def _on_timer(self) -> None:
+        now = self.sim_now_s()
+        if now <= 0.0:
+            return
+        if self.attitude is None:
+            # Created at launch and propagated exactly, so the limit cycle at
+            # any sim time is the same whenever the node starts.
+            self.attitude = make_attitude(self.world, 0.0)
+        if self._nav is None or abs(now - self._nav.time_s) >= NAV_REFRESH_S:
+            self._nav = self.navigation.record(now)
+        self.attitude.advance_to(now)
+        beta_s = self._nav.beta_s_rad
+        tm = self.attitude.attitude_telemetry(beta_s)
+        true = self.attitude.true_attitude(beta_s)
+        rates = self.attitude.true_rates_rad_per_s()
+        self._sequence += 1
+        self._tm_pub.publish(fill_header(AttitudeTelemetry(
+            pitch_rad=tm.pitch_rad, yaw_rad=tm.yaw_rad, roll_rad=tm.roll_rad,
+            pitch_yaw_resolution_rad=PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
+            roll_resolution_rad=ROLL_TELEMETRY_RESOLUTION_RAD), now, "spacecraft_x", self._sequence))
+        self._truth_pub.publish(fill_header(AttitudeTruth(
+            pitch_rad=true.pitch_rad, yaw_rad=true.yaw_rad, roll_rad=true.roll_rad,
+            pitch_rate_rad_per_s=rates[0], yaw_rate_rad_per_s=rates[1], roll_rate_rad_per_s=rates[2],
+            jet_firings=self.attitude.firings), now, "spacecraft_x", self._sequence))
+        self.note_sample(topics.ATTITUDE_TELEMETRY.name)
+
+    def fill_diagnostics(self, health) -> None:  # type: ignore[no-untyped-def]
+        if self.attitude is None:
+            health.message = "waiting for /clock"
+            return
+        health.message = "limit cycling"
+        health.values.update({"sequence": str(self._sequence), "jet_firings": str(self.attitude.firings),
+                              "sim_time_s": f"{self.attitude.time_s:.1f}"})
+
+
+def main() -> int:
+    return run_node(AttitudeControlNode)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,126 @@
+"""hga_msgs <-> pure records, in one place.
+
+The readers work by attribute name, so they accept rclpy messages and the
+dataclasses rosbags decodes from a bag alike (same field names): the live
+node and the bag reduction build identical records from identical messages.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
+
+BAND_NAMES = {0: "S", 1: "X"}
+BAND_CODES = {"S": 0, "X": 1}
+
+
+def stamp_s(header: Any) -> float:
+    """Seconds of a std_msgs/Header stamp."""
+    return float(header.stamp.sec) + float(header.stamp.nanosec) * 1e-9
+
+
+def attitude_record(msg: Any) -> AttitudeRecord:
+    return AttitudeRecord(stamp_s(msg.header), int(msg.sequence), float(msg.pitch_rad), float(msg.yaw_rad),
+                          float(msg.roll_rad))
+
+
+def gimbal_record(msg: Any) -> GimbalRecord:
+    return GimbalRecord(stamp_s(msg.header), int(msg.sequence), float(msg.boom.angle_rad), float(msg.dish.angle_rad),
+                        bool(msg.boom.moving), bool(msg.dish.moving), float(msg.boom.target_rad),
+                        float(msg.dish.target_rad))
+
+
+def agc_record(msg: Any) -> AgcRecord:
+    return AgcRecord(stamp_s(msg.header), int(msg.sequence), BAND_NAMES.get(int(msg.band), "?"),
+                     float(msg.signal_dbm), float(msg.averaging_s), float(msg.quantisation_step_db), bool(msg.valid),
+                     str(msg.invalid_reason))
+
+
+def nav_record(msg: Any) -> NavRecord:
+    return NavRecord(stamp_s(msg.header), int(msg.sequence), float(msg.days_from_launch),
+                     tuple(float(v) for v in msg.earth_unit_a),  # type: ignore[arg-type]
+                     float(msg.beta_s_rad), float(msg.earth_range_m), float(msg.sun_distance_m),
+                     float(msg.earth_cone_rad), float(msg.earth_clock_rad), float(msg.predicted_x_level_dbm))
+
+
+def status_record(msg: Any) -> StatusRecord:
+    return StatusRecord(stamp_s(msg.header), int(msg.sequence), int(msg.phase), int(msg.calibration_number),
+                        int(msg.calibration_index), int(msg.calibrations_total), int(msg.point_index),
+                        int(msg.points_total), int(msg.samples_accepted), int(msg.samples_rejected),
+                        int(msg.degraded_points), str(msg.message))
+
+
+def fill_header(msg: Any, time_s: float, frame_id: str, sequence: int) -> Any:
+    """Set header stamp/frame and sequence of an outgoing message."""
+    from hga_pointing.nodes.common import stamp_from_s
+
+    msg.header.stamp = stamp_from_s(time_s)
+    msg.header.frame_id = frame_id
+    msg.sequence = sequence
+    return msg
+
+
+def nav_message(rec: NavRecord) -> Any:
+    from hga_msgs.msg import Navigation
+
+    msg = Navigation(days_from_launch=rec.days_from_launch, beta_s_rad=rec.beta_s_rad,
+                     earth_range_m=rec.earth_range_m, sun_distance_m=rec.sun_distance_m,
+                     earth_cone_rad=rec.earth_cone_rad, earth_clock_rad=rec.earth_clock_rad,
+                     predicted_x_level_dbm=rec.predicted_x_level_dbm)
+    msg.earth_unit_a = [float(v) for v in rec.earth_unit_a]
+    return fill_header(msg, rec.time_s, "celestial_abc", rec.sequence)
+
+
+def status_message(rec: StatusRecord) -> Any:
+    from hga_msgs.msg import CalibrationStatus
+
+    msg = CalibrationStatus(phase=rec.phase, calibration_number=rec.calibration_number,
+                            calibration_index=rec.calibration_index, calibrations_total=rec.calibrations_total,
+                            point_index=rec.point_index, points_total=rec.points_total,
+                            samples_accepted=rec.samples_accepted, samples_rejected=rec.samples_rejected,
+                            degraded_points=rec.degraded_points, message=rec.message)
+    return fill_header(msg, rec.time_s, "ground", rec.sequence)
+
+
+# --- Slew action <-> ApsCommand ----------------------------------------------------
+
+AXIS_CODES = {0: "boom", 1: "dish"}
+MODE_CODES = {1: "position", 2: "incremental"}
+DIRECTION_CODES = {1: "cw", -1: "ccw"}
+
+
+def command_from_goal(axis: int, mode: int, target_rad: float, steps: int, direction: int,
+                      rate_rad_per_s: float) -> Any:
+    """An :class:`~hga_pointing.model.actuator.ApsCommand` from Slew goal fields.
+
+    Raises:
+        CommandError: unknown axis, mode or direction code (the ApsAxis checks
+            ranges, steps, rates and NaN when the command is issued).
+    """
+    from hga_pointing.errors import CommandError
+    from hga_pointing.model.actuator import ApsCommand
+
+    if axis not in AXIS_CODES:
+        raise CommandError(f"Slew goal: unknown axis {axis} (0 = boom, 1 = dish)")
+    if mode not in MODE_CODES:
+        raise CommandError(f"Slew goal: unknown mode {mode} (1 = position, 2 = incremental)")
+    name = AXIS_CODES[axis]
+    if MODE_CODES[mode] == "position":
+        return ApsCommand.position(name, float(target_rad), float(rate_rad_per_s))
+    if direction not in DIRECTION_CODES:
+        raise CommandError(f"Slew goal: unknown direction {direction} (1 = cw, -1 = ccw)")
+    return ApsCommand.incremental(name, int(steps), DIRECTION_CODES[direction], float(rate_rad_per_s))
+
+
+def goal_fields(command: Any) -> dict[str, Any]:
+    """Slew goal fields of an ApsCommand (the calibration node sends these)."""
+    axis = {v: k for k, v in AXIS_CODES.items()}[command.axis]
+    mode = {v: k for k, v in MODE_CODES.items()}[command.mode]
+    fields: dict[str, Any] = {"axis": axis, "mode": mode, "rate_rad_per_s": float(command.rate_rad_per_s)}
+    if command.mode == "position":
+        fields["target_rad"] = float(command.target_rad)
+    else:
+        fields["steps"] = int(command.steps)
+        fields["direction"] = {v: k for k, v in DIRECTION_CODES.items()}[command.direction]
+    return fields

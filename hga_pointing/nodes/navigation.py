@@ -1,0 +1,60 @@
+"""navigation: the ground's orbit-determination product on /ground/navigation.
+
+Publishes the spacecraft-Earth direction in frame A, beta_s, ranges and the
+predicted X-band boresight level (the z11 prior centre) every ``period_s`` of
+sim time, latched (reliable + transient_local) so late joiners get it.  The
+numbers come from :class:`hga_pointing.sim.world.Navigation` (DE421 + patched
+conics), the same object the offline campaign uses.
+"""
+
+from __future__ import annotations
+
+from hga_msgs.msg import Navigation as NavigationMsg
+from hga_pointing import topics
+from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.convert import nav_message
+from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
+from hga_pointing.sim.world import Navigation
+
+PARAMS = (
+    *WORLD_PARAMS,
+    ParamSpec("period_s", 10.0, "publication period, s of sim time", 1.0, 3600.0),
+)
+
+
+class NavigationNode(HgaNode):
+    def __init__(self) -> None:
+        super().__init__("navigation", "ground", PARAMS)
+        self.navigation = Navigation(world_from_node(self))
+        self._pub = self.create_publisher(NavigationMsg, topics.NAVIGATION.name, qos_profile(topics.NAVIGATION.qos))
+        self._last = None
+        self.create_timer(self.param("period_s"), self._on_timer)
+        self.get_logger().info("waiting for /clock to publish the navigation product")
+
+    def _on_timer(self) -> None:
+        now = self.sim_now_s()
+        if now <= 0.0 and self._last is None:
+            return
+        self._last = self.navigation.record(now)
+        self._pub.publish(nav_message(self._last))
+        self.note_sample(topics.NAVIGATION.name)
+
+    def fill_diagnostics(self, health) -> None:  # type: ignore[no-untyped-def]
+        if self._last is None:
+            health.message = "waiting for /clock"
+            return
+        health.message = "publishing"
+        health.values.update({
+            "days_from_launch": f"{self._last.days_from_launch:.5f}",
+            "earth_range_m": f"{self._last.earth_range_m:.6e}",
+            "beta_s_deg": f"{self._last.beta_s_rad * 57.29577951308232:.3f}",
+            "sequence": str(self._last.sequence),
+        })
+
+
+def main() -> int:
+    return run_node(NavigationNode)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
