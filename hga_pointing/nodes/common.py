@@ -1,6 +1,14 @@
 """What every node shares: QoS profiles, parameters with descriptors,
 diagnostics at ~1 Hz wall time, and a clean ``main`` (SIGINT/SIGTERM).
 
+Diagnostics helpers: ``note_sample(key)`` (or ``track_input(key,
+stale_after_s=...)``) adds ``<key>.rate_wall_hz``, ``.last_sample_age_s``
+and ``.count`` to the node's status, and turns OK into WARN when a tracked
+input goes stale; ``watch_stream(monitor)`` adds a
+:class:`~hga_pointing.sequencing.streams.StreamMonitor`'s gap counters and
+last problem; ``health.reject(reason)`` counts a refused command or sample
+(``rejected``, ``last_rejection``).
+
 Nodes are thin shells: they declare parameters, wire topics and timers, and
 call into the pure core.  Nothing in this module computes physics.
 """
@@ -26,7 +34,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hga_pointing import topics
+from hga_pointing.monitoring.health import SampleRate, stream_values
 from hga_pointing.ros_env import ensure_loopback_dds
+from hga_pointing.sequencing.streams import StreamMonitor
 
 
 def qos_profile(role: topics.Qos) -> QoSProfile:
@@ -107,6 +117,8 @@ class HgaNode(Node):
         for spec in params:
             self.declare_parameter(spec.name, spec.default, spec.descriptor())
         self.add_on_set_parameters_callback(self._check_runtime_set)
+        self._diag_inputs: dict[str, SampleRate] = {}
+        self._diag_streams: dict[str, StreamMonitor] = {}
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
                                                qos_profile(topics.DIAGNOSTICS.qos))
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -137,15 +149,56 @@ class HgaNode(Node):
     def fill_diagnostics(self, health: Health) -> None:
         """Subclasses update ``health.values``/``level``/``message`` here."""
 
+    def track_input(self, key: str, *, window_s: float = 10.0, stale_after_s: float | None = None) -> SampleRate:
+        """Report the rate and last-sample age of one input (or output) on /diagnostics.
+
+        Args:
+            key: the name shown (a topic name, usually).
+            window_s: rate window, s of wall time.
+            stale_after_s: when set, no sample for longer than this (wall
+                time) turns an OK status into WARN, with the reason.
+
+        Returns:
+            The tracker (call :meth:`note_sample` with ``key``, or its ``note``).
+        """
+        tracker = SampleRate(window_s=window_s, stale_after_s=stale_after_s)
+        self._diag_inputs[key] = tracker
+        return tracker
+
+    def note_sample(self, key: str) -> None:
+        """Count one sample of ``key`` now (tracked from the first call on)."""
+        tracker = self._diag_inputs.get(key) or self.track_input(key)
+        tracker.note(self._diag_wall_now_s())
+
+    def watch_stream(self, monitor: StreamMonitor, key: str | None = None) -> StreamMonitor:
+        """Report a sequence-gap monitor's counts and last problem on /diagnostics."""
+        self._diag_streams[key or monitor.name] = monitor
+        return monitor
+
+    def _diag_wall_now_s(self) -> float:
+        return self._wall.now().nanoseconds * 1e-9
+
     def _publish_diagnostics(self) -> None:
         self.fill_diagnostics(self.health)
+        now_s = self._diag_wall_now_s()
+        level, message = self.health.level, self.health.message
+        values = dict(self.health.values)
+        stale: list[str] = []
+        for key, tracker in self._diag_inputs.items():
+            values.update(tracker.values(key, now_s))
+            reason = tracker.staleness(key, now_s)
+            if reason:
+                stale.append(reason)
+        for key, monitor in self._diag_streams.items():
+            values.update(stream_values(key, monitor))
+        if stale and level == DiagnosticStatus.OK:
+            level, message = DiagnosticStatus.WARN, "; ".join([message, *stale])
         status = DiagnosticStatus(
-            level=self.health.level,
+            level=level,
             name=self.get_fully_qualified_name(),
-            message=self.health.message,
+            message=message,
             hardware_id=self.segment,
         )
-        values = dict(self.health.values)
         values["rejected"] = str(self.health.rejected)
         if self.health.last_rejection:
             values["last_rejection"] = self.health.last_rejection
@@ -158,6 +211,52 @@ class HgaNode(Node):
     def sim_now_s(self) -> float:
         """Current sim time, seconds since the mission epoch (launch)."""
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def create_sim_ticker(self, period_s: float, callback: Callable[[float], None],
+                          max_catch_up_s: float = 120.0) -> SimTicker:
+        """Call ``callback(t)`` at every multiple ``t`` of ``period_s`` of sim time, none skipped.
+
+        An rclpy timer on sim time fires at most once per /clock update and
+        never catches up (shared/notes/ros2-from-pypi.md), so a node that lags
+        behind a fast clock, or a clock that steps by more than the period,
+        would silently skip samples.  The ticker runs on a sim-time timer and
+        calls back once for every period boundary passed since the last call,
+        in order.  A jump longer than ``max_catch_up_s`` (the clock jumping
+        over the cruise) is not filled in: the ticker restarts at the new time.
+        """
+        ticker = SimTicker(period_s, callback, max_catch_up_s)
+        self.create_timer(period_s, lambda: ticker.advance(self.sim_now_s()))
+        return ticker
+
+
+class SimTicker:
+    """Period boundaries of sim time, each delivered once (see :meth:`HgaNode.create_sim_ticker`)."""
+
+    def __init__(self, period_s: float, callback: Callable[[float], None], max_catch_up_s: float) -> None:
+        self.period_s = float(period_s)
+        self.callback = callback
+        self.max_catch_up_s = float(max_catch_up_s)
+        self.last_s: float | None = None
+        self.ticks = 0
+        self.restarts = 0
+
+    def advance(self, now_s: float) -> None:
+        if now_s <= 0.0:
+            return
+        boundary = math.floor(now_s / self.period_s + 1e-9) * self.period_s
+        if self.last_s is None or boundary - self.last_s > self.max_catch_up_s or boundary < self.last_s:
+            if self.last_s is not None:
+                self.restarts += 1
+            self.last_s = boundary
+            self.ticks += 1
+            self.callback(boundary)
+            return
+        steps = int(round((boundary - self.last_s) / self.period_s))
+        for k in range(1, steps + 1):
+            t = self.last_s + k * self.period_s
+            self.ticks += 1
+            self.callback(t)
+        self.last_s = boundary
 
 
 def stamp_from_s(time_s: float) -> Any:
@@ -198,7 +297,11 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     parser.add_argument("--executor", default="single", choices=("single", "multi", "events"))
     known, rest = parser.parse_known_args(args[1:])
     rclpy.init(args=[args[0], *rest])
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    def _on_sigterm(*_: object) -> None:
+        # Like Ctrl-C: unwind out of spin() into the clean shutdown below.
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _on_sigterm)
     node = None
     try:
         try:
@@ -212,6 +315,10 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except RuntimeError:
+            # A take interrupted by the shutdown signal is a clean stop; anything else is not.
+            if rclpy.ok():
+                raise
         return 0
     finally:
         if node is not None:

@@ -1,0 +1,343 @@
+"""A minimal client of the Foxglove WebSocket protocol, as foxglove-sdk serves it.
+
+Enough of the protocol to watch a bridge from a test or a console, with
+nothing but the ``websockets`` package:
+
+- handshake: the client offers the subprotocols ``foxglove.sdk.v1`` (what
+  foxglove-sdk 0.30 requires) and ``foxglove.websocket.v1``;
+- text frames are JSON objects with an ``op``: ``serverInfo`` first, then
+  ``advertise`` (``channels``: ``id``, ``topic``, ``encoding``,
+  ``schemaName``, ``schemaEncoding``, ``schema``), ``unadvertise``
+  (``channelIds``), ``status``; the client sends ``subscribe``
+  (``subscriptions``: ``id``, ``channelId``) and ``unsubscribe``
+  (``subscriptionIds``);
+- binary frames start with an opcode byte.  ``0x01`` message data: u32 LE
+  subscription id, u64 LE log time in ns, then the payload (CDR for the
+  bridge's channels).  ``0x02`` time: u64 LE server time in ns.
+
+Run ``python -m hga_pointing.monitoring.ws_client --help`` for a console
+listing of a bridge's channels and messages.  Pure Python (no rclpy).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import struct
+import sys
+from collections import deque
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from hga_pointing.errors import HgaError
+
+SUBPROTOCOLS: tuple[str, ...] = ("foxglove.sdk.v1", "foxglove.websocket.v1")
+"""Offered at the handshake, preferred first."""
+OP_MESSAGE_DATA = 0x01
+OP_TIME = 0x02
+MESSAGE_DATA_HEADER = struct.Struct("<BIQ")
+"""opcode u8, subscription id u32, log time ns u64 (little-endian)."""
+TIME_FRAME = struct.Struct("<BQ")
+"""opcode u8, server time ns u64 (little-endian)."""
+MAX_FRAME_BYTES = 1 << 24
+
+
+class ProtocolError(HgaError):
+    """A frame that does not follow the Foxglove WebSocket protocol."""
+
+
+@dataclass(frozen=True)
+class Advertisement:
+    """One channel a server advertised."""
+
+    id: int
+    topic: str
+    encoding: str
+    schema_name: str
+    schema_encoding: str
+    schema: str
+
+    @classmethod
+    def from_json(cls, channel: dict[str, Any]) -> Advertisement:
+        """From one entry of an ``advertise`` op's ``channels``.
+
+        Raises:
+            ProtocolError: when a required key is missing.
+        """
+        try:
+            return cls(id=int(channel["id"]), topic=str(channel["topic"]), encoding=str(channel["encoding"]),
+                       schema_name=str(channel["schemaName"]),
+                       schema_encoding=str(channel.get("schemaEncoding", "")),
+                       schema=str(channel.get("schema", "")))
+        except KeyError as exc:
+            raise ProtocolError(f"advertise: channel {channel!r} has no {exc.args[0]!r}") from exc
+
+
+@dataclass(frozen=True)
+class MessageData:
+    """One binary message-data frame (opcode 0x01)."""
+
+    subscription_id: int
+    log_time_ns: int
+    payload: bytes
+
+
+@dataclass(frozen=True)
+class ServerTime:
+    """One binary time frame (opcode 0x02)."""
+
+    time_ns: int
+
+
+@dataclass(frozen=True)
+class ReceivedMessage:
+    """A message with the channel it came on."""
+
+    channel: Advertisement
+    log_time_ns: int
+    payload: bytes
+
+    @property
+    def topic(self) -> str:
+        return self.channel.topic
+
+
+def parse_binary(frame: bytes) -> MessageData | ServerTime | None:
+    """Decode a server binary frame; None for opcodes this client ignores.
+
+    Raises:
+        ProtocolError: for an empty or truncated frame.
+    """
+    if not frame:
+        raise ProtocolError("empty binary frame")
+    opcode = frame[0]
+    if opcode == OP_MESSAGE_DATA:
+        if len(frame) < MESSAGE_DATA_HEADER.size:
+            raise ProtocolError(f"message data frame of {len(frame)} bytes, header needs {MESSAGE_DATA_HEADER.size}")
+        _, subscription_id, log_time_ns = MESSAGE_DATA_HEADER.unpack_from(frame)
+        return MessageData(subscription_id, log_time_ns, bytes(frame[MESSAGE_DATA_HEADER.size:]))
+    if opcode == OP_TIME:
+        if len(frame) < TIME_FRAME.size:
+            raise ProtocolError(f"time frame of {len(frame)} bytes, needs {TIME_FRAME.size}")
+        return ServerTime(TIME_FRAME.unpack_from(frame)[1])
+    return None
+
+
+def message_data_frame(subscription_id: int, log_time_ns: int, payload: bytes) -> bytes:
+    """Encode a message-data frame (the server side of :func:`parse_binary`; for tests)."""
+    return MESSAGE_DATA_HEADER.pack(OP_MESSAGE_DATA, subscription_id, log_time_ns) + payload
+
+
+def subscribe_op(subscriptions: dict[int, int]) -> str:
+    """The ``subscribe`` op for subscription id -> channel id."""
+    return json.dumps({"op": "subscribe",
+                       "subscriptions": [{"id": sub, "channelId": chan} for sub, chan in subscriptions.items()]})
+
+
+class FoxgloveClient:
+    """One connection to a Foxglove WebSocket server.
+
+    Use :meth:`connect` (an async context manager works too)::
+
+        async with await FoxgloveClient.connect("ws://127.0.0.1:8765") as client:
+            channels = await client.wait_for_topics(["/ground/agc/x_band"], timeout_s=10)
+            await client.subscribe([channels["/ground/agc/x_band"].id])
+            message = await client.next_message(timeout_s=10)
+    """
+
+    def __init__(self, connection: Any) -> None:
+        self._connection = connection
+        self.subprotocol: str | None = connection.subprotocol
+        self.server_info: dict[str, Any] | None = None
+        self.channels: dict[int, Advertisement] = {}
+        self.statuses: list[dict[str, Any]] = []
+        self.server_time_ns: int | None = None
+        self._subscriptions: dict[int, int] = {}
+        self._next_subscription = 1
+        self._inbox: deque[ReceivedMessage] = deque()
+
+    @classmethod
+    async def connect(cls, url: str, *, open_timeout_s: float = 10.0,
+                      subprotocols: Sequence[str] = SUBPROTOCOLS) -> FoxgloveClient:
+        """Open the connection (the server then sends ``serverInfo`` and ``advertise``)."""
+        from websockets.asyncio.client import connect
+
+        connection = await connect(url, subprotocols=list(subprotocols), open_timeout=open_timeout_s,  # type: ignore[list-item]
+                                   max_size=MAX_FRAME_BYTES)
+        return cls(connection)
+
+    async def close(self) -> None:
+        await self._connection.close()
+
+    async def __aenter__(self) -> FoxgloveClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
+
+    # -- frames ------------------------------------------------------------------
+    def _on_text(self, text: str) -> None:
+        try:
+            message = json.loads(text)
+            op = message["op"]
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ProtocolError(f"text frame is not a JSON op: {text[:120]!r}") from exc
+        if op == "serverInfo":
+            self.server_info = message
+        elif op == "advertise":
+            for channel in message.get("channels", []):
+                advertised = Advertisement.from_json(channel)
+                self.channels[advertised.id] = advertised
+        elif op == "unadvertise":
+            for channel_id in message.get("channelIds", []):
+                self.channels.pop(int(channel_id), None)
+        elif op == "status":
+            self.statuses.append(message)
+
+    def _on_binary(self, frame: bytes) -> None:
+        parsed = parse_binary(frame)
+        if isinstance(parsed, ServerTime):
+            self.server_time_ns = parsed.time_ns
+        elif isinstance(parsed, MessageData):
+            channel_id = self._subscriptions.get(parsed.subscription_id)
+            if channel_id is None:
+                raise ProtocolError(f"message data for unknown subscription {parsed.subscription_id}")
+            channel = self.channels.get(channel_id)
+            if channel is not None:  # else unadvertised while the frame was in flight: drop it
+                self._inbox.append(ReceivedMessage(channel, parsed.log_time_ns, parsed.payload))
+
+    async def _pump(self, deadline: float) -> bool:
+        """Handle one frame; False when the deadline passed first."""
+        remaining = deadline - asyncio.get_running_loop().time()
+        if remaining <= 0:
+            return False
+        try:
+            frame = await asyncio.wait_for(self._connection.recv(), remaining)
+        except asyncio.TimeoutError:
+            return False
+        if isinstance(frame, str):
+            self._on_text(frame)
+        else:
+            self._on_binary(frame)
+        return True
+
+    def _deadline(self, timeout_s: float) -> float:
+        return asyncio.get_running_loop().time() + timeout_s
+
+    # -- requests ----------------------------------------------------------------
+    def by_topic(self) -> dict[str, Advertisement]:
+        """The advertised channels by topic name."""
+        return {channel.topic: channel for channel in self.channels.values()}
+
+    async def wait_for_topics(self, topics: Iterable[str], timeout_s: float) -> dict[str, Advertisement]:
+        """Wait until every topic in ``topics`` is advertised.
+
+        Raises:
+            TimeoutError: naming the topics still missing.
+        """
+        wanted = set(topics)
+        deadline = self._deadline(timeout_s)
+        while not wanted <= set(self.by_topic()):
+            if not await self._pump(deadline):
+                missing = sorted(wanted - set(self.by_topic()))
+                raise TimeoutError(f"not advertised within {timeout_s} s: {', '.join(missing)}")
+        return {topic: channel for topic, channel in self.by_topic().items() if topic in wanted}
+
+    async def wait_for_server_info(self, timeout_s: float) -> dict[str, Any]:
+        """The ``serverInfo`` op (the first frame a server sends)."""
+        deadline = self._deadline(timeout_s)
+        while self.server_info is None:
+            if not await self._pump(deadline):
+                raise TimeoutError(f"no serverInfo within {timeout_s} s")
+        return self.server_info
+
+    async def pump_for(self, duration_s: float) -> None:
+        """Handle whatever frames arrive for ``duration_s`` (advertisements, messages, time)."""
+        deadline = self._deadline(duration_s)
+        while await self._pump(deadline):
+            pass
+
+    async def subscribe(self, channel_ids: Iterable[int]) -> dict[int, int]:
+        """Subscribe to channels; returns subscription id -> channel id."""
+        new: dict[int, int] = {}
+        for channel_id in channel_ids:
+            new[self._next_subscription] = channel_id
+            self._next_subscription += 1
+        self._subscriptions.update(new)
+        await self._connection.send(subscribe_op(new))
+        return new
+
+    async def unsubscribe(self, subscription_ids: Iterable[int]) -> None:
+        ids = [sub for sub in subscription_ids if sub in self._subscriptions]
+        await self._connection.send(json.dumps({"op": "unsubscribe", "subscriptionIds": ids}))
+        for sub in ids:
+            del self._subscriptions[sub]
+
+    async def next_message(self, timeout_s: float) -> ReceivedMessage:
+        """The next message on any subscribed channel.
+
+        Raises:
+            TimeoutError: when none arrives within ``timeout_s``.
+        """
+        deadline = self._deadline(timeout_s)
+        while not self._inbox:
+            if not await self._pump(deadline):
+                raise TimeoutError(f"no message data within {timeout_s} s")
+        return self._inbox.popleft()
+
+    async def collect(self, done: Callable[[list[ReceivedMessage]], bool], timeout_s: float) -> list[ReceivedMessage]:
+        """Receive messages until ``done(received)`` holds.
+
+        Raises:
+            TimeoutError: when ``done`` still fails after ``timeout_s``.
+        """
+        received: list[ReceivedMessage] = []
+        deadline = self._deadline(timeout_s)
+        while not done(received):
+            while self._inbox:
+                received.append(self._inbox.popleft())
+            if done(received):
+                break
+            if not await self._pump(deadline):
+                raise TimeoutError(f"condition not met within {timeout_s} s after {len(received)} message(s)")
+        return received
+
+
+async def _watch(url: str, count: int, timeout_s: float, topics: Sequence[str]) -> int:
+    async with await FoxgloveClient.connect(url) as client:
+        info = await client.wait_for_server_info(timeout_s)
+        print(f"server {info.get('name')!r} ({client.subprotocol}), capabilities {info.get('capabilities')}")
+        if topics:
+            await client.wait_for_topics(topics, timeout_s)
+        else:
+            await client.pump_for(min(1.0, timeout_s))
+        chosen = [c for c in client.channels.values() if not topics or c.topic in topics]
+        for channel in sorted(chosen, key=lambda c: c.topic):
+            print(f"channel {channel.id:4d} {channel.topic} {channel.schema_name} ({channel.encoding}/{channel.schema_encoding})")
+        if count <= 0 or not chosen:
+            return 0
+        await client.subscribe(c.id for c in chosen)
+        for _ in range(count):
+            message = await client.next_message(timeout_s)
+            print(f"{message.log_time_ns / 1e9:.3f} {message.topic} {len(message.payload)} bytes", flush=True)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="List a Foxglove WebSocket server's channels and watch messages.")
+    parser.add_argument("--url", default="ws://127.0.0.1:8765")
+    parser.add_argument("--count", type=int, default=0, help="messages to print (0: only list channels)")
+    parser.add_argument("--timeout-s", type=float, default=10.0)
+    parser.add_argument("topics", nargs="*", help="only these topics (default: all)")
+    args = parser.parse_args(argv)
+    try:
+        return asyncio.run(_watch(args.url, args.count, args.timeout_s, args.topics))
+    except (OSError, TimeoutError, HgaError) as exc:
+        print(f"ws_client: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

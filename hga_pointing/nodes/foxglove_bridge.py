@@ -1,0 +1,339 @@
+"""foxglove_bridge: the running graph (or a recorded bag) for the Foxglove app.
+
+A foxglove-sdk WebSocket server that advertises the graph's topics as
+``cdr`` channels with their ``ros2msg`` schemas and relays the serialized
+messages as they arrive, so the Foxglove app plots hga_msgs fields live with
+no ROS install on the viewer's side (open a "Foxglove WebSocket"
+connection to ``ws://127.0.0.1:8765``).
+
+Live mode (default): every ``discovery_period_s`` the bridge lists the
+graph's topics, keeps those the ``allow``/``deny`` patterns admit, and
+subscribes raw (CDR bytes, never decoded) with the strongest QoS that
+matches every publisher: reliable and transient-local only when all
+publishers offer them, so best-effort publishers are not shut out and
+latched topics reach it.  The latest message of a transient-local topic is
+logged again on its channel whenever a client subscribes to it, so a late
+client gets it as a late-joining ROS subscriber would (clients already
+subscribed see it once more).  Log time is the wall time of receipt.
+
+Bag mode (``bag`` set): the bag's topics (filtered the same way) are
+served instead, with their recorded log times, paced at ``rate`` times
+recorded speed from the first client subscription on (``loop`` to repeat);
+the server also broadcasts the playback time (Foxglove "time" capability).
+Readable bags: :mod:`hga_pointing.monitoring.playback`.
+
+Parameters:
+    host: address to serve on (default 127.0.0.1).  Anything that is not a
+        loopback address is refused unless ``allow_non_loopback`` is true:
+        the server has no authentication.
+    allow_non_loopback: permit a non-loopback ``host`` (default false).
+    port: TCP port (default 8765; 0 picks a free one, logged and written to
+        ``port_file``).
+    port_file: when set, the bound port is written there once serving.
+    allow, deny: topic patterns, globs or ``re:<regex>`` over the whole name;
+        deny wins (defaults: everything but hidden ``/_...`` topics;
+        :mod:`hga_pointing.monitoring.channels`).
+    bag: a recorded bag to serve instead of live topics ('' = live).
+    rate: bag playback speed, recorded seconds per wall second.
+    loop: bag playback starts again at the end.
+    discovery_period_s: wall seconds between graph discovery rounds.
+    depth: keep-last depth of the relay subscriptions.
+
+Clients can only watch: no publishing, services or parameters are offered.
+The pure logic lives in :mod:`hga_pointing.monitoring`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import foxglove
+from foxglove.websocket import Capability
+from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from hga_pointing.monitoring.channels import (
+    DEFAULT_ALLOW,
+    DEFAULT_DENY,
+    DEFAULT_DEPTH,
+    MESSAGE_ENCODING,
+    SCHEMA_ENCODING,
+    ChannelSpec,
+    ChannelTable,
+    DiscoveredTopic,
+    OfferedQos,
+    TopicFilter,
+    check_bind_host,
+)
+from hga_pointing.monitoring.playback import BagSource, PlaybackPacer
+from hga_pointing.nodes.common import Health, HgaNode, ParamSpec, run_node
+
+PARAMS = (
+    ParamSpec("host", "127.0.0.1", "address to serve on; loopback only unless allow_non_loopback", read_only=True),
+    ParamSpec("allow_non_loopback", False, "permit a non-loopback host (the server has no authentication)",
+              read_only=True),
+    ParamSpec("port", 8765, "TCP port of the WebSocket server (0: pick a free one)", 0, 65535, read_only=True),
+    ParamSpec("port_file", "", "write the bound port to this file once serving ('' = do not)", read_only=True),
+    ParamSpec("allow", list(DEFAULT_ALLOW), "topics to relay: globs, or re:<regex>, over the whole name",
+              read_only=True),
+    ParamSpec("deny", list(DEFAULT_DENY), "topics never relayed (deny wins); [''] denies nothing", read_only=True),
+    ParamSpec("bag", "", "serve this recorded bag instead of live topics ('' = live)", read_only=True),
+    ParamSpec("rate", 1.0, "bag playback speed, recorded s per wall s", 0.001, 1.0e6),
+    ParamSpec("loop", False, "bag playback starts again at the end"),
+    ParamSpec("discovery_period_s", 1.0, "wall s between graph discovery rounds", 0.1, 60.0, read_only=True),
+    ParamSpec("depth", DEFAULT_DEPTH, "keep-last depth of the relay subscriptions", 1, 100000, read_only=True),
+)
+PLAYBACK_SETTLE_S = 0.5
+"""Bag mode: wall s between the first client subscription and the first message,
+so that every subscription of the client's first request is in place."""
+TIME_BROADCAST_PERIOD_S = 0.1
+"""Bag mode: wall s between playback-time broadcasts."""
+
+
+def load_message_class(type_name: str) -> Any:
+    """The Python class of ``pkg/msg/Name`` (rosidl_runtime_py is not on PyPI)."""
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def offered_qos(endpoint: Any) -> OfferedQos:
+    """The reliability/durability one publisher offers."""
+    profile = endpoint.qos_profile
+    return OfferedQos(reliable=profile.reliability == ReliabilityPolicy.RELIABLE,
+                      transient_local=profile.durability == DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def subscription_profile(spec: ChannelSpec) -> QoSProfile:
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=spec.qos.depth,
+        reliability=ReliabilityPolicy.RELIABLE if spec.qos.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.qos.transient_local else DurabilityPolicy.VOLATILE)
+
+
+def channel_metadata(spec: ChannelSpec) -> dict[str, str]:
+    return {"reliability": "reliable" if spec.qos.reliable else "best_effort",
+            "durability": "transient_local" if spec.qos.transient_local else "volatile"}
+
+
+class _Listener:
+    """foxglove-sdk server callbacks (run on the server's thread)."""
+
+    def __init__(self, bridge: FoxgloveBridge) -> None:
+        self._bridge = bridge
+
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        try:
+            self._bridge.on_client_subscribe(channel.topic)
+        except Exception as exc:  # noqa: BLE001 - never let a callback error reach the server thread
+            self._bridge.get_logger().error(f"on_subscribe {channel.topic}: {exc}")
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        try:
+            self._bridge.on_client_unsubscribe(channel.topic)
+        except Exception as exc:  # noqa: BLE001
+            self._bridge.get_logger().error(f"on_unsubscribe {channel.topic}: {exc}")
+
+
+class FoxgloveBridge(HgaNode):
+    def __init__(self) -> None:
+        super().__init__("foxglove_bridge", "infrastructure", PARAMS, use_sim_time=False)
+        host = check_bind_host(self.param("host"), self.param("allow_non_loopback"))
+        self._filter = TopicFilter(tuple(self.param("allow")), tuple(self.param("deny")))
+        self._fox_context = foxglove.Context()
+        self._lock = threading.Lock()
+        self._fox_channels: dict[str, foxglove.Channel] = {}
+        self._relay_subscriptions: dict[str, Any] = {}
+        self._latched: dict[str, bytes] = {}
+        self._client_subscriptions: dict[str, int] = {}
+        self._relayed = 0
+        self._relayed_bytes = 0
+        self._first_subscription = threading.Event()
+        self._stop = threading.Event()
+        self._player: threading.Thread | None = None
+        self._bag: BagSource | None = None
+        self._table = ChannelTable(self._filter, depth=self.param("depth"))
+        bag = self.param("bag")
+        if bag:
+            self._bag = BagSource(Path(bag), self._filter)
+            self._pacer = PlaybackPacer(self.param("rate"))
+        self._server = foxglove.start_server(
+            name="hga_pointing foxglove_bridge", host=host, port=self.param("port"), context=self._fox_context,
+            server_listener=_Listener(self), capabilities=[Capability.Time] if bag else [])
+        self.url = f"ws://{host}:{self._server.port}"
+        self._write_port_file()
+        if self._bag is not None:
+            for channel in self._bag.channels.values():
+                self._open_channel(channel.topic, channel.type_name, channel.schema_text, {})
+            for topic, reason in self._bag.skipped.items():
+                self.get_logger().info(f"bag topic {topic} not served: {reason}")
+            self._player = threading.Thread(target=self._play, name="bag-playback", daemon=True)
+            self._player.start()
+            self.get_logger().info(f"serving bag {bag} ({len(self._bag.channels)} topics) on {self.url}")
+        else:
+            self._discover()
+            self.create_timer(self.param("discovery_period_s"), self._discover,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.get_logger().info(f"serving the live graph on {self.url}")
+        self.health.message = "serving"
+
+    def _write_port_file(self) -> None:
+        port_file = self.param("port_file")
+        if port_file:
+            target = Path(port_file)
+            partial = target.with_name(target.name + ".partial")
+            partial.write_text(f"{self._server.port}\n")
+            os.replace(partial, target)
+
+    # -- channels -----------------------------------------------------------------
+    def _open_channel(self, topic: str, type_name: str, schema_text: str, metadata: dict[str, str]) -> None:
+        schema = foxglove.Schema(name=type_name, encoding=SCHEMA_ENCODING, data=schema_text.encode("utf-8"))
+        channel = foxglove.Channel(topic, schema=schema, message_encoding=MESSAGE_ENCODING,
+                                   context=self._fox_context, metadata=metadata)
+        with self._lock:
+            self._fox_channels[topic] = channel
+
+    def _close_channel(self, topic: str) -> None:
+        subscription = self._relay_subscriptions.pop(topic, None)
+        if subscription is not None:
+            self.destroy_subscription(subscription)
+        with self._lock:
+            channel = self._fox_channels.pop(topic, None)
+            self._latched.pop(topic, None)
+        if channel is not None:
+            channel.close()
+
+    def _subscribe(self, spec: ChannelSpec) -> None:
+        msg_class = load_message_class(spec.type_name)
+        old = self._relay_subscriptions.pop(spec.topic, None)
+        if old is not None:
+            self.destroy_subscription(old)
+        self._relay_subscriptions[spec.topic] = self.create_subscription(
+            msg_class, spec.topic, lambda payload, s=spec: self._relay(s, payload), subscription_profile(spec),
+            raw=True)
+
+    def _discover(self) -> None:
+        discovered = []
+        for name, type_names in self.get_topic_names_and_types():
+            publishers = tuple(offered_qos(e) for e in self.get_publishers_info_by_topic(name))
+            discovered.append(DiscoveredTopic(name, tuple(type_names), publishers))
+        changes = self._table.update(discovered)
+        for spec in changes.removed:
+            self._close_channel(spec.topic)
+            self.get_logger().info(f"channel closed: {spec.topic}")
+        for spec in changes.added:
+            try:
+                self._subscribe(spec)
+            except (ImportError, AttributeError, ValueError) as exc:
+                reason = f"cannot subscribe to {spec.type_name}: {exc}"
+                self._table.refuse(spec.topic, reason)
+                self.health.reject(f"{spec.topic}: {reason}")
+                continue
+            self._open_channel(spec.topic, spec.type_name, spec.schema_text, channel_metadata(spec))
+            self.get_logger().info(f"channel opened: {spec.topic} [{spec.type_name}] {channel_metadata(spec)}")
+        for spec in changes.resubscribed:
+            self._subscribe(spec)
+            self.get_logger().info(f"re-subscribed {spec.topic} {channel_metadata(spec)}")
+
+    # -- relay ----------------------------------------------------------------------
+    def _relay(self, spec: ChannelSpec, payload: bytes) -> None:
+        with self._lock:
+            channel = self._fox_channels.get(spec.topic)
+            if channel is None:
+                return
+            if spec.qos.transient_local:
+                self._latched[spec.topic] = payload
+        channel.log(payload, log_time=time.time_ns())
+        self._relayed += 1
+        self._relayed_bytes += len(payload)
+
+    def on_client_subscribe(self, topic: str) -> None:
+        """A client subscribed: resend the latest latched message to it."""
+        with self._lock:
+            self._client_subscriptions[topic] = self._client_subscriptions.get(topic, 0) + 1
+            channel = self._fox_channels.get(topic)
+            latched = self._latched.get(topic)
+        if channel is not None and latched is not None:
+            channel.log(latched, log_time=time.time_ns())
+        self._first_subscription.set()
+
+    def on_client_unsubscribe(self, topic: str) -> None:
+        with self._lock:
+            count = self._client_subscriptions.get(topic, 0) - 1
+            if count > 0:
+                self._client_subscriptions[topic] = count
+            else:
+                self._client_subscriptions.pop(topic, None)
+
+    # -- bag playback -----------------------------------------------------------------
+    def _play(self) -> None:
+        assert self._bag is not None
+        while not self._stop.is_set() and not self._first_subscription.wait(0.1):
+            pass
+        if self._stop.wait(PLAYBACK_SETTLE_S):
+            return
+        while not self._stop.is_set():
+            last_time_broadcast = 0.0
+            for message in self._bag.messages():
+                rate = self.param("rate")
+                if rate != self._pacer.rate:  # changed at runtime: the new speed counts from this message
+                    self._pacer.rate = rate
+                    self._pacer.restart()
+                delay_s = self._pacer.due_s(message.log_time_ns, time.monotonic()) - time.monotonic()
+                if delay_s > 0 and self._stop.wait(delay_s):
+                    return
+                with self._lock:
+                    channel = self._fox_channels.get(message.topic)
+                if channel is not None:
+                    channel.log(message.payload, log_time=message.log_time_ns)
+                    self._relayed += 1
+                    self._relayed_bytes += len(message.payload)
+                if time.monotonic() - last_time_broadcast >= TIME_BROADCAST_PERIOD_S:
+                    self._server.broadcast_time(message.log_time_ns)
+                    last_time_broadcast = time.monotonic()
+            if not self.param("loop"):
+                self.health.message = "bag played to the end"
+                return
+            self._pacer.restart()
+
+    # -- diagnostics / shutdown -------------------------------------------------------------
+    def fill_diagnostics(self, health: Health) -> None:
+        with self._lock:
+            channels = len(self._fox_channels)
+            subscribed = sum(self._client_subscriptions.values())
+        health.values.update({
+            "url": self.url,
+            "mode": "bag" if self._bag is not None else "live",
+            "channels": str(channels),
+            "client_subscriptions": str(subscribed),
+            "relayed_messages": str(self._relayed),
+            "relayed_bytes": str(self._relayed_bytes),
+        })
+        skipped = self._bag.skipped if self._bag is not None else {**self._table.skipped}
+        health.values["skipped_topics"] = str(len(skipped))
+        if skipped:
+            topic, reason = sorted(skipped.items())[-1]
+            health.values["last_skipped"] = f"{topic}: {reason}"
+        if self._bag is None:
+            health.values["denied_topics"] = str(len(self._table.denied))
+
+    def close(self) -> None:
+        """Stop playback and the server, and unadvertise every channel."""
+        self._stop.set()
+        if self._player is not None:
+            self._player.join(timeout=5.0)
+        for topic in list(self._fox_channels):
+            self._close_channel(topic)
+        self._server.stop()
+
+
+def main() -> int:
+    return run_node(FoxgloveBridge)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,185 @@
+"""The Foxglove bridge as a viewer with no ROS install sees it.
+
+A peer process publishes every documented topic (hga_msgs and standard
+types, documented QoS; latched topics only once, before the bridge starts),
+the ``foxglove_bridge`` executable serves them, and a plain WebSocket client
+(:mod:`hga_pointing.monitoring.ws_client`, subprotocol ``foxglove.sdk.v1``)
+reads ``serverInfo`` and ``advertise``, subscribes, and receives binary
+message-data frames.  The CDR payloads are decoded by rosbags with a
+typestore built from the schema text the bridge ADVERTISED (an empty store,
+not our .msg files), and cross-checked with mcap_ros2's dynamic decoder;
+every field must equal what the peer published.  A second test serves a
+recorded bag.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy", reason="needs the colcon-built environment (make test)")
+from mcap_ros2._dynamic import generate_dynamic  # noqa: E402
+from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E402
+
+from hga_pointing import topics  # noqa: E402
+from hga_pointing.bag.typestore import graph_typestore  # noqa: E402
+from hga_pointing.constants import MRAD  # noqa: E402
+from hga_pointing.monitoring.ws_client import Advertisement, FoxgloveClient, ReceivedMessage  # noqa: E402
+
+PEERS = Path(__file__).with_name("peers")
+sys.path.insert(0, str(PEERS))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from graph import NodeProcess  # noqa: E402
+from monitor_values import build, plain  # noqa: E402
+
+pytestmark = pytest.mark.integration
+TIMEOUT_S = 20.0
+LIVE_TOPICS = [t for t in topics.TOPICS if not t.truth]
+
+
+@contextmanager
+def publisher_peer(*args: str) -> Iterator[subprocess.Popen[str]]:
+    peer = subprocess.Popen([sys.executable, str(PEERS / "monitor_publisher.py"), *args], env=dict(os.environ),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert peer.stdout is not None and peer.stdout.readline().startswith("publishing"), "peer did not start"
+        yield peer
+    finally:
+        peer.send_signal(signal.SIGINT)
+        try:
+            peer.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            peer.kill()
+            peer.wait(timeout=5)
+
+
+@contextmanager
+def bridge(tmp_path: Path, parameters: dict[str, object]) -> Iterator[str]:
+    """Start the bridge executable on a free port; yield its URL."""
+    port_file = tmp_path / "bridge.port"
+    lines = [f"    {key}: {value!r}" if not isinstance(value, str) else f"    {key}: '{value}'"
+             for key, value in {"port": 0, "port_file": str(port_file), **parameters}.items()]
+    params = tmp_path / "bridge.yaml"
+    params.write_text("foxglove_bridge:\n  ros__parameters:\n" + "\n".join(lines) + "\n")
+    process = NodeProcess("foxglove_bridge", ["--ros-args", "--params-file", str(params)], log_dir=tmp_path)
+    try:
+        deadline = time.monotonic() + TIMEOUT_S
+        while not port_file.is_file():
+            assert process.proc.poll() is None, f"bridge exited:\n{process.log()}"
+            assert time.monotonic() < deadline, f"bridge did not start serving:\n{process.log()}"
+            time.sleep(0.05)
+        yield f"ws://127.0.0.1:{int(port_file.read_text())}"
+    finally:
+        assert process.stop() == 0, process.log()
+
+
+def decode_with_advertised_schema(channel: Advertisement, payload: bytes) -> object:
+    """rosbags, with only the types of the schema text the bridge sent."""
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(channel.schema, channel.schema_name))
+    return store.deserialize_cdr(payload, channel.schema_name)
+
+
+def first_by_topic(received: list[ReceivedMessage]) -> dict[str, ReceivedMessage]:
+    first: dict[str, ReceivedMessage] = {}
+    for message in received:
+        first.setdefault(message.topic, message)
+    return first
+
+
+def test_bridge_relays_every_topic_decodable_with_its_advertised_schema(tmp_path: Path) -> None:
+    names = {t.name for t in LIVE_TOPICS}
+
+    async def session(url: str) -> tuple[dict, dict[str, Advertisement], list[ReceivedMessage], set[str]]:
+        async with await FoxgloveClient.connect(url) as client:
+            info = await client.wait_for_server_info(TIMEOUT_S)
+            channels = await client.wait_for_topics(names, TIMEOUT_S)
+            await client.pump_for(2.5)  # 2.5 discovery periods more: a denied topic would have come by now
+            advertised = set(client.by_topic())
+            await client.subscribe(c.id for c in channels.values())
+            received = await client.collect(lambda r: {m.topic for m in r} >= names, TIMEOUT_S)
+            return info, channels, received, advertised
+
+    with publisher_peer("--latched-once", "--period-s", "0.1", "--duration-s", "55"):
+        with bridge(tmp_path, {"deny": ["/truth/*", "re:.*/_.*"]}) as url:
+            info, channels, received, advertised = asyncio.run(session(url))
+
+    assert info["op"] == "serverInfo" and info["capabilities"] == []
+    assert not {name for name in advertised if name.startswith("/truth/")}, "deny list let a truth topic through"
+    for topic in LIVE_TOPICS:
+        channel = channels[topic.name]
+        assert (channel.encoding, channel.schema_encoding, channel.schema_name) == ("cdr", "ros2msg", topic.type_name)
+    first = first_by_topic(received)
+    for topic in LIVE_TOPICS:  # latched topics were published once, before the bridge: they came from its cache
+        message = first[topic.name]
+        expected = plain(build(topic))
+        assert plain(decode_with_advertised_schema(message.channel, message.payload)) == expected, topic.name
+        dynamic = generate_dynamic(message.channel.schema_name, message.channel.schema)
+        assert plain(dynamic[message.channel.schema_name](message.payload)) == expected, topic.name
+        assert message.log_time_ns > 0
+
+    agc = decode_with_advertised_schema(channels[topics.AGC_X.name], first[topics.AGC_X.name].payload)
+    assert (agc.band, agc.station, agc.signal_dbm, agc.valid) == (1, "DSS-14", -131.25, True)
+    estimate = decode_with_advertised_schema(channels[topics.ESTIMATE.name], first[topics.ESTIMATE.name].payload)
+    assert estimate.value.z1_to_z9_rad[6] == pytest.approx(1.5 * MRAD, abs=1e-15)
+    assert estimate.sigma.z1_to_z9_rad[6] == pytest.approx(0.25 * MRAD, abs=1e-15)
+    assert estimate.samples_used == 318
+
+
+def test_bridge_serves_a_recorded_bag_with_its_log_times(tmp_path: Path) -> None:
+    """A rosbag2 (MCAP) written by rosbags: payloads and log times come through unchanged, filtered."""
+    from rclpy.serialization import serialize_message
+
+    chosen = [topics.AGC_X, topics.ESTIMATE, topics.GIMBAL_TRUTH]
+    start_ns = 1_000_000_000_000
+    recorded: list[tuple[str, int, bytes]] = []
+    with Writer(tmp_path / "bag", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connections = {t.name: writer.add_connection(t.name, t.type_name, typestore=graph_typestore())
+                       for t in chosen}
+        for k in range(12):
+            topic = chosen[k % len(chosen)]
+            entry = (topic.name, start_ns + k * 100_000_000, serialize_message(build(topic)))
+            writer.write(connections[topic.name], entry[1], entry[2])
+            recorded.append(entry)
+    served = [entry for entry in recorded if entry[0] != topics.GIMBAL_TRUTH.name]
+
+    async def session(url: str) -> tuple[dict, set[str], list[ReceivedMessage], int | None]:
+        async with await FoxgloveClient.connect(url) as client:
+            info = await client.wait_for_server_info(TIMEOUT_S)
+            channels = await client.wait_for_topics([topics.AGC_X.name, topics.ESTIMATE.name], TIMEOUT_S)
+            await client.pump_for(0.5)
+            await client.subscribe(c.id for c in channels.values())
+            received = await client.collect(lambda r: len(r) >= len(served), TIMEOUT_S)
+            return info, set(client.by_topic()), received, client.server_time_ns
+
+    with bridge(tmp_path, {"bag": str(tmp_path / "bag"), "rate": 4.0, "deny": ["/truth/*"]}) as url:
+        info, advertised, received, server_time_ns = asyncio.run(session(url))
+
+    assert info["capabilities"] == ["time"]
+    assert advertised == {topics.AGC_X.name, topics.ESTIMATE.name}
+    assert [(m.topic, m.log_time_ns, m.payload) for m in received] == served
+    assert server_time_ns is not None and start_ns <= server_time_ns <= served[-1][1]
+    decoded = decode_with_advertised_schema(received[0].channel, received[0].payload)
+    assert plain(decoded) == plain(build(topics.AGC_X))
+
+
+def test_bridge_refuses_a_non_loopback_host(tmp_path: Path) -> None:
+    process = NodeProcess("foxglove_bridge", ["--ros-args", "-p", "host:=0.0.0.0", "-p", "port:=0"],
+                          log_dir=tmp_path)
+    try:
+        returncode = process.proc.wait(timeout=TIMEOUT_S)
+        log = process.log()
+    finally:
+        process.kill()
+    assert returncode == 2, log
+    assert "host: 0.0.0.0 is not a loopback address" in log
