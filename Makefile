@@ -46,9 +46,10 @@ build: setup
 test: setup
 	$(WITH_ENV) python -m pytest test $(PYTEST_ARGS)
 
+CAMPAIGN_ARGS ?= --seed 0 --name campaign_seed0
+
 campaign: setup
-	@echo "make campaign: the node-graph campaign (issue 4) is not built yet; nothing was run." >&2
-	@exit 1
+	$(WITH_ENV) hga-campaign $(CAMPAIGN_ARGS)
 
 clean:
 	rm -rf build install log $(STAMPS)

@@ -209,6 +209,13 @@ class CalibrationPass:
     def on_gimbal(self, rec: GimbalRecord) -> None:
         if self.monitors["gimbal"].check(rec.sequence, rec.time_s) not in USABLE:
             return
+        self._slew_edges(rec)
+        self._gimbal.append(rec)
+        self._prune(self._gimbal, rec.time_s)
+        self._drain()
+
+    def _slew_edges(self, rec: GimbalRecord) -> None:
+        """Report slew starts and stops seen in the gimbal telemetry to the rejector."""
         moving = rec.moving
         if moving and self._was_moving is False:
             # The slew began after the last telemetry that showed the gimbal still.
@@ -220,9 +227,6 @@ class CalibrationPass:
         if not moving:
             self._last_still_s = rec.time_s
         self._was_moving = moving
-        self._gimbal.append(rec)
-        self._prune(self._gimbal, rec.time_s)
-        self._drain()
 
     def on_status(self, rec: StatusRecord) -> None:
         if rec.calibration_number != self.plan.number:
@@ -239,7 +243,8 @@ class CalibrationPass:
         if self.monitors["agc_x"].check(rec.sequence, rec.time_s) not in USABLE:
             self.rejections["sequence"] += 1
             return
-        if rec.time_s <= self.last_agc_time_s:
+        if (rec.time_s <= self.last_agc_time_s or rec.time_s in self._awaiting
+                or any(p.time_s == rec.time_s for p in self._agc_pending)):
             self.rejections["already processed"] += 1
             return
         self._agc_pending.append(rec)
@@ -252,9 +257,11 @@ class CalibrationPass:
             buffer.popleft()
 
     def _covered_until_s(self) -> float:
-        if not (self._attitude and self._gimbal and self._status):
+        """Samples up to this time can be decided: every input stream has passed it."""
+        if not (self._attitude and self._gimbal and self._status and self._nav_history):
             return -math.inf
-        return min(self._attitude[-1].time_s, self._gimbal[-1].time_s, self._status[-1].time_s)
+        return min(self._attitude[-1].time_s, self._gimbal[-1].time_s, self._status[-1].time_s,
+                   self._nav_history[-1].time_s)
 
     def _drain(self, final: bool = False) -> None:
         limit = math.inf if final else self._covered_until_s()
@@ -523,12 +530,20 @@ class CalibrationPass:
 
     # --- persistence ---------------------------------------------------------------
     def to_state_dict(self) -> dict[str, Any]:
-        """The accepted samples and counters (JSON-able), for a restarted node."""
+        """The accepted samples, the samples not yet decided, and the counters
+        (JSON-able), for a restarted node."""
+        undecided = sorted([*self._awaiting.values(), *self._agc_pending], key=lambda r: r.time_s)
+        decided_until = min((r.time_s for r in undecided), default=self.last_agc_time_s + 1.0) - 1.0e-6
         return {
             "samples": [{"point_index": s.point_index, "boom_side": s.boom_side, "dish_side": s.dish_side,
                          "observation": asdict(s.observation)} for s in self.samples],
             "rejections": dict(self.rejections),
-            "last_agc_time_s": self.last_agc_time_s if math.isfinite(self.last_agc_time_s) else None,
+            "last_agc_time_s": decided_until if math.isfinite(decided_until) else None,
+            "undecided_agc": [asdict(r) for r in undecided],
+            "attitude": [asdict(r) for r in self._attitude],
+            "gimbal": [asdict(r) for r in self._gimbal],
+            "status": [asdict(r) for r in self._status],
+            "nav": [{**asdict(r), "earth_unit_a": list(r.earth_unit_a)} for r in self._nav_history],
             "backlash_rad": dict(self.backlash_rad),
         }
 
@@ -543,3 +558,20 @@ class CalibrationPass:
         last = state.get("last_agc_time_s")
         self.last_agc_time_s = -math.inf if last is None else float(last)
         self.backlash_rad = {k: float(v) for k, v in state["backlash_rad"].items()}
+        # The telemetry of the last HISTORY_S, for pairing; the slew windows it shows.
+        self._attitude = deque(AttitudeRecord(**r) for r in state.get("attitude", []))
+        self._status = deque(StatusRecord(**r) for r in state.get("status", []))
+        self._nav_history = deque((NavRecord(**{**r, "earth_unit_a": tuple(r["earth_unit_a"])})
+                                   for r in state.get("nav", [])), maxlen=self._nav_history.maxlen)
+        self._nav = self._nav_history[-1] if self._nav_history else self._nav
+        for raw in state.get("gimbal", []):
+            rec = GimbalRecord(**raw)
+            self._slew_edges(rec)
+            self._gimbal.append(rec)
+        for name, stream in (("attitude", self._attitude), ("gimbal", self._gimbal), ("status", self._status),
+                             ("nav", self._nav_history)):
+            if stream:
+                self.monitors[name].last_sequence = stream[-1].sequence
+                self.monitors[name].last_time_s = stream[-1].time_s
+        # Samples received but not decided at the save are decided again after the restart.
+        self._agc_pending = deque(AgcRecord(**r) for r in state.get("undecided_agc", []))

@@ -24,6 +24,7 @@ is why the memo saw z1..z3 barely improve (Section V).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -170,9 +171,14 @@ def earth_direction_g(
 ) -> NDArray[np.float64]:
     """xi = (I + E) T_50 nu_E (Eq. 6), normalised: the Earth direction in frame G."""
     xi0 = chain.t50 @ np.asarray(earth_unit_a, dtype=float)
-    eps = epsilon(chain, z_si, beta_s_rad, alpha_x_rad)
-    xi = xi0 + np.cross(xi0, eps)
-    return xi / np.linalg.norm(xi)
+    e = epsilon(chain, z_si, beta_s_rad, alpha_x_rad)
+    # xi0 + xi0 x eps, the cross product written out (np.cross is slow for one vector).
+    xi = np.array([
+        xi0[0] + xi0[1] * e[2] - xi0[2] * e[1],
+        xi0[1] + xi0[2] * e[0] - xi0[0] * e[2],
+        xi0[2] + xi0[0] * e[1] - xi0[1] * e[0],
+    ])
+    return xi / math.sqrt(float(xi @ xi))
 
 
 def cone_angle_from_earth(

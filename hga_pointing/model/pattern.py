@@ -330,6 +330,10 @@ def band_cone_angle_rad(direction_g: ArrayLike, band: BandPattern) -> FloatArray
     normalised.
     """
     direction = np.asarray(direction_g, dtype=float)
-    boresight = band.boresight_g()
-    cross = np.cross(boresight, direction)
-    return np.arctan2(np.linalg.norm(cross, axis=-1), direction @ boresight)
+    b = band.boresight_g()
+    d0, d1, d2 = direction[..., 0], direction[..., 1], direction[..., 2]
+    # |b x d| written out: np.cross is slow for single vectors.
+    c0 = b[1] * d2 - b[2] * d1
+    c1 = b[2] * d0 - b[0] * d2
+    c2 = b[0] * d1 - b[1] * d0
+    return np.arctan2(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2), b[0] * d0 + b[1] * d1 + b[2] * d2)

@@ -70,19 +70,16 @@ class ApsEmulatorNode(HgaNode):
         self._server = ActionServer(self, Slew, topics.SLEW_ACTION, execute_callback=self._execute,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
                                     cancel_callback=lambda _handle: CancelResponse.REJECT)
-        self.create_timer(self.param("period_s"), self._on_timer)
+        self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
         self.get_logger().info("waiting for /clock; Slew action on " + topics.SLEW_ACTION)
 
     def _advance(self) -> float:
-        now = self.sim_now_s()
-        if now > self.aps.time_s:
-            self.aps.advance_to(now)
+        """The model's time: the last sim-time tick (commands start there)."""
         return self.aps.time_s
 
-    def _on_timer(self) -> None:
-        if self.sim_now_s() <= 0.0:
-            return
-        now = self._advance()
+    def _on_tick(self, now: float) -> None:
+        if now > self.aps.time_s:
+            self.aps.advance_to(now)
         for name, future in list(self._waiting.items()):
             if not self.aps.axis(name).moving and not future.done():
                 future.set_result(now)

@@ -37,13 +37,10 @@ class AttitudeControlNode(HgaNode):
                                              qos_profile(topics.ATTITUDE_TELEMETRY.qos))
         self._truth_pub = self.create_publisher(AttitudeTruth, topics.ATTITUDE_TRUTH.name,
                                                 qos_profile(topics.ATTITUDE_TRUTH.qos))
-        self.create_timer(self.param("period_s"), self._on_timer)
+        self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
         self.get_logger().info("waiting for /clock")
 
-    def _on_timer(self) -> None:
-        now = self.sim_now_s()
-        if now <= 0.0:
-            return
+    def _on_tick(self, now: float) -> None:
         if self.attitude is None:
             # Created at launch and propagated exactly, so the limit cycle at
             # any sim time is the same whenever the node starts.

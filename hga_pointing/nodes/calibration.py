@@ -123,7 +123,7 @@ class CalibrationNode(HgaNode):
         self._jump = self.create_client(JumpTo, topics.JUMP_SERVICE)
         if self._state_path is not None and self.param("resume") and self._state_path.is_file():
             self._restore(json.loads(self._state_path.read_text()))
-        self.create_timer(self.param("period_s"), self._on_timer)
+        self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
         self.get_logger().info("waiting for /clock, /ground/navigation and /spacecraft/aps/telemetry")
 
     # --- inputs --------------------------------------------------------------------
@@ -149,10 +149,7 @@ class CalibrationNode(HgaNode):
             self.current.on_agc(agc_record(msg))
 
     # --- the sequencer tick --------------------------------------------------------------
-    def _on_timer(self) -> None:
-        now = self.sim_now_s()
-        if now <= 0.0:
-            return
+    def _on_tick(self, now: float) -> None:
         if self.max_calibrations is not None and self.ground.calibrations_done >= self.max_calibrations:
             self.sequencer.phase = Phase.DONE
             self.sequencer.message = f"stopped after {self.max_calibrations} calibration(s)"

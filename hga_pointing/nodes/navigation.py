@@ -28,13 +28,10 @@ class NavigationNode(HgaNode):
         self.navigation = Navigation(world_from_node(self))
         self._pub = self.create_publisher(NavigationMsg, topics.NAVIGATION.name, qos_profile(topics.NAVIGATION.qos))
         self._last = None
-        self.create_timer(self.param("period_s"), self._on_timer)
+        self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick, max_catch_up_s=600.0)
         self.get_logger().info("waiting for /clock to publish the navigation product")
 
-    def _on_timer(self) -> None:
-        now = self.sim_now_s()
-        if now <= 0.0 and self._last is None:
-            return
+    def _on_tick(self, now: float) -> None:
         self._last = self.navigation.record(now)
         self._pub.publish(nav_message(self._last))
         self.note_sample(topics.NAVIGATION.name)

@@ -407,9 +407,10 @@ class CalibrationSequencer:
         }
 
     def restore(self, state: dict, time_s: float) -> None:
-        """Continue from a saved state.  A pattern in progress resumes at the
-        first command not yet due; commands whose time has passed are not
-        re-issued (their points are marked degraded)."""
+        """Continue from a state saved at ``time_s``.  A pattern in progress
+        resumes with the first command not yet issued at the save (those due
+        at or before it went out then and are not issued again); commands
+        that fell due while the node was down go out, late, at the next tick."""
         self.index = int(state["index"])
         self._previous_end_s = float(state["previous_end_s"])
         self._last_solution = None if state["last_solution"] is None else Solution(state["last_solution"])
@@ -437,5 +438,5 @@ class CalibrationSequencer:
                                      self.config)
         self.pattern_start_s = float(state["pattern_start_s"])
         self._slots = _Slot(self.pattern.slot_start_times_s(self.pattern_start_s), self.pattern.points)
-        self._pending = deque(c for c in self.pattern.timed_commands(self.pattern_start_s) if c.time_s >= time_s)
+        self._pending = deque(c for c in self.pattern.timed_commands(self.pattern_start_s) if c.time_s > time_s)
         self.phase = Phase.PATTERN if self.phase is not Phase.REDUCING else Phase.REDUCING

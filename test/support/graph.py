@@ -37,7 +37,8 @@ class NodeProcess:
                                      env=dict(os.environ), start_new_session=True)
 
     def log(self) -> str:
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         return self.log_path.read_text(errors="replace")
 
     def stop(self, sig: int = signal.SIGINT, timeout_s: float = 15.0) -> int:

@@ -1,0 +1,226 @@
+"""Tests of the offline campaign (hga_pointing/estimation/campaign.py).
+
+One full default campaign (seed 0, the memo's schedule with full-length
+patterns) runs once for the module; determinism and seeds are checked on
+two-calibration campaigns with shortened patterns (6 points, 150-s dwell).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from hga_pointing.estimation import campaign
+from hga_pointing.estimation.campaign import (
+    CampaignRun,
+    draw_truth,
+    finish_reports,
+    nees_band,
+    run_monte_carlo,
+    run_offline,
+)
+from hga_pointing.model.error_model import N_PARAMS, Z11
+from hga_pointing.sequencing.sequencer import SequencerConfig
+from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
+
+SHORT = SequencerConfig(shortened_points=6, shortened_dwell_s=150.0)
+PARAMETERS = [f"z{k}" for k in range(1, 12)]
+CALIBRATION_KEYS = {"number", "day", "estimate", "sigma", "truth", "nees", "ellipse_3sigma_semimajor_arcmin",
+                    "boresight_error_deg", "worst_case_pointing_deg"}
+NEES_999 = float(stats.chi2.ppf(0.999, N_PARAMS))
+"""chi-square(11) 99.9% point, 31.26."""
+
+
+@pytest.fixture(scope="module")
+def world() -> WorldConfig:
+    return WorldConfig.load(seed=0)
+
+
+@pytest.fixture(scope="module")
+def full_run(world: WorldConfig) -> dict[str, Any]:
+    """The default campaign, seed 0 (about 12 s)."""
+    return run_offline(world).to_json()
+
+
+def short_run(world: WorldConfig, seed: int) -> dict[str, Any]:
+    run = run_offline(world.with_seed(seed), SHORT, max_calibrations=2)
+    payload = run.to_json()
+    payload.pop("wall_time_s")
+    return payload
+
+
+@pytest.fixture(scope="module")
+def short_seed_0(world: WorldConfig) -> dict[str, Any]:
+    return short_run(world, 0)
+
+
+# --- determinism ------------------------------------------------------------------------------
+
+
+def test_same_seed_gives_identical_numbers(world: WorldConfig, short_seed_0: dict[str, Any]) -> None:
+    again = short_run(world, 0)
+    assert json.dumps(again, sort_keys=True) == json.dumps(short_seed_0, sort_keys=True)
+    assert [c["number"] for c in again["calibrations"]] == [1, 2]
+
+
+def test_another_seed_gives_other_numbers(world: WorldConfig, short_seed_0: dict[str, Any]) -> None:
+    other = short_run(world, 1)
+    assert other["seed"] == 1
+    assert [c["number"] for c in other["calibrations"]] == [1, 2]
+    for a, b in zip(short_seed_0["calibrations"], other["calibrations"], strict=True):
+        assert a["truth"]["z4"] == b["truth"]["z4"]  # same truth file
+        assert a["estimate"]["z4"] != b["estimate"]["z4"]  # other noise, limit cycle, backlash states
+        assert a["nees"] != b["nees"]
+
+
+def test_short_campaign_reports(short_seed_0: dict[str, Any]) -> None:
+    for cal in short_seed_0["calibrations"]:
+        assert CALIBRATION_KEYS <= set(cal)
+        assert cal["samples_used"] > 30 and cal["converged"]
+    assert short_seed_0["calibrations"][-1]["residual_evaluated_at"] == "mercury"
+    assert short_seed_0["calibrations"][0]["residual_evaluated_at"] == 2
+
+
+# --- the memo's must-show results (default campaign) ---------------------------------------------
+
+
+def test_every_calibration_of_the_schedule_ran(full_run: dict[str, Any]) -> None:
+    cals = full_run["calibrations"]
+    assert [c["number"] for c in cals] == [1, 2, 4, 5, 7, 8, 9, 10, 11]
+    assert [c["day"] for c in cals] == [19.0, 35.0, 62.0, 73.0, 111.0, 111.0, 119.0, 129.0, 137.0]
+    assert [c["solution"] for c in cals] == ["primary"] * 5 + ["secondary"] * 4
+    for cal in cals:
+        assert cal["converged"] and cal["samples_used"] >= 100 and cal["degraded_points"] == []
+
+
+def test_every_json_key_is_there(full_run: dict[str, Any]) -> None:
+    for cal in full_run["calibrations"]:
+        assert CALIBRATION_KEYS <= set(cal), CALIBRATION_KEYS - set(cal)
+        for key in ("estimate", "sigma", "truth"):
+            assert list(cal[key]) == PARAMETERS
+        assert set(cal["worst_case_pointing_deg"]) == {"x", "s"}
+        assert all(math.isfinite(v) for v in (cal["nees"], cal["ellipse_3sigma_semimajor_arcmin"],
+                                              cal["boresight_error_deg"], *cal["worst_case_pointing_deg"].values()))
+    assert {"a_priori", "encounters", "final", "memo"} <= set(full_run["summary"])
+    assert set(full_run["summary"]["encounters"]) == {"venus", "mercury"}
+
+
+def test_final_estimates_lie_within_3_sigma_of_truth(full_run: dict[str, Any]) -> None:
+    final = full_run["calibrations"][-1]
+    for name in ("z4", "z5", "z6", "z7", "z8", "z9", "z10"):
+        error = final["estimate"][name] - final["truth"][name]
+        assert abs(error) < 3.0 * final["sigma"][name], (name, error, final["sigma"][name])
+
+
+def test_nees_of_every_calibration_below_the_chi_square_999_point(full_run: dict[str, Any]) -> None:
+    assert NEES_999 == pytest.approx(31.264, abs=1e-3)
+    for cal in full_run["calibrations"]:
+        assert 0.0 < cal["nees"] < NEES_999, (cal["number"], cal["nees"])
+
+
+def test_error_ellipse_shrinks_from_a_priori_to_mercury(full_run: dict[str, Any]) -> None:
+    summary = full_run["summary"]
+    a_priori = summary["a_priori"]["ellipse_3sigma_semimajor_arcmin"]
+    mercury = summary["encounters"]["mercury"]
+    assert a_priori > 100.0  # memo Fig. 11: 141 arcmin
+    assert mercury["from_calibration"] == 11 and mercury["day"] == 147.0
+    assert mercury["ellipse_3sigma_semimajor_arcmin"] < 10.0
+    assert summary["encounters"]["venus"]["from_calibration"] == 5
+
+
+def test_worst_case_pointing_and_residual_error_at_the_end(full_run: dict[str, Any]) -> None:
+    last = full_run["calibrations"][-1]
+    summary = full_run["summary"]
+    assert last["worst_case_pointing_deg"]["x"] < 1.0  # memo Table 4: 0.87 deg
+    assert summary["final"]["worst_case_pointing_deg"] == last["worst_case_pointing_deg"]
+    assert summary["a_priori"]["worst_case_pointing_deg"]["x"] > last["worst_case_pointing_deg"]["x"]
+    assert summary["a_priori"]["residual_calibration_error_deg"] > 0.5
+    assert summary["final"]["residual_calibration_error_deg"] < 0.1  # memo: 0.07 deg
+    assert last["residual_evaluated_at"] == "mercury"
+
+
+def test_external_backlash_found_with_the_revised_pattern(full_run: dict[str, Any], world: WorldConfig) -> None:
+    cals = {c["number"]: c for c in full_run["calibrations"]}
+    assert cals[1]["external_backlash_deg"] == {} and cals[2]["external_backlash_deg"] == {}
+    boom_true = math.degrees(world.models.backlash.structural_boom_rad)
+    dish_true = math.degrees(world.models.backlash.structural_dish_rad)
+    for number in (4, 5, 9, 10, 11):
+        found = cals[number]["external_backlash_deg"]
+        sigma = cals[number]["external_backlash_sigma_deg"]
+        assert abs(found["boom"] - boom_true) < 4.0 * sigma["boom"] + 0.01, (number, found, sigma)
+        assert abs(found["dish"] - dish_true) < 4.0 * sigma["dish"] + 0.01, (number, found, sigma)
+
+
+# --- Monte Carlo helpers ------------------------------------------------------------------------
+
+
+def test_nees_band_is_the_chi_square_quantile_of_the_mean() -> None:
+    lo, hi = nees_band(50)
+    assert lo == pytest.approx(stats.chi2.ppf(0.025, 550) / 50.0, rel=1e-12)
+    assert hi == pytest.approx(stats.chi2.ppf(0.975, 550) / 50.0, rel=1e-12)
+    assert 9.0 < lo < 11.0 < hi < 13.0
+    lo99, hi99 = nees_band(50, confidence=0.99)
+    assert lo99 < lo and hi99 > hi
+
+
+def test_draw_truth_is_reproducible_per_run(world: WorldConfig) -> None:
+    a, b, c = draw_truth(world, 3), draw_truth(world, 3), draw_truth(world, 4)
+    np.testing.assert_array_equal(a.z_si, b.z_si)
+    assert a.z11_offset_dbm == b.z11_offset_dbm
+    assert not np.array_equal(a.z_si, c.z_si)
+    assert a.z_si[Z11] == 0.0
+    assert set(a.z11_offset_dbm) == set(world.schedule.numbers)
+    assert not np.array_equal(draw_truth(world.with_seed(1), 3).z_si, a.z_si)
+
+
+def test_draw_truth_has_the_prior_covariance(world: WorldConfig) -> None:
+    draws = [draw_truth(world, run) for run in range(2000)]
+    z = np.array([d.z_si[:Z11] for d in draws])
+    prior_sigma = np.sqrt(np.diag(world.prior_cov))[:Z11]
+    sample_cov = np.cov(z, rowvar=False)
+    # variances within 10% (the standard error of a variance from 2000 draws is 3.2%)
+    np.testing.assert_allclose(np.diag(sample_cov), prior_sigma**2, rtol=0.10)
+    # means within 4 standard errors (sigma / sqrt(2000)) of the prior mean
+    assert np.all(np.abs(z.mean(axis=0) - world.prior_mean[:Z11]) < 4.0 * prior_sigma / math.sqrt(2000.0))
+    # the shipped prior is diagonal: sample correlations within 0.1 of 0 (standard error 0.022)
+    corr = sample_cov / np.outer(np.sqrt(np.diag(sample_cov)), np.sqrt(np.diag(sample_cov)))
+    off = corr[~np.eye(Z11, dtype=bool)]
+    assert np.max(np.abs(off)) < 0.10
+    offsets = np.array([v for d in draws for v in d.z11_offset_dbm.values()])
+    assert float(np.std(offsets)) == pytest.approx(1.0, abs=0.03)
+    assert abs(float(np.mean(offsets))) < 0.03
+
+
+def test_run_monte_carlo_aggregates_nees_per_calibration(world: WorldConfig,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    seen: list[tuple[int, bool]] = []
+
+    def fake_run_offline(w: WorldConfig, seq: SequencerConfig | None = None, *args: Any) -> CampaignRun:
+        run = w.seed - world.seed * 1000
+        seen.append((run, w.sources["truth"] == "drawn"))
+        cals = [{"number": n, "nees": 10.0 + run + k, "boresight_error_deg": 0.01 * run}
+                for k, n in enumerate((1, 2))]
+        return CampaignRun(w.seed, cals, {}, 0.0, 0.0)
+
+    monkeypatch.setattr(campaign, "run_offline", fake_run_offline)
+    mc = run_monte_carlo(world, 4, SHORT, draw_from_prior=True, workers=1)
+    assert sorted(seen) == [(0, True), (1, True), (2, True), (3, True)]
+    lo, hi = nees_band(4)
+    assert mc["runs"] == 4 and mc["workers"] == 1
+    assert [c["number"] for c in mc["calibrations"]] == [1, 2]
+    assert [c["mean_nees"] for c in mc["calibrations"]] == [11.5, 12.5]  # mean of 10..13 and 11..14
+    assert all(c["band_95"] == [lo, hi] for c in mc["calibrations"])
+    assert [c["in_band"] for c in mc["calibrations"]] == [lo <= 11.5 <= hi, lo <= 12.5 <= hi]
+    assert mc["final_boresight_error_deg"] == [0.0, 0.01, 0.02, 0.03]
+    seen.clear()
+    run_monte_carlo(world, 2, SHORT, draw_from_prior=False, workers=1)
+    assert seen == [(0, False), (1, False)]
+
+
+def test_finish_reports_of_nothing_is_empty(world: WorldConfig) -> None:
+    assert finish_reports(world, TruthSignal(world), Navigation(world), [], []) == {}

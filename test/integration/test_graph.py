@@ -1,0 +1,188 @@
+"""The node graph as separate processes on real Fast DDS (issue: node graph).
+
+- every executable starts alone, comes up (its /diagnostics status), publishes
+  and stops cleanly on SIGINT (exit 0), and refuses a bad parameter naming it;
+- graph introspection proves the calibration node subscribes to no /truth/...
+  topic while the emulators publish there;
+- a shortened two-calibration campaign through the real multi-process graph
+  moves the estimate toward the truth with a consistent covariance and
+  agrees with the offline campaign within the reported 1-sigma.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+pytest.importorskip("rclpy", reason="needs the colcon-built environment (make test)")
+import rclpy  # noqa: E402
+
+from hga_pointing import topics  # noqa: E402
+from hga_pointing.nodes.common import qos_profile  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from graph import EXE_DIR, NodeProcess, running  # noqa: E402
+
+pytestmark = pytest.mark.integration
+
+SIM_NODES = ("navigation", "attitude_control", "aps_emulator", "dss14_agc", "calibration")
+OUTPUTS = {
+    "navigation": (topics.NAVIGATION, "hga_msgs.msg", "Navigation"),
+    "attitude_control": (topics.ATTITUDE_TELEMETRY, "hga_msgs.msg", "AttitudeTelemetry"),
+    "aps_emulator": (topics.GIMBAL_TELEMETRY, "hga_msgs.msg", "GimbalTelemetry"),
+    "calibration": (topics.STATUS, "hga_msgs.msg", "CalibrationStatus"),
+    "mission_clock": (topics.CLOCK, "rosgraph_msgs.msg", "Clock"),
+}
+CLOCK_ARGS = ["--ros-args", "-p", "start_days_from_launch:=18.99", "-p", "speedup:=20.0"]
+
+
+@pytest.fixture(scope="module")
+def ros():
+    rclpy.init()
+    node = rclpy.create_node("graph_test_probe")
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _collect(node, topic, module: str, cls: str, seconds: float) -> list:
+    import importlib
+
+    msg_type = getattr(importlib.import_module(module), cls)
+    got: list = []
+    sub = node.create_subscription(msg_type, topic.name, got.append, qos_profile(topic.qos))
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline and len(got) < 3:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_subscription(sub)
+    return got
+
+
+def _diagnostics_names(node, seconds: float) -> set[str]:
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    names: set[str] = set()
+    sub = node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name,
+                                   lambda m: names.update(s.name for s in m.status), qos_profile(topics.DIAGNOSTICS.qos))
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_subscription(sub)
+    return names
+
+
+@pytest.mark.parametrize("name", ("mission_clock", *SIM_NODES))
+def test_executable_starts_alone_publishes_and_stops_cleanly(name: str, ros, tmp_path: Path) -> None:
+    proc = NodeProcess(name, [], tmp_path)
+    try:
+        names = _diagnostics_names(ros, 6.0)
+        assert f"/{name}" in names, f"{name} published no diagnostics status:\n{proc.log()}"
+        assert proc.proc.poll() is None, proc.log()
+        if name != "dss14_agc":
+            # Alone except for the clock it needs: its own output topic flows.
+            clock = None if name == "mission_clock" else NodeProcess("mission_clock", CLOCK_ARGS, tmp_path)
+            try:
+                topic, module, cls = OUTPUTS[name]
+                assert _collect(ros, topic, module, cls, 15.0), f"nothing on {topic.name}:\n{proc.log()}"
+            finally:
+                if clock is not None:
+                    assert clock.stop() == 0
+    finally:
+        code = proc.stop()
+    assert code == 0, f"{name} exited with {code}:\n{proc.log()}"
+    assert "Traceback" not in proc.log()
+
+
+def test_bad_parameter_is_refused_naming_it(tmp_path: Path) -> None:
+    out = subprocess.run([str(EXE_DIR / "mission_clock"), "--ros-args", "-p", "speedup:=-5.0"],
+                         capture_output=True, text=True, timeout=30, env=dict(os.environ))
+    assert out.returncode == 2
+    assert "speedup" in out.stderr + out.stdout
+
+
+def test_bad_config_file_is_refused_naming_file_and_key(tmp_path: Path) -> None:
+    broken = tmp_path / "truth.yaml"
+    broken.write_text("z4_mrad: [1,\n")
+    out = subprocess.run([str(EXE_DIR / "attitude_control"), "--ros-args", "-p", f"truth_file:={broken}"],
+                         capture_output=True, text=True, timeout=30, env=dict(os.environ))
+    assert out.returncode == 2
+    assert str(broken) in out.stderr + out.stdout
+
+
+def test_calibration_node_never_subscribes_to_truth(ros, tmp_path: Path) -> None:
+    nodes = [("mission_clock", CLOCK_ARGS), *[(n, []) for n in SIM_NODES]]
+    with running(nodes, tmp_path):
+        deadline = time.monotonic() + 20.0
+        subscribed: list[str] = []
+        truth_publishers: set[str] = set()
+        while time.monotonic() < deadline:
+            rclpy.spin_once(ros, timeout_sec=0.1)
+            try:
+                subscribed = [t for t, _ in ros.get_subscriber_names_and_types_by_node("calibration", "/")]
+            except Exception:  # noqa: BLE001 - not discovered yet
+                continue
+            truth_publishers = {i.node_name for t in (topics.ATTITUDE_TRUTH, topics.GIMBAL_TRUTH)
+                                for i in ros.get_publishers_info_by_topic(t.name)}
+            expected = {topics.AGC_X.name, topics.GIMBAL_TELEMETRY.name, topics.ATTITUDE_TELEMETRY.name,
+                        topics.NAVIGATION.name}
+            if expected <= set(subscribed) and truth_publishers >= {"attitude_control", "aps_emulator"}:
+                break
+        assert topics.AGC_X.name in subscribed and topics.GIMBAL_TELEMETRY.name in subscribed
+        assert [t for t in subscribed if t.startswith("/truth")] == []
+        assert truth_publishers >= {"attitude_control", "aps_emulator"}
+        truth_subscribers = {i.node_name for t in topics.TOPICS if t.truth
+                             for i in ros.get_subscriptions_info_by_topic(t.name)}
+        assert "calibration" not in truth_subscribers
+
+
+@pytest.fixture(scope="module")
+def graph_campaign(tmp_path_factory) -> dict:
+    out = tmp_path_factory.mktemp("graph_campaign")
+    result = out / "graph.json"
+    cmd = [str(EXE_DIR / "hga-campaign"), "--short", "6", "--short-dwell", "150", "--max-calibrations", "2",
+           "--speedup", "120", "--seed", "3", "--bags", str(out), "--name", "short", "--json", str(result),
+           "--no-record", "--quiet", "--timeout-s", "600"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=700, env=dict(os.environ))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    payload = json.loads(result.read_text())
+    payload["stdout"] = proc.stdout
+    return payload
+
+
+def test_shortened_campaign_moves_estimate_toward_truth(graph_campaign: dict) -> None:
+    cals = graph_campaign["calibrations"]
+    assert [c["number"] for c in cals] == [1, 2]
+    prior = graph_campaign["summary"]["a_priori"]
+    # The boresight error shrinks from the a priori 1.1 deg to a fraction of the 0.9 deg beam.
+    assert cals[-1]["boresight_error_deg"] < 0.5 * prior["residual_calibration_error_deg"]
+    assert cals[-1]["ellipse_3sigma_semimajor_arcmin"] < 0.7 * prior["ellipse_3sigma_semimajor_arcmin"]
+    assert all(c["samples_used"] > 30 for c in cals)
+    # Consistent covariance: NEES below the chi-square(11) 99.9 % point.
+    limit = stats.chi2.ppf(0.999, 11)
+    assert all(c["nees"] < limit for c in cals), [c["nees"] for c in cals]
+    assert "real-time factor" in graph_campaign["stdout"]
+    assert graph_campaign["node_exit_codes"] and all(code in (0, -2) for code in graph_campaign["node_exit_codes"].values())
+
+
+def test_graph_agrees_with_offline_within_one_sigma(graph_campaign: dict) -> None:
+    from hga_pointing.estimation.campaign import run_offline
+    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sim.world import WorldConfig
+
+    offline = run_offline(WorldConfig.load(seed=3), SequencerConfig(shortened_points=6, shortened_dwell_s=150.0),
+                          max_calibrations=2)
+    for graph_cal, off_cal in zip(graph_campaign["calibrations"], offline.calibrations, strict=True):
+        for key in ("z4", "z5", "z6", "z7", "z8", "z9", "z10", "z11"):
+            diff = abs(graph_cal["estimate"][key] - off_cal["estimate"][key])
+            assert diff <= off_cal["sigma"][key], (graph_cal["number"], key, diff, off_cal["sigma"][key])
+        assert abs(graph_cal["samples_used"] - off_cal["samples_used"]) <= 0.25 * off_cal["samples_used"]
+    np.testing.assert_allclose(
+        [c["truth"]["z7"] for c in graph_campaign["calibrations"]], [c["truth"]["z7"] for c in offline.calibrations])

@@ -1,0 +1,454 @@
+"""Tests of the calibration sequencer (hga_pointing/sequencing/sequencer.py, Section IV).
+
+Driven with the shipped schedule (Table A1) and mounting, navigation records
+from the real trajectory (:class:`hga_pointing.sim.world.Navigation`) and
+synthetic gimbal telemetry; the APS is played by the test, which reports the
+end of every slew a second after it was commanded.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from hga_pointing.config import SECONDS_PER_DAY, load_mission, load_schedule
+from hga_pointing.constants import DEG, POSITION_MODE_RESOLUTION_RAD, SLEW_RATE_HIGH_RAD_PER_S
+from hga_pointing.estimation.compensation import compensated_angles
+from hga_pointing.model.pointing import Solution, a_to_n, direction_in_n, nominal_solutions
+from hga_pointing.records import GimbalRecord, NavRecord
+from hga_pointing.sequencing.sequencer import (
+    Action,
+    CalibrationFinished,
+    CalibrationSequencer,
+    CalibrationStarted,
+    IssueCommand,
+    PatternStarted,
+    Phase,
+    RequestJump,
+    SequencerConfig,
+    build_pattern,
+    expected_direction,
+)
+from hga_pointing.sim.world import Navigation, WorldConfig
+
+SCHEDULE = load_schedule()
+MOUNTING = load_mission()
+FIRST_START_S = SCHEDULE.calibrations[0].time_from_launch_s
+SHORT = SequencerConfig(shortened_points=2, shortened_dwell_s=60.0)
+BACKLASH_RAD = (0.25 * DEG, 0.10 * DEG)
+
+
+def still(time_s: float) -> GimbalRecord:
+    return GimbalRecord(time_s, int(time_s) + 1, 1.5, 0.3, False, False)
+
+
+def moving(time_s: float) -> GimbalRecord:
+    return GimbalRecord(time_s, int(time_s) + 1, 1.5, 0.3, True, False)
+
+
+@pytest.fixture(scope="module")
+def world() -> WorldConfig:
+    return WorldConfig.load(seed=0)
+
+
+@pytest.fixture(scope="module")
+def navigation(world: WorldConfig) -> Navigation:
+    return Navigation(world)
+
+
+@pytest.fixture(scope="module")
+def nav_first(navigation: Navigation) -> NavRecord:
+    return navigation.record(FIRST_START_S)
+
+
+@pytest.fixture(scope="module")
+def estimate(world: WorldConfig) -> np.ndarray:
+    """A plausible ground estimate: the hidden truth (only z1..z9 matter here)."""
+    return np.array(world.truth.z_si, dtype=float)
+
+
+def sequencer(config: SequencerConfig | None = None, reset: bool = True) -> CalibrationSequencer:
+    return CalibrationSequencer(SCHEDULE, MOUNTING, config or SequencerConfig(), reset)
+
+
+def start_first(seq: CalibrationSequencer, nav: NavRecord) -> tuple[list[Action], float]:
+    """Tick at the first window; complete both set-up slews; start the pattern."""
+    started = seq.tick(FIRST_START_S, nav, still(FIRST_START_S), None)
+    for axis in ("boom", "dish"):
+        seq.command_finished(axis, True)
+    t = FIRST_START_S + 5.0
+    actions = seq.tick(t, nav, still(t), None)
+    assert isinstance(actions[0], PatternStarted)
+    return started, actions[0].start_time_s
+
+
+Issued = list[tuple[float, IssueCommand]]
+
+
+def fly(seq: CalibrationSequencer, nav: NavRecord, t_from: float, t_to: float,
+        on_issue: Callable[[float, IssueCommand], float | None] | None = None) -> tuple[Issued, list[Action]]:
+    """Tick every second in [t_from, t_to]; each slew ends 1 s after it was commanded
+    (``on_issue`` may return another delay, or None for never)."""
+    issued: Issued = []
+    others: list[Action] = []
+    finishing: list[tuple[float, str]] = []
+    t = t_from
+    while t <= t_to:
+        for done_at, axis in [f for f in finishing if f[0] <= t]:
+            finishing.remove((done_at, axis))
+            seq.command_finished(axis, True)
+        for action in seq.tick(t, nav, still(t), None):
+            if isinstance(action, IssueCommand):
+                issued.append((t, action))
+                delay = 1.0 if on_issue is None else on_issue(t, action)
+                if delay is not None:
+                    finishing.append((t + delay, action.command.axis))
+            else:
+                others.append(action)
+        t += 1.0
+    return issued, others
+
+
+# --- waiting -----------------------------------------------------------------------------
+
+
+def test_far_before_the_window_asks_for_one_jump(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    actions = seq.tick(0.0, None, None, None)
+    assert len(actions) == 1 and isinstance(actions[0], RequestJump)
+    assert actions[0].days_from_launch == pytest.approx((FIRST_START_S - 120.0) / SECONDS_PER_DAY, rel=1e-15)
+    assert actions[0].days_from_launch == pytest.approx(19.0 - 120.0 / 86400.0, rel=1e-15)
+    assert seq.phase is Phase.WAITING
+    assert seq.message == "waiting for calibration 1 (day 19)"
+    assert seq.tick(10.0, None, None, None) == []  # asked once per calibration
+    # within the 600-s jump threshold: no jump, just waiting
+    near = sequencer()
+    assert near.tick(FIRST_START_S - 500.0, nav_first, still(0.0), None) == []
+
+
+def test_at_the_window_it_waits_for_navigation_and_gimbal(navigation: Navigation, nav_first: NavRecord) -> None:
+    seq = sequencer()
+    assert seq.tick(FIRST_START_S, None, still(FIRST_START_S), None) == []
+    assert "/ground/navigation" in seq.message
+    stale = navigation.record(FIRST_START_S - 61.0)
+    assert seq.tick(FIRST_START_S, stale, still(FIRST_START_S), None) == []
+    assert "/ground/navigation" in seq.message
+    assert seq.tick(FIRST_START_S, nav_first, None, None) == []
+    assert "/spacecraft/aps/telemetry" in seq.message
+    assert seq.phase is Phase.WAITING
+
+
+def test_start_slews_both_axes_to_the_nominal_direction_on_the_grid(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    actions = seq.tick(FIRST_START_S, nav_first, still(FIRST_START_S), None)
+    assert isinstance(actions[0], CalibrationStarted)
+    plan = actions[0].plan
+    primary, _ = nominal_solutions(direction_in_n(MOUNTING, nav_first.earth_unit_a_array))
+    assert (plan.number, plan.index, plan.total) == (1, 1, 9)
+    assert plan.day_from_launch == 19.0 and plan.solution is Solution.PRIMARY and plan.pattern == "initial_box"
+    assert plan.start_time_s == FIRST_START_S and plan.compensated is False
+    assert plan.expected_boom_rad == primary.boom_rad and plan.expected_dish_rad == primary.dish_rad
+    commands = [a for a in actions[1:] if isinstance(a, IssueCommand)]
+    assert len(commands) == 2 == len(actions) - 1
+    assert {c.command.axis for c in commands} == {"boom", "dish"}
+    for c in commands:
+        expected = plan.expected_boom_rad if c.command.axis == "boom" else plan.expected_dish_rad
+        steps = c.command.target_rad / POSITION_MODE_RESOLUTION_RAD
+        assert c.command.mode == "position"
+        assert c.command.rate_rad_per_s == SLEW_RATE_HIGH_RAD_PER_S
+        assert abs(steps - round(steps)) < 1e-9  # on the 0.125 deg grid
+        assert abs(c.command.target_rad - expected) <= 0.5 * POSITION_MODE_RESOLUTION_RAD + 1e-12
+        assert (c.point_index, c.slot) == (0, -1)
+        assert seq.axis_busy(c.command.axis)
+    assert seq.phase is Phase.SETUP
+    status = seq.status(FIRST_START_S, 17, samples_accepted=3, samples_rejected=2)
+    assert (status.phase, status.calibration_number, status.calibration_index, status.calibrations_total) == (
+        int(Phase.SETUP), 1, 1, 9)
+    assert (status.sequence, status.point_index, status.samples_accepted, status.samples_rejected) == (17, 0, 3, 2)
+
+
+def test_pattern_starts_when_both_slews_ended_and_the_gimbal_is_still(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    seq.tick(FIRST_START_S, nav_first, still(FIRST_START_S), None)
+    seq.command_finished("boom", True)
+    assert seq.tick(FIRST_START_S + 3.0, nav_first, still(FIRST_START_S + 3.0), None) == []  # dish in flight
+    seq.command_finished("dish", True)
+    assert seq.tick(FIRST_START_S + 4.0, nav_first, moving(FIRST_START_S + 4.0), None) == []  # still moving
+    assert seq.tick(FIRST_START_S + 5.5, nav_first, None, None) == []  # no telemetry
+    actions = seq.tick(FIRST_START_S + 6.5, nav_first, still(FIRST_START_S + 6.5), None)
+    assert len(actions) == 1 and isinstance(actions[0], PatternStarted)
+    assert actions[0].start_time_s == FIRST_START_S + 7.0  # the next whole second
+    assert actions[0].plan == seq.plan
+    assert seq.phase is Phase.PATTERN
+    assert seq.points_total == 11  # initial box: centre + ten slews (Fig. 5)
+    assert seq.message == "pattern initial_box started"
+
+
+# --- the pattern ------------------------------------------------------------------------------
+
+
+def test_pattern_commands_come_out_at_their_times(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    _, start = start_first(seq, nav_first)
+    assert seq.plan is not None
+    pattern = build_pattern(seq.plan.pattern, seq.plan.expected_boom_rad, seq.plan.expected_dish_rad)
+    expected = pattern.timed_commands(start)
+    end = start + pattern.duration_s
+    assert pattern.duration_s == 13 * 180.0
+    issued, others = fly(seq, nav_first, start, end)
+    assert [i.command for _, i in issued] == [c.command for c in expected]
+    for (t, action), timed in zip(issued, expected, strict=True):
+        assert timed.time_s <= t < timed.time_s + 1.0
+        assert (action.point_index, action.slot) == (timed.point_index, timed.slot)
+    assert len(others) == 1 and isinstance(others[0], CalibrationFinished)
+    assert others[0].degraded_points == ()
+    assert seq.phase is Phase.REDUCING
+
+
+def test_status_follows_the_pattern_points(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    _, start = start_first(seq, nav_first)
+    fly(seq, nav_first, start, start + 4 * 180.0 + 30.0)
+    status = seq.status(start + 4 * 180.0 + 30.0, 1)
+    # slots: acquire, preload (point 0), centre (1), then the slews 2..11
+    assert (status.phase, status.point_index, status.points_total) == (int(Phase.PATTERN), 3, 11)
+    assert seq.point_index(start + 10.0) == 0
+    assert seq.point_index(start + 2 * 180.0 + 1.0) == 1
+
+
+def test_a_command_waits_while_its_axis_is_busy(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    _, start = start_first(seq, nav_first)
+    first = seq.tick(start, nav_first, still(start), None)
+    assert sorted(a.command.axis for a in first) == ["boom", "dish"]  # acquire slot
+    seq.command_finished("dish", True)  # the boom slew does not end
+    preload = start + 180.0
+    held = seq.tick(preload, nav_first, still(preload), None)
+    assert [(a.command.axis, a.slot) for a in held] == [("dish", 1)]
+    assert seq.tick(preload + 1.0, nav_first, still(preload + 1.0), None) == []
+    assert seq.axis_busy("boom")
+    seq.command_finished("boom", True)
+    released = seq.tick(preload + 2.0, nav_first, still(preload + 2.0), None)
+    assert [(a.command.axis, a.slot, a.point_index) for a in released] == [("boom", 1, 0)]
+
+
+def test_a_refused_command_degrades_its_point(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    _, start = start_first(seq, nav_first)
+    slot_5 = start + 5 * 180.0  # point 4 (third box slew)
+
+    def refuse(t: float, action: IssueCommand) -> float | None:
+        if action.slot == 5:
+            seq.command_finished(action.command.axis, False, "boom angle 260.000 deg out of range")
+            return None
+        return 1.0
+
+    issued, others = fly(seq, nav_first, start, slot_5 + 1.0, refuse)
+    assert any(a.slot == 5 for _, a in issued)
+    assert seq.degraded == [4]
+    assert seq.message == "command refused on boom: boom angle 260.000 deg out of range; point 4 degraded"
+    assert seq.status(slot_5 + 1.0, 1).degraded_points == 1
+    assert not seq.axis_busy("boom")
+    _, others = fly(seq, nav_first, slot_5 + 2.0, start + 13 * 180.0)
+    finished = [a for a in others if isinstance(a, CalibrationFinished)]
+    assert len(finished) == 1 and finished[0].degraded_points == (4,)
+
+
+def test_out_of_range_direction_skips_the_calibration(nav_first: NavRecord) -> None:
+    # Earth 30 deg below the dish range (dish = asin(n_x) = -30 deg < -4.5 deg)
+    n = np.array([-0.5, 0.0, math.sqrt(0.75)])
+    earth_a = tuple(float(v) for v in a_to_n(MOUNTING).T @ n)
+    nav = NavRecord(FIRST_START_S, 1, 19.0, earth_a, nav_first.beta_s_rad, nav_first.earth_range_m,
+                    nav_first.sun_distance_m, nav_first.earth_cone_rad, nav_first.earth_clock_rad,
+                    nav_first.predicted_x_level_dbm)
+    seq = sequencer()
+    actions = seq.tick(FIRST_START_S, nav, still(FIRST_START_S), None)
+    assert [type(a) for a in actions] == [CalibrationStarted, CalibrationFinished]
+    assert actions[1].degraded_points == (0,)
+    assert "outside the actuator ranges; skipped" in seq.message
+    assert "dish -30.00 deg" in seq.message
+    assert seq.phase is Phase.REDUCING
+
+
+def test_after_the_pattern_the_next_calibration(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    _, start = start_first(seq, nav_first)
+    end = start + 13 * 180.0
+    fly(seq, nav_first, start, end)
+    assert seq.phase is Phase.REDUCING
+    assert seq.tick(end + 1.0, nav_first, still(end + 1.0), None) == []
+    assert (seq.phase, seq.index, seq.plan, seq.degraded) == (Phase.WAITING, 1, None, [])
+    actions = seq.tick(end + 2.0, nav_first, still(end + 2.0), None)
+    assert actions == [RequestJump((35.0 * SECONDS_PER_DAY - 120.0) / SECONDS_PER_DAY)]
+    assert seq.status(end + 2.0, 9).calibration_number == 2
+
+
+def test_the_whole_schedule_runs_to_done(navigation: Navigation) -> None:
+    seq = sequencer(SHORT)
+    started: list[tuple[int, float]] = []
+    finished: list[tuple[int, float]] = []
+    finishing: list[tuple[float, str]] = []
+    nav = navigation.record(0.0)
+    t = 0.0
+    while seq.phase is not Phase.DONE and t < 200.0 * SECONDS_PER_DAY:
+        for item in [f for f in finishing if f[0] <= t]:
+            finishing.remove(item)
+            seq.command_finished(item[1], True)
+        if seq.phase is Phase.WAITING and t >= seq.window_start_s(seq.index) and abs(nav.time_s - t) > 60.0:
+            nav = navigation.record(t)
+        jump = None
+        for action in seq.tick(t, nav, still(t), None):
+            if isinstance(action, RequestJump):
+                jump = action.days_from_launch * SECONDS_PER_DAY
+            elif isinstance(action, IssueCommand):
+                finishing.append((t + 1.0, action.command.axis))
+            elif isinstance(action, CalibrationStarted):
+                started.append((action.plan.number, t))
+            elif isinstance(action, CalibrationFinished):
+                finished.append((action.plan.number, t))
+        t = jump if jump is not None and jump > t else t + 1.0
+    assert [n for n, _ in started] == list(SCHEDULE.numbers) == [n for n, _ in finished]
+    days = {c.number: c.time_from_launch_s for c in SCHEDULE.calibrations}
+    starts = dict(started)
+    for number in (1, 2, 4, 5, 7, 9, 10, 11):
+        # the jump lands 120 s ahead (days -> s round trip: to 1e-9 s); it starts on the day
+        assert days[number] - 1e-6 <= starts[number] < days[number] + 1.0
+    assert starts[8] == dict(finished)[7] + 60.0  # same day: right after calibration 7 (gap_s)
+    assert seq.phase is Phase.DONE and seq.message == "schedule complete"
+    assert seq.tick(t, nav, still(t), None) == []
+    assert seq.current is None
+
+
+# --- where to point ---------------------------------------------------------------------------------
+
+
+def test_expected_direction_nominal_or_compensated(nav_first: NavRecord, estimate: np.ndarray) -> None:
+    earth = nav_first.earth_unit_a_array
+    primary, secondary = nominal_solutions(direction_in_n(MOUNTING, earth))
+    assert expected_direction(MOUNTING, nav_first, Solution.PRIMARY, None) == (
+        primary.boom_rad, primary.dish_rad, False)
+    assert expected_direction(MOUNTING, nav_first, Solution.SECONDARY, None, *BACKLASH_RAD) == (
+        secondary.boom_rad, secondary.dish_rad, False)  # no backlash term without an estimate
+    comp = compensated_angles(estimate, MOUNTING, earth, nav_first.beta_s_rad, Solution.PRIMARY)
+    boom, dish, compensated = expected_direction(MOUNTING, nav_first, Solution.PRIMARY, estimate, *BACKLASH_RAD)
+    assert compensated is True
+    assert boom == pytest.approx(comp.boom_rad + 0.125 * DEG, abs=1e-15)
+    assert dish == pytest.approx(comp.dish_rad + 0.05 * DEG, abs=1e-15)
+    # the estimate really moves the aim (z7 = 15 mrad is a boom pot null)
+    assert abs(comp.boom_rad - primary.boom_rad) > 5e-3
+
+
+def test_tick_with_an_estimate_plans_the_compensated_direction(nav_first: NavRecord, estimate: np.ndarray) -> None:
+    seq = sequencer()
+    actions = seq.tick(FIRST_START_S, nav_first, still(FIRST_START_S), estimate, BACKLASH_RAD)
+    plan = actions[0].plan
+    boom, dish, _ = expected_direction(MOUNTING, nav_first, Solution.PRIMARY, estimate, *BACKLASH_RAD)
+    assert plan.compensated is True
+    assert (plan.expected_boom_rad, plan.expected_dish_rad) == (boom, dish)
+
+
+def _at_calibration(index: int, last_solution: str, reset: bool, previous_end_s: float) -> CalibrationSequencer:
+    seq = sequencer(reset=reset)
+    seq.restore({"index": index, "phase": int(Phase.WAITING), "degraded": [], "previous_end_s": previous_end_s,
+                 "last_solution": last_solution, "plan": None, "pattern_start_s": None}, previous_end_s)
+    return seq
+
+
+@pytest.mark.parametrize("reset", [True, False])
+def test_flip_flop_calibration_8_starts_uncompensated_when_the_policy_says_so(
+        navigation: Navigation, estimate: np.ndarray, reset: bool) -> None:
+    index_8 = SCHEDULE.numbers.index(8)
+    end_7 = SCHEDULE.calibration(7).time_from_launch_s + 2400.0
+    seq = _at_calibration(index_8, "primary", reset, end_7)
+    start = seq.window_start_s(index_8)
+    assert start == end_7 + 60.0
+    nav = navigation.record(start)
+    actions = seq.tick(start, nav, still(start), estimate, BACKLASH_RAD)
+    plan = actions[0].plan
+    assert (plan.number, plan.solution) == (8, Solution.SECONDARY)
+    assert plan.compensated is (not reset)
+    _, secondary = nominal_solutions(direction_in_n(MOUNTING, nav.earth_unit_a_array))
+    if reset:
+        assert (plan.expected_boom_rad, plan.expected_dish_rad) == (secondary.boom_rad, secondary.dish_rad)
+    else:
+        boom, dish, _ = expected_direction(MOUNTING, nav, Solution.SECONDARY, estimate, *BACKLASH_RAD)
+        assert (plan.expected_boom_rad, plan.expected_dish_rad) == (boom, dish)
+    assert plan.expected_dish_rad > 90.0 * DEG  # the secondary solution
+
+
+def test_after_the_flip_flop_compensation_is_used_again(navigation: Navigation, estimate: np.ndarray) -> None:
+    index_9 = SCHEDULE.numbers.index(9)
+    seq = _at_calibration(index_9, "secondary", True, SCHEDULE.calibration(8).time_from_launch_s + 5000.0)
+    start = SCHEDULE.calibration(9).time_from_launch_s
+    actions = seq.tick(start, navigation.record(start), still(start), estimate, BACKLASH_RAD)
+    assert actions[0].plan.number == 9 and actions[0].plan.compensated is True
+
+
+# --- persistence -------------------------------------------------------------------------------------
+
+
+def test_state_round_trip_mid_pattern_keeps_the_remaining_commands(nav_first: NavRecord) -> None:
+    original = sequencer()
+    _, start = start_first(original, nav_first)
+    saved_at = start + 6 * 180.0 + 90.0  # mid slot 6 (point 5), every slew ended
+    fly(original, nav_first, start, saved_at)
+    state = json.loads(json.dumps(original.to_state_dict()))
+    restored = sequencer()
+    restored.restore(state, saved_at)
+    assert (restored.index, restored.phase, restored.plan) == (original.index, Phase.PATTERN, original.plan)
+    assert restored.pattern_start_s == original.pattern_start_s == start
+    assert restored.point_index(saved_at) == original.point_index(saved_at) == 5
+    end = start + 13 * 180.0
+    rest_original, done_original = fly(original, nav_first, saved_at + 1.0, end)
+    rest_restored, done_restored = fly(restored, nav_first, saved_at + 1.0, end)
+    assert rest_restored == rest_original
+    assert len(rest_restored) == sum(1 for c in restored.pattern.timed_commands(start) if c.time_s > saved_at)
+    assert all(t > saved_at for t, _ in rest_restored)
+    assert [type(a) for a in done_restored] == [CalibrationFinished] == [type(a) for a in done_original]
+    assert done_restored[0].plan == done_original[0].plan
+
+
+def test_restore_from_setup_or_waiting_restarts_the_calibration(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    seq.tick(FIRST_START_S, nav_first, still(FIRST_START_S), None)
+    state = json.loads(json.dumps(seq.to_state_dict()))
+    assert state["phase"] == int(Phase.SETUP) and state["plan"]["number"] == 1
+    again = sequencer()
+    again.restore(state, FIRST_START_S + 30.0)
+    assert (again.phase, again.plan, again.index) == (Phase.WAITING, None, 0)
+    actions = again.tick(FIRST_START_S + 30.0, nav_first, still(FIRST_START_S + 30.0), None)
+    assert isinstance(actions[0], CalibrationStarted) and len(actions) == 3
+    done = sequencer()
+    done.restore({**state, "index": len(SCHEDULE.calibrations), "phase": int(Phase.WAITING), "plan": None},
+                 FIRST_START_S)
+    assert done.phase is Phase.DONE
+
+
+def _pattern_state_at_slot_start(nav_first: NavRecord) -> tuple[dict, float, float]:
+    seq = sequencer()
+    _, start = start_first(seq, nav_first)
+    slot_3 = start + 3 * 180.0
+    issued, _ = fly(seq, nav_first, start, slot_3)
+    assert issued[-1][0] == slot_3  # the slot's command went out on this tick
+    return json.loads(json.dumps(seq.to_state_dict())), start, slot_3
+
+
+def test_restore_at_the_save_time_does_not_reissue_a_command_issued_then(nav_first: NavRecord) -> None:
+    state, start, slot_3 = _pattern_state_at_slot_start(nav_first)
+    restored = sequencer()
+    restored.restore(state, slot_3)
+    again, _ = fly(restored, nav_first, slot_3 + 1.0, slot_3 + 2.0)
+    assert again == []
+
+
+def test_restore_later_issues_the_commands_that_fell_due_while_down(nav_first: NavRecord) -> None:
+    state, start, slot_3 = _pattern_state_at_slot_start(nav_first)
+    restored = sequencer()
+    restored.restore(state, slot_3)
+    later = start + 5 * 180.0 + 60.0  # slots 4 and 5 passed while the node was down
+    issued, _ = fly(restored, nav_first, later, later + 1.0)
+    assert issued, "the commands due while the node was down must go out when it resumes"
