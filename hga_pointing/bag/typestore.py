@@ -16,7 +16,7 @@ from __future__ import annotations
 import functools
 from pathlib import Path
 
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from hga_pointing.errors import BagError
@@ -71,7 +71,7 @@ def ros2msg_schema(type_name: str) -> str:
     """
     try:
         return graph_typestore().generate_msgdef(type_name, ros_version=2)[0]
-    except KeyError as exc:
+    except (KeyError, TypesysError) as exc:
         raise BagError(f"unknown message type {type_name!r}") from exc
 
 
@@ -79,5 +79,5 @@ def rihs01_hash(type_name: str) -> str:
     """The RIHS01 type-description hash of a type (as rclpy reports it)."""
     try:
         return graph_typestore().hash_rihs01(type_name)
-    except KeyError as exc:
+    except (KeyError, TypesysError) as exc:
         raise BagError(f"unknown message type {type_name!r}") from exc

@@ -47,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--bags", type=Path, default=Path("bags"), help="graph: where to record the campaign bag")
     parser.add_argument("--name", default=None, help="graph: campaign (bag directory) name")
     parser.add_argument("--report", type=Path, default=None, help="write the figures and report.md here")
-    parser.add_argument("--executor", choices=("single", "multi", "events"), default="events",
+    parser.add_argument("--executor", choices=("single", "multi", "events"), default="single",
                         help="graph: rclpy executor of every node (the benchmark measures the choice)")
     parser.add_argument("--no-record", action="store_true", help="graph: do not start the recorder")
     parser.add_argument("--timeout-s", type=float, default=3600.0, help="graph: give up after this wall time")

@@ -1,0 +1,224 @@
+"""replay: publishes a recorded bag again, with its original timing and QoS.
+
+Each topic gets a publisher with the reliability and durability its
+publishers offered when it was recorded (latched topics stay latched) and
+the graph's depth for it (:mod:`hga_pointing.topics`).  The CDR bytes are
+published as recorded.  Timing, selection, offsets, loop and gap shortening
+are :mod:`hga_pointing.bag.replay`; with ``publish_clock`` this node
+publishes ``/clock`` = bag time (sim time when recorded on the sim time
+base), so a node with use_sim_time processes the pass as if live.
+
+Messages are published from a worker thread that sleeps until each due
+time; the executor keeps serving diagnostics and parameters.  After the
+last message (without ``loop``) it lingers ``linger_s`` and stops.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from hga_pointing import topics
+from hga_pointing.bag.reader import BagMessage, BagReader, TopicInfo
+from hga_pointing.bag.replay import CLOCK_TOPIC, ReplayOptions, Scheduled, clock_between, parse_topic_list, schedule
+from hga_pointing.errors import BagError, ConfigError
+from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.recorder import message_class
+
+PARAMS = (
+    ParamSpec("bag", "", "bag directory (or .mcap file) to replay", read_only=True),
+    ParamSpec("rate", 1.0, "playback speed factor (2.0: twice as fast as recorded)", 0.001, 1.0e6, read_only=True),
+    ParamSpec("start_offset_s", 0.0, "skip this much bag time after the bag start, s", 0.0, 1.0e9, read_only=True),
+    ParamSpec("stop_offset_s", 0.0, "stop at this bag time after the bag start, s (0: the end)", 0.0, 1.0e9,
+              read_only=True),
+    ParamSpec("include", "", "topic globs to replay, comma-separated (empty: all)", read_only=True),
+    ParamSpec("exclude", "", "topic globs not to replay, comma-separated", read_only=True),
+    ParamSpec("loop", False, "start again after the last message", read_only=True),
+    ParamSpec("max_gap_s", 10.0, "bag-time gaps longer than this are shortened to it, s (0: keep)", 0.0, 1.0e9,
+              read_only=True),
+    ParamSpec("publish_clock", False, "publish /clock from bag time (the bag's /clock is not replayed)",
+              read_only=True),
+    ParamSpec("clock_period_s", 0.01, "wall period of /clock updates between messages, s", 0.001, 1.0,
+              read_only=True),
+    ParamSpec("start_delay_s", 0.5, "wall time from creating the publishers to the first message, s", 0.0, 60.0,
+              read_only=True),
+    ParamSpec("wait_for_topics", "", "topics that must have a subscriber before the replay starts, comma-separated",
+              read_only=True),
+    ParamSpec("wait_timeout_s", 10.0, "longest wait for those subscribers, s", 0.0, 600.0, read_only=True),
+    ParamSpec("allow_unclosed", True, "replay an unclosed or damaged bag up to its damage (with a warning)",
+              read_only=True),
+    ParamSpec("exit_when_done", True, "stop the node after the last message (never with loop)", read_only=True),
+    ParamSpec("linger_s", 1.0, "keep the publishers this long after the last message, s", 0.0, 3600.0,
+              read_only=True),
+)
+
+
+def replay_qos(topic: TopicInfo) -> QoSProfile:
+    """Reliability and durability as recorded; depth from the graph's table (1000 / 1 if unknown)."""
+    offers = topic.offered_qos
+    reliable = not offers or all(o.reliability == "reliable" for o in offers)
+    latched = bool(offers) and all(o.durability == "transient_local" for o in offers)
+    try:
+        depth = qos_profile(topics.by_name(topic.name).qos).depth
+    except KeyError:
+        depth = 1 if latched else 1000
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+class ReplayNode(HgaNode):
+    def __init__(self) -> None:
+        super().__init__("replay", "infrastructure", PARAMS, use_sim_time=False)
+        bag_path = self.param("bag")
+        if not bag_path:
+            raise ConfigError("bag: give the bag directory or .mcap file to replay (-p bag:=PATH)")
+        try:
+            self.options = ReplayOptions(
+                rate=float(self.param("rate")), start_offset_s=float(self.param("start_offset_s")),
+                stop_offset_s=float(self.param("stop_offset_s")), include=parse_topic_list(self.param("include")),
+                exclude=parse_topic_list(self.param("exclude")), loop=bool(self.param("loop")),
+                max_gap_s=float(self.param("max_gap_s")), publish_clock=bool(self.param("publish_clock")))
+            self.bag = BagReader(Path(bag_path).expanduser(), allow_unclosed=bool(self.param("allow_unclosed")))
+        except BagError as exc:
+            raise ConfigError(f"bag: {exc}") from None
+        if not self.bag.info.closed:
+            self.get_logger().warning(f"replaying what is readable of a bag that is not whole: "
+                                      f"{'; '.join(self.bag.info.problems)}")
+        self._replay_pubs: dict[str, Any] = {}
+        self._unplayable: dict[str, str] = {}
+        for topic in self.bag.info.topics.values():
+            if self.options.selects(topic.name):
+                self._advertise(topic)
+        self._clock_pub = (self.create_publisher(ClockMsg, CLOCK_TOPIC, qos_profile(topics.CLOCK.qos))
+                           if self.options.publish_clock else None)
+        self.published: dict[str, int] = {name: 0 for name in self._replay_pubs}
+        self.loops = 0
+        self.max_lateness_s = 0.0
+        self._lateness_sum_s = 0.0
+        self.done = False
+        self._stop = threading.Event()
+        self._worker = threading.Thread(target=self._run, name="replay", daemon=True)
+        self._worker.start()
+        self.get_logger().info(
+            f"replaying {self.bag.path}: {len(self._replay_pubs)} topics, {self.bag.info.message_count} messages, "
+            f"{self.bag.info.duration_s:.3f} s of bag time at rate {self.options.rate}")
+
+    def _advertise(self, topic: TopicInfo) -> None:
+        try:
+            msg_type = message_class(topic.type_name)
+        except BagError as exc:
+            self._unplayable[topic.name] = str(exc)
+            self.get_logger().error(f"cannot replay {topic.name}: {exc}")
+            return
+        self._replay_pubs[topic.name] = self.create_publisher(msg_type, topic.name, replay_qos(topic))
+
+    # -- the worker ------------------------------------------------------------------------
+    def _run(self) -> None:
+        try:
+            self._wait_for_subscribers()
+            if self._stop.wait(float(self.param("start_delay_s"))):
+                return
+            self._play()
+        except Exception as exc:  # noqa: BLE001 - a failed replay is reported, not a silent thread death
+            self.health.level, self.health.message = DiagnosticStatus.ERROR, f"replay failed: {exc}"
+            self.get_logger().error(f"replay failed: {exc}")
+        self.done = True
+        if self.param("exit_when_done") and not self._stop.is_set():
+            if not self._stop.wait(float(self.param("linger_s"))):
+                self.context.try_shutdown()
+
+    def _wait_for_subscribers(self) -> None:
+        wanted = [t for t in parse_topic_list(self.param("wait_for_topics")) if t in self._replay_pubs]
+        deadline = time.monotonic() + float(self.param("wait_timeout_s"))
+        while wanted and time.monotonic() < deadline and not self._stop.is_set():
+            wanted = [t for t in wanted if self._replay_pubs[t].get_subscription_count() == 0]
+            self._stop.wait(0.02)
+        if wanted:
+            self.get_logger().warning(f"starting without subscribers on {', '.join(wanted)}")
+
+    def _play(self) -> None:
+        selected = sorted(self._replay_pubs)
+        start = time.monotonic()
+        previous: Scheduled[BagMessage] | None = None
+        for item in schedule(lambda: self.bag.messages(topics=selected), lambda m: m.log_time_ns, self.options,
+                             self.bag.info.start_ns):
+            if not self._sleep_until(start, previous, item):
+                return
+            self._publish(item, time.monotonic() - start)
+            if previous is not None and item.loop_index != previous.loop_index:
+                self.loops += 1
+            previous = item
+
+    def _sleep_until(self, start: float, previous: Scheduled[BagMessage] | None,
+                     item: Scheduled[BagMessage]) -> bool:
+        """Wait for a message's due time, publishing /clock meanwhile; False if stopped."""
+        period = float(self.param("clock_period_s")) if self._clock_pub else 0.05
+        while True:
+            now_s = time.monotonic() - start
+            remaining = item.due_s - now_s
+            if remaining <= 0.0:
+                return True
+            if self._clock_pub is not None and previous is not None:
+                self._publish_clock(clock_between(previous, item, now_s, self.options.rate))
+            if self._stop.wait(min(remaining, period)):
+                return False
+
+    def _publish(self, item: Scheduled[BagMessage], now_s: float) -> None:
+        message = item.item
+        if self._clock_pub is not None:
+            self._publish_clock(item.bag_time_ns)
+        self._replay_pubs[message.topic].publish(message.data)
+        self.published[message.topic] += 1
+        lateness = max(0.0, now_s - item.due_s)
+        self.max_lateness_s = max(self.max_lateness_s, lateness)
+        self._lateness_sum_s += lateness
+
+    def _publish_clock(self, bag_time_ns: int) -> None:
+        assert self._clock_pub is not None
+        msg = ClockMsg()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(bag_time_ns), 1_000_000_000)
+        self._clock_pub.publish(msg)
+
+    # -- diagnostics ---------------------------------------------------------------------------
+    def fill_diagnostics(self, health: Any) -> None:
+        total = sum(self.published.values())
+        health.values.update({
+            "bag": str(self.bag.path),
+            "bag_closed": str(self.bag.info.closed),
+            "published": str(total),
+            "loops": str(self.loops),
+            "max_lateness_s": f"{self.max_lateness_s:.4f}",
+            "mean_lateness_s": f"{self._lateness_sum_s / total:.4f}" if total else "0",
+            "unplayable": "; ".join(f"{t}: {r}" for t, r in sorted(self._unplayable.items())),
+            "done": str(self.done),
+        })
+        for topic, count in sorted(self.published.items()):
+            health.values[f"topic {topic}"] = str(count)
+        if health.level == DiagnosticStatus.ERROR:
+            return
+        if not self.bag.info.closed or self._unplayable:
+            health.level = DiagnosticStatus.WARN
+            health.message = "bag not whole: " + "; ".join(self.bag.info.problems + list(self._unplayable.values()))
+        else:
+            health.level = DiagnosticStatus.OK
+            health.message = "done" if self.done else "replaying"
+
+    def close(self) -> None:
+        """Stop the worker (called by run_node on stop)."""
+        self._stop.set()
+        self._worker.join(timeout=5.0)
+
+
+def main() -> int:
+    return run_node(ReplayNode)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
