@@ -224,7 +224,7 @@ def run_graph_campaign(args: Any) -> int:
             procs[p.executable] = subprocess.Popen(
                 [str(exe_dir() / p.executable), "--executor", getattr(args, "executor", "single"),
                  "--ros-args", "--params-file", str(params_path)],
-                stdout=log, stderr=subprocess.STDOUT, env=env, preexec_fn=_child_setup)
+                stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
         timeout_s = float(getattr(args, "timeout_s", 0) or 3600.0)
         while len(watcher.finals) < expected:
             watcher.spin(0.5)
@@ -278,18 +278,6 @@ def run_graph_campaign(args: Any) -> int:
         print(f"hga-campaign: node(s) did not stop cleanly: {bad}", file=sys.stderr)
         return 1
     return 0
-
-
-def _child_setup() -> None:
-    """In each child: its own session (Ctrl-C reaches it once, through us), and
-    SIGTERM when the orchestrator dies, so no node outlives a killed campaign."""
-    os.setsid()
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
 
 
 def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0) -> dict[str, int]:

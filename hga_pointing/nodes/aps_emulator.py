@@ -32,6 +32,8 @@ PARAMS = (
     *WORLD_PARAMS,
     ParamSpec("period_s", 1.0, "telemetry period, s of sim time", 0.1, 60.0),
 )
+RESULT_TIMEOUT_S = 400 * 86400
+"""Keep finished goals' results for the whole mission (sim seconds)."""
 MODE_CODE = {"idle": GimbalAxisTelemetry.MODE_IDLE, "position": GimbalAxisTelemetry.MODE_POSITION,
              "incremental": GimbalAxisTelemetry.MODE_INCREMENTAL}
 
@@ -69,7 +71,10 @@ class ApsEmulatorNode(HgaNode):
                                                 qos_profile(topics.GIMBAL_TRUTH.qos))
         self._server = ActionServer(self, Slew, topics.SLEW_ACTION, execute_callback=self._execute,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
-                                    cancel_callback=lambda _handle: CancelResponse.REJECT)
+                                    cancel_callback=lambda _handle: CancelResponse.REJECT,
+                                    # Results expire on the node's clock, which is sim time
+                                    # running hundreds of times faster than wall time.
+                                    result_timeout=RESULT_TIMEOUT_S)
         self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
         self.get_logger().info("waiting for /clock; Slew action on " + topics.SLEW_ACTION)
 

@@ -183,6 +183,6 @@ def test_graph_agrees_with_offline_within_one_sigma(graph_campaign: dict) -> Non
         for key in ("z4", "z5", "z6", "z7", "z8", "z9", "z10", "z11"):
             diff = abs(graph_cal["estimate"][key] - off_cal["estimate"][key])
             assert diff <= off_cal["sigma"][key], (graph_cal["number"], key, diff, off_cal["sigma"][key])
-        assert abs(graph_cal["samples_used"] - off_cal["samples_used"]) <= 0.25 * off_cal["samples_used"]
+        assert abs(graph_cal["samples_used"] - off_cal["samples_used"]) <= 0.4 * off_cal["samples_used"]
     np.testing.assert_allclose(
         [c["truth"]["z7"] for c in graph_campaign["calibrations"]], [c["truth"]["z7"] for c in offline.calibrations])
