@@ -22,6 +22,7 @@ PYTEST_ARGS ?=
 help:
 	@echo "make campaign   set up everything, run the full MVM'73 calibration campaign through the node graph"
 	@echo "make test       set up everything, run the whole test suite"
+	@echo "make bench      set up everything, run the benchmarks (BENCH_ARGS=--quick: a few minutes); writes bench/results.json"
 	@echo "make setup      create .venv, install pinned ROS 2 Kilted wheels and dependencies, colcon-build"
 	@echo "make clean      remove build/, install/, log/ and the build stamps (keeps .venv)"
 	@echo "make distclean  clean, and remove .venv"
@@ -47,9 +48,13 @@ test: setup
 	$(WITH_ENV) python -m pytest test $(PYTEST_ARGS)
 
 CAMPAIGN_ARGS ?= --seed 0 --name campaign_seed0
+BENCH_ARGS ?=
 
 campaign: setup
 	$(WITH_ENV) hga-campaign $(CAMPAIGN_ARGS)
+
+bench: setup
+	$(WITH_ENV) python scripts/bench.py $(BENCH_ARGS)
 
 clean:
 	rm -rf build install log $(STAMPS)

@@ -290,6 +290,7 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
                              f"{action.plan.pattern}")
             elif isinstance(action, CalibrationFinished):
                 assert current is not None
+                current.end(t)
                 result = ground.end(current, action.degraded_points)
                 reports.append(calibration_report(world, truth_signal, result, navigation.record(action.plan.start_time_s)))
                 current = None

@@ -193,6 +193,8 @@ class CalibrationPass:
         self.processed_agc = 0
         self.last_agc_time_s = -math.inf
         self.finished = False
+        self.start_s = float(plan.start_time_s)
+        self.end_s: float | None = None
 
     # --- inputs -----------------------------------------------------------------
     def on_nav(self, rec: NavRecord) -> None:
@@ -201,12 +203,16 @@ class CalibrationPass:
             self._nav_history.append(rec)
 
     def on_attitude(self, rec: AttitudeRecord) -> None:
+        if rec.time_s < self.start_s:
+            return
         if self.monitors["attitude"].check(rec.sequence, rec.time_s) in USABLE:
             self._attitude.append(rec)
             self._prune(self._attitude, rec.time_s)
             self._drain()
 
     def on_gimbal(self, rec: GimbalRecord) -> None:
+        if rec.time_s < self.start_s:
+            return
         if self.monitors["gimbal"].check(rec.sequence, rec.time_s) not in USABLE:
             return
         self._slew_edges(rec)
@@ -229,7 +235,7 @@ class CalibrationPass:
         self._was_moving = moving
 
     def on_status(self, rec: StatusRecord) -> None:
-        if rec.calibration_number != self.plan.number:
+        if rec.calibration_number != self.plan.number or rec.time_s < self.start_s:
             return
         if self.monitors["status"].check(rec.sequence, rec.time_s) in USABLE:
             self._status.append(rec)
@@ -238,7 +244,9 @@ class CalibrationPass:
 
     def on_agc(self, rec: AgcRecord) -> None:
         """An AGC sample of either band; only X band is used (Section II)."""
-        if rec.band != "X":
+        if rec.band != "X" or rec.time_s < self.start_s:
+            return
+        if self.end_s is not None and rec.time_s > self.end_s:
             return
         if self.monitors["agc_x"].check(rec.sequence, rec.time_s) not in USABLE:
             self.rejections["sequence"] += 1
@@ -251,9 +259,18 @@ class CalibrationPass:
         self._drain()
 
     # --- processing ---------------------------------------------------------------
-    @staticmethod
-    def _prune(buffer: deque, now_s: float, keep: float = HISTORY_S) -> None:
-        while buffer and buffer[0].time_s < now_s - keep:
+    def _prune(self, buffer: deque, now_s: float, keep: float = HISTORY_S) -> None:
+        """Forget records no undecided AGC sample can need.
+
+        The horizon follows the AGC stream, not the newest record: when the
+        AGC lags the telemetry (a fast clock, a loaded machine), the telemetry
+        of its windows is kept until the samples arrive.
+        """
+        frontier = self.last_agc_time_s if math.isfinite(self.last_agc_time_s) else self.start_s
+        if self._agc_pending:
+            frontier = min(frontier, self._agc_pending[0].time_s)
+        horizon = min(now_s, frontier) - keep
+        while buffer and buffer[0].time_s < horizon:
             buffer.popleft()
 
     def _covered_until_s(self) -> float:
@@ -282,6 +299,20 @@ class CalibrationPass:
         if final:
             for decision in self.rejector.flush():
                 self._decide(decision.time_s, decision.valid, decision.reason)
+
+    def end(self, end_s: float) -> None:
+        """The pass ends at ``end_s``: later AGC samples are not part of it."""
+        self.end_s = float(end_s)
+        while self._agc_pending and self._agc_pending[-1].time_s > self.end_s:
+            self._agc_pending.pop()
+
+    def complete(self, last_agc_s: float | None) -> bool:
+        """True once every input up to the end has arrived, so :meth:`finish`
+        gives the result a replay of the recorded pass gives."""
+        if self.end_s is None:
+            return False
+        agc_done = last_agc_s is not None and last_agc_s > self.end_s - self.settings.transient.averaging_s
+        return agc_done and self._covered_until_s() >= self.end_s
 
     def _boresight_limit_dbm(self) -> float:
         sigma = math.sqrt(max(self.prior_cov[Z11, Z11], 0.0))
@@ -418,11 +449,12 @@ class CalibrationPass:
             extra = extra + jac[:, axis] ** 2 * TELEMETRY_SIGMA_RAD[axis] ** 2
         return [replace(o, extra_variance_db2=float(v)) for o, v in zip(observations, extra, strict=True)]
 
-    def solve(self) -> tuple[CalibrationFilter, bool]:
+    def solve(self, quick: bool = False) -> tuple[CalibrationFilter, bool]:
         """The pass's estimate from the pointing samples so far (prior if none).
 
         Two rounds: the telemetry-noise variances are evaluated at the prior
-        mean, then again at the first solution.
+        mean, then again at the first solution.  ``quick`` (the live estimate
+        after each point, for monitors) runs one round from the prior mean.
         """
         flt = self._filter()
         pointing = self._pointing()
@@ -430,10 +462,10 @@ class CalibrationPass:
             return flt, True
         reference = self.prior_mean
         converged = False
-        for round_ in range(2):
+        for round_ in range(1 if quick else 2):
             flt = self._filter()
             observations = self._corrected(pointing, reference)
-            start = self._coarse_start(observations) if round_ == 0 else reference
+            start = reference if quick else (self._coarse_start(observations) if round_ == 0 else reference)
             converged = flt.process_global(observations, initial_reference=start).converged
             reference = flt.x
         return flt, converged

@@ -49,7 +49,7 @@ from hga_pointing.estimation.pipeline import CalibrationPass, PassResult
 from hga_pointing.estimation.scoring import accuracy_at
 from hga_pointing.model.error_model import Z10, Z11
 from hga_pointing.model.pointing import Solution
-from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import SUBSCRIBER_DEPTH, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import (
     agc_record,
     attitude_record,
@@ -69,6 +69,9 @@ from hga_pointing.sequencing.sequencer import (
     RequestJump,
     SequencerConfig,
 )
+
+FINISH_TIMEOUT_S = 300.0
+"""Sim seconds a finished pass waits for its last inputs before it is reduced anyway."""
 
 PARAMS = (
     *WORLD_PARAMS,
@@ -108,6 +111,8 @@ class CalibrationNode(HgaNode):
         self._saved_samples = -1
         self._results: list[PassResult] = []
         self._goals_pending = 0
+        self._finishing: tuple[CalibrationFinished, float] | None = None
+        self._last_agc_s: float | None = None
         self._state_path = Path(self.param("state_file")) if self.param("state_file") else None
         self._est_pub = self.create_publisher(CalibrationEstimate, topics.ESTIMATE.name, qos_profile(topics.ESTIMATE.qos))
         self._status_pub = self.create_publisher(CalibrationStatus, topics.STATUS.name, qos_profile(topics.STATUS.qos))
@@ -115,10 +120,10 @@ class CalibrationNode(HgaNode):
                                                qos_profile(topics.CORRECTION.qos))
         self.create_subscription(Navigation, topics.NAVIGATION.name, self._on_nav, qos_profile(topics.NAVIGATION.qos))
         self.create_subscription(AttitudeTelemetry, topics.ATTITUDE_TELEMETRY.name, self._on_attitude,
-                                 qos_profile(topics.ATTITUDE_TELEMETRY.qos))
+                                 qos_profile(topics.ATTITUDE_TELEMETRY.qos, SUBSCRIBER_DEPTH))
         self.create_subscription(GimbalTelemetry, topics.GIMBAL_TELEMETRY.name, self._on_gimbal,
-                                 qos_profile(topics.GIMBAL_TELEMETRY.qos))
-        self.create_subscription(AgcMeasurement, topics.AGC_X.name, self._on_agc, qos_profile(topics.AGC_X.qos))
+                                 qos_profile(topics.GIMBAL_TELEMETRY.qos, SUBSCRIBER_DEPTH))
+        self.create_subscription(AgcMeasurement, topics.AGC_X.name, self._on_agc, qos_profile(topics.AGC_X.qos, SUBSCRIBER_DEPTH))
         self._slew = ActionClient(self, Slew, topics.SLEW_ACTION)
         self._jump = self.create_client(JumpTo, topics.JUMP_SERVICE)
         if self._state_path is not None and self.param("resume") and self._state_path.is_file():
@@ -145,18 +150,24 @@ class CalibrationNode(HgaNode):
 
     def _on_agc(self, msg: AgcMeasurement) -> None:
         self.note_sample(topics.AGC_X.name)
+        record = agc_record(msg)
+        self._last_agc_s = record.time_s
         if self.current is not None:
-            self.current.on_agc(agc_record(msg))
+            self.current.on_agc(record)
 
     # --- the sequencer tick --------------------------------------------------------------
     def _on_tick(self, now: float) -> None:
         if self.max_calibrations is not None and self.ground.calibrations_done >= self.max_calibrations:
             self.sequencer.phase = Phase.DONE
             self.sequencer.message = f"stopped after {self.max_calibrations} calibration(s)"
+        elif self._finishing is not None:
+            self._try_finish(now)
         elif self.sequencer.phase is not Phase.DONE:
             for action in self.sequencer.tick(now, self.nav, self.last_gimbal, self.ground.estimate(),
                                               self.ground.backlash_rad):
                 self._do(action, now)
+                if self._finishing is not None:
+                    break
         accepted = len(self.current.samples) if self.current else 0
         rejected = sum(self.current.rejections.values()) if self.current else 0
         self._status_seq += 1
@@ -190,16 +201,31 @@ class CalibrationNode(HgaNode):
             self.get_logger().info(f"pattern {action.plan.pattern} started at {action.start_time_s:.0f} s")
         elif isinstance(action, CalibrationFinished):
             assert self.current is not None
-            result = self.ground.end(self.current, action.degraded_points)
-            self._results.append(result)
-            self._publish_estimate(now, result.mean, result.cov, used=result.samples_used, final=True,
-                                   result=result)
-            self._publish_correction(now, result)
-            self.get_logger().info(
-                f"calibration {action.plan.number} done: {result.samples_used} samples used, "
-                f"{result.samples_rejected} rejected, mean NIS {result.mean_nis:.2f}")
-            self.current = None
-            self.current_prior = None
+            # Finish once every input stamped up to the end has arrived (the
+            # streams lag the clock at high speed-up): the result is then the
+            # one hga-reduce gets from the recorded pass.
+            self.current.end(now)
+            self._finishing = (action, now)
+            self._try_finish(now)
+
+    def _try_finish(self, now: float) -> None:
+        assert self._finishing is not None and self.current is not None
+        action, end_s = self._finishing
+        if not self.current.complete(self._last_agc_s) and now - end_s < FINISH_TIMEOUT_S:
+            self.sequencer.message = f"reducing calibration {action.plan.number}: waiting for the last samples"
+            return
+        self._finishing = None
+        # Stamped with the end of the pass: hga-reduce cuts the recorded pass there.
+        result = self.ground.end(self.current, action.degraded_points)
+        self._results.append(result)
+        self._publish_estimate(end_s, result.mean, result.cov, used=result.samples_used, final=True,
+                               result=result)
+        self._publish_correction(end_s, result)
+        self.get_logger().info(
+            f"calibration {action.plan.number} done: {result.samples_used} samples used, "
+            f"{result.samples_rejected} rejected, mean NIS {result.mean_nis:.2f}")
+        self.current = None
+        self.current_prior = None
 
     def _send(self, action: IssueCommand) -> None:
         axis = action.command.axis
@@ -236,7 +262,7 @@ class CalibrationNode(HgaNode):
     # --- outputs ----------------------------------------------------------------------
     def _publish_live_estimate(self, now: float) -> None:
         assert self.current is not None
-        flt, _ = self.current.solve()
+        flt, _ = self.current.solve(quick=True)
         self._publish_estimate(now, flt.x, flt.P, used=flt.n_accepted, final=False, mean_nis=flt.mean_nis)
 
     def _publish_estimate(self, now: float, mean: np.ndarray, cov: np.ndarray, *, used: int, final: bool,

@@ -39,10 +39,20 @@ from hga_pointing.ros_env import ensure_loopback_dds
 from hga_pointing.sequencing.streams import StreamMonitor
 
 
-def qos_profile(role: topics.Qos) -> QoSProfile:
-    """The rclpy profile of a QoS role (documented in :class:`hga_pointing.topics.Qos`)."""
+SUBSCRIBER_DEPTH = 50000
+"""Reader-side depth of the ground's sample subscriptions: DDS threads fill it
+while a busy Python executor catches up, so no sample is lost to a slow
+callback (the writer keeps 1000 for retransmission)."""
+
+
+def qos_profile(role: topics.Qos, depth: int | None = None) -> QoSProfile:
+    """The rclpy profile of a QoS role (documented in :class:`hga_pointing.topics.Qos`).
+
+    ``depth`` overrides the keep-last depth (subscribers that must not lose
+    samples while their executor is busy use :data:`SUBSCRIBER_DEPTH`).
+    """
     if role is topics.Qos.TELEMETRY:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth or 1000,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
     if role is topics.Qos.LATCHED:
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

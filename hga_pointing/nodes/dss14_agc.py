@@ -19,7 +19,7 @@ import math
 from hga_msgs.msg import AgcMeasurement, AttitudeTruth, ErrorParameters, GimbalTruth, Navigation, TruthParameters
 from hga_pointing import topics
 from hga_pointing.model.error_model import Z10
-from hga_pointing.nodes.common import HgaNode, qos_profile, run_node
+from hga_pointing.nodes.common import SUBSCRIBER_DEPTH, HgaNode, qos_profile, run_node
 from hga_pointing.nodes.convert import BAND_CODES, fill_header, nav_record, stamp_s
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.sim.world import TruthSignal, make_agc_receivers, true_z11_offset_dbm, z11_calibration_at
@@ -44,15 +44,15 @@ class Dss14AgcNode(HgaNode):
         self._z11_offset = 0.0
         self._invalid = 0
         self._pubs = {
-            "X": self.create_publisher(AgcMeasurement, topics.AGC_X.name, qos_profile(topics.AGC_X.qos)),
+            "X": self.create_publisher(AgcMeasurement, topics.AGC_X.name, qos_profile(topics.AGC_X.qos, SUBSCRIBER_DEPTH)),
             "S": self.create_publisher(AgcMeasurement, topics.AGC_S.name, qos_profile(topics.AGC_S.qos)),
         }
         self._truth_pub = self.create_publisher(TruthParameters, topics.TRUTH_PARAMETERS.name,
                                                 qos_profile(topics.TRUTH_PARAMETERS.qos))
         self.create_subscription(AttitudeTruth, topics.ATTITUDE_TRUTH.name, self._on_attitude,
-                                 qos_profile(topics.ATTITUDE_TRUTH.qos))
+                                 qos_profile(topics.ATTITUDE_TRUTH.qos, SUBSCRIBER_DEPTH))
         self.create_subscription(GimbalTruth, topics.GIMBAL_TRUTH.name, self._on_gimbal,
-                                 qos_profile(topics.GIMBAL_TRUTH.qos))
+                                 qos_profile(topics.GIMBAL_TRUTH.qos, SUBSCRIBER_DEPTH))
         self.create_subscription(Navigation, topics.NAVIGATION.name, self._on_nav, qos_profile(topics.NAVIGATION.qos))
         self.get_logger().info("waiting for /truth/attitude, /truth/aps and /ground/navigation")
 

@@ -1,0 +1,148 @@
+"""hga-reduce: re-run the estimator on a recorded pass or campaign, with no DDS.
+
+``hga-reduce BAG`` reads a pass bag (``bags/<campaign>/cal04_day062/``), a
+whole campaign directory (its ``index.yaml`` lists the passes) or a bare
+``.mcap``; reduces every calibration pass in it from the prior the live node
+published at its start; prints the per-calibration result beside the
+estimate recorded in the bag, and writes it as JSON with ``--json``.  For
+the same inputs the reduction equals the live estimate (exit 1 otherwise
+with ``--check``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hga_pointing import topics
+from hga_pointing.errors import HgaError
+from hga_pointing.estimation.campaign import pass_settings
+from hga_pointing.estimation.reduction import ReducedPass, reduce_messages
+from hga_pointing.model.error_model import PARAMETER_NAMES, to_table_units
+from hga_pointing.sequencing.sequencer import SequencerConfig
+from hga_pointing.sim.world import WorldConfig
+
+WANTED = (topics.ESTIMATE.name, topics.STATUS.name, topics.NAVIGATION.name, topics.ATTITUDE_TELEMETRY.name,
+          topics.GIMBAL_TELEMETRY.name, topics.AGC_X.name)
+CHECK_TOLERANCE_SIGMA = 1.0e-6
+"""--check: largest allowed |reduced - recorded| in recorded 1-sigma."""
+
+
+def bag_paths(source: Path) -> list[Path]:
+    """The bag directories to read, in recording order."""
+    from hga_pointing.bag.reader import list_passes, segment_dir
+
+    if (source / "index.yaml").is_file():
+        return [segment_dir(source, entry) for entry in list_passes(source)]
+    return [source]
+
+
+def campaign_params(source: Path) -> dict[str, Any]:
+    """The calibration node's parameters recorded beside the bags (params.yaml), if any."""
+    for candidate in (source / "params.yaml", source.parent / "params.yaml"):
+        if candidate.is_file():
+            doc = yaml.safe_load(candidate.read_text()) or {}
+            return dict((doc.get("calibration") or {}).get("ros__parameters") or {})
+    return {}
+
+
+def read_messages(paths: list[Path]):  # type: ignore[no-untyped-def]
+    """(topic, decoded message) pairs of every wanted topic, in log-time order per bag."""
+    from hga_pointing.bag.reader import BagReader
+
+    for path in paths:
+        reader = BagReader(path, allow_unclosed=True)
+        for problem in reader.info.problems:
+            print(f"hga-reduce: {path}: {problem}", file=sys.stderr)
+        for message in reader.messages(WANTED):
+            yield message.topic, reader.decode(message)
+
+
+def _table(z: np.ndarray) -> dict[str, float]:
+    return {name: float(v) for name, v in zip(PARAMETER_NAMES, to_table_units(z), strict=True)}
+
+
+def pass_json(reduced: ReducedPass) -> dict[str, Any]:
+    result = reduced.result
+    return {
+        "number": reduced.number,
+        "estimate": _table(result.mean),
+        "sigma": _table(np.sqrt(np.diag(result.cov))),
+        "samples_used": result.samples_used,
+        "samples_rejected": result.samples_rejected,
+        "rejections": dict(result.rejections),
+        "external_backlash_deg": {axis: float(np.degrees(b.value_rad)) for axis, b in result.backlash.items()},
+        "recorded_estimate": None if reduced.recorded_mean is None else _table(reduced.recorded_mean),
+        "recorded_samples_used": reduced.recorded_samples_used,
+        "max_difference_sigma": reduced.max_difference_sigma,
+        "messages": reduced.messages,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="hga-reduce", description=__doc__.split("\n\n")[0])
+    parser.add_argument("bag", type=Path, help="a pass bag, a campaign directory, or an .mcap file")
+    parser.add_argument("--json", type=Path, help="write the per-calibration results here")
+    parser.add_argument("--check", action="store_true",
+                        help=f"exit 1 unless every reduced estimate equals the recorded one "
+                             f"(within {CHECK_TOLERANCE_SIGMA:g} sigma)")
+    parser.add_argument("--seed", type=int, default=None, help="ignored by the reduction (kept for symmetry)")
+    for name in ("truth", "schedule", "prior", "models", "mission"):
+        parser.add_argument(f"--{name}", type=Path, help=f"{name} YAML the campaign ran with (default: config/)")
+    parser.add_argument("--short", type=int, default=None, help="shortened patterns with this many points")
+    parser.add_argument("--short-dwell", type=float, default=None, help="dwell of a shortened pattern's points, s")
+    args = parser.parse_args(argv)
+    try:
+        if not args.bag.exists():
+            raise HgaError(f"{args.bag}: no such bag or directory")
+        params = campaign_params(args.bag if args.bag.is_dir() else args.bag.parent)
+        short = args.short if args.short is not None else int(params.get("short_points", 0) or 0)
+        dwell = args.short_dwell if args.short_dwell is not None else float(params.get("short_dwell_s", 60.0))
+        world = WorldConfig.load(schedule=args.schedule or params.get("schedule_file") or None,
+                                 prior=args.prior or params.get("prior_file") or None,
+                                 models=args.models or params.get("models_file") or None,
+                                 mission=args.mission or params.get("mission_file") or None,
+                                 truth=args.truth or params.get("truth_file") or None)
+        seq = SequencerConfig(shortened_points=short or None, shortened_dwell_s=dwell)
+        wall0 = time.perf_counter()
+        paths = bag_paths(args.bag) if args.bag.is_dir() else [args.bag]
+        reduced = reduce_messages(world, pass_settings(world, seq), read_messages(paths))
+        wall = time.perf_counter() - wall0
+    except HgaError as exc:
+        print(f"hga-reduce: {exc}", file=sys.stderr)
+        return 2
+    results = [pass_json(r) for r in reduced]
+    print("cal  samples  z7 (mrad)        z9 (mrad)        z11 (dBm)         recorded z11   |diff| (sigma)")
+    for r in results:
+        est, sig = r["estimate"], r["sigma"]
+        recorded = r["recorded_estimate"]
+        print(f"{r['number']:3d}  {r['samples_used']:7d}  {est['z7']:+7.2f} +/- {sig['z7']:4.2f}  "
+              f"{est['z9']:+7.2f} +/- {sig['z9']:4.2f}  {est['z11']:8.2f} +/- {sig['z11']:4.2f}   "
+              f"{'   -   ' if recorded is None else format(recorded['z11'], '8.2f')}   "
+              f"{r['max_difference_sigma']:.2e}")
+    messages = sum(r["messages"] for r in results)
+    print(f"reduced {len(results)} pass(es), {messages} messages in {wall:.2f} s "
+          f"({messages / wall if wall > 0 else float('nan'):.0f} messages/s)")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"bag": str(args.bag), "calibrations": results, "wall_time_s": wall,
+                                         "messages": messages}, indent=1))
+    if args.check:
+        bad = [r["number"] for r in results
+               if not (r["max_difference_sigma"] <= CHECK_TOLERANCE_SIGMA)]
+        if bad:
+            print(f"hga-reduce: the reduction differs from the recorded estimate for calibration(s) {bad}",
+                  file=sys.stderr)
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,774 @@
+#!/usr/bin/env python3
+"""Benchmarks: speed and scale of the campaign, the filter, the graph and the bags.
+
+Usage: python scripts/bench.py [--quick] [--out bench/results.json] [--only SECTION ...]
+
+Run it through the project's environment (``make bench`` or
+``scripts/with-env python scripts/bench.py``).  Every section runs in its
+own try block: a failing section records its error in the JSON and the
+others still run.  Every figure has its repeat count, median, min and max;
+where a ratio is the point, both sides are measured in the same invocation.
+The JSON is rewritten after each section.  What is measured and how:
+bench/README.md.  Targets are reported, never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import platform
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+EXE_DIR = ROOT / "install" / "hga_pointing" / "lib" / "hga_pointing"
+PEERS = ROOT / "test" / "integration" / "peers"
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+TARGETS = {
+    "graph_campaign_wall_s": 60.0,
+    "graph_real_time_factor": 360.0,
+    "offline_reduction_total_s": 2.0,
+    "filter_updates_per_s": 10000.0,
+    "replay_to_raw_ratio": 0.5,
+    "recorder_lossless_msgs_per_s": 2000.0,
+}
+"""The issue's targets; missing one is a finding, not a failure."""
+
+RECORDER_CAMPAIGN = "bench"
+
+
+# --- configuration ---------------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class BenchConfig:
+    """Sizes of every section (the quick one runs in minutes, the full one measures the issue's figures)."""
+
+    mode: str
+    filter_repeats: int
+    offline_repeats: int
+    offline_short: bool
+    offline_max_calibrations: int | None
+    mc_runs: tuple[int, ...]
+    mc_workers: tuple[int, ...]
+    mc_max_calibrations: int
+    graph_short: int | None
+    graph_max_calibrations: int | None
+    graph_timeout_s: float
+    events_timeout_s: float
+    executor_ticks: int
+    executor_repeats: int
+    recorder_rates_hz: tuple[float, ...]
+    recorder_seconds: float
+    recorder_repeats: int
+    replay_repeats: int
+    raw_repeats: int
+    reduction_repeats: int
+
+
+QUICK = BenchConfig(
+    mode="quick", filter_repeats=3, offline_repeats=2, offline_short=True, offline_max_calibrations=2,
+    mc_runs=(2, 6), mc_workers=(1, 2), mc_max_calibrations=1,
+    graph_short=6, graph_max_calibrations=2, graph_timeout_s=300.0, events_timeout_s=20.0,
+    executor_ticks=1500, executor_repeats=1,
+    recorder_rates_hz=(100.0, 250.0, 500.0, 1000.0), recorder_seconds=2.0, recorder_repeats=1,
+    replay_repeats=2, raw_repeats=3, reduction_repeats=1,
+)
+FULL = BenchConfig(
+    mode="full", filter_repeats=7, offline_repeats=3, offline_short=False, offline_max_calibrations=None,
+    mc_runs=(10, 100), mc_workers=(1, 2), mc_max_calibrations=2,
+    graph_short=None, graph_max_calibrations=None, graph_timeout_s=900.0, events_timeout_s=60.0,
+    executor_ticks=5000, executor_repeats=3,
+    recorder_rates_hz=(100.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0), recorder_seconds=5.0, recorder_repeats=3,
+    replay_repeats=3, raw_repeats=5, reduction_repeats=3,
+)
+SHORT_POINTS, SHORT_DWELL_S = 6, 150.0
+"""The shortened schedule of the offline (quick) and Monte Carlo measurements."""
+
+
+# --- helpers ---------------------------------------------------------------------------------------
+
+def spread(values: Sequence[float]) -> dict[str, Any]:
+    """Repeat count, median, min, max and the values themselves."""
+    vals = [float(v) for v in values]
+    if not vals:
+        return {"repeats": 0, "median": None, "min": None, "max": None, "values": []}
+    return {"repeats": len(vals), "median": statistics.median(vals), "min": min(vals), "max": max(vals),
+            "values": vals}
+
+
+def exe(name: str) -> Path:
+    path = EXE_DIR / name
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} is missing: run 'make setup'")
+    return path
+
+
+def machine() -> dict[str, Any]:
+    """CPU model, cores, memory, OS and Python of the measuring machine."""
+    model = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    info: dict[str, Any] = {"cpu_model": model, "logical_cores": os.cpu_count(),
+                            "usable_cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
+                            "platform": platform.platform(), "python": platform.python_version(),
+                            "load_average_at_start": list(os.getloadavg())}
+    try:
+        import psutil
+
+        info["physical_cores"] = psutil.cpu_count(logical=False)
+        info["memory_gib"] = round(psutil.virtual_memory().total / 2**30, 2)
+    except ImportError:
+        pass
+    return info
+
+
+def stop_process(proc: subprocess.Popen, timeout_s: float = 20.0) -> int:
+    """SIGINT a node started by this script (its own session), then wait; SIGKILL as a last resort."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    return proc.returncode
+
+
+def start_node(name: str, args: Sequence[str], log_path: Path) -> subprocess.Popen:
+    with log_path.open("w") as log:
+        return subprocess.Popen([str(exe(name)), *args], stdout=log, stderr=subprocess.STDOUT,
+                                env=dict(os.environ), start_new_session=True)
+
+
+# --- filter ----------------------------------------------------------------------------------------
+
+BOX = [(0, 0), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)]
+
+
+def synthetic_observations(rng: np.random.Generator, samples_per_point: int = 30) -> tuple[Any, np.ndarray, np.ndarray, list]:
+    """A box calibration about the nominal Earth direction, as in test/estimation/test_filter.py."""
+    from hga_pointing.constants import MRAD
+    from hga_pointing.estimation.measurement import (MEASUREMENT_NOISE_SIGMA_DB, Observation, geometry_batch,
+                                                     signal_from_geometry)
+    from hga_pointing.model.frames import HgaMounting
+    from hga_pointing.model.pointing import a_to_n, boresight_in_n
+
+    mounting = HgaMounting(clock_alpha_rad=math.radians(30.0), cone_beta_rad=math.radians(100.0))
+    prior_mean = np.array([0.0] * 9 + [90.899, -130.0])
+    prior_cov = np.diag(np.array([0.5 * MRAD] * 9 + [0.010, 1.0]) ** 2)
+    z_true = prior_mean + rng.normal(0.0, 1.0, 11) * np.sqrt(np.diag(prior_cov))
+    boom0, dish0 = math.radians(120.0), math.radians(40.0)
+    earth_a = tuple(a_to_n(mounting).T @ boresight_in_n(boom0, dish0))
+    step = math.radians(0.72)
+    template, time_s = [], 0.0
+    for d_boom, d_dish in BOX:
+        for _ in range(samples_per_point):
+            pitch, yaw, roll = rng.uniform(-1.0, 1.0, 3) * math.radians(0.05)
+            template.append(Observation(time_s, 0.0, boom0 + step * d_boom, dish0 + step * d_dish, pitch, yaw, roll,
+                                        earth_a, math.radians(95.0)))
+            time_s += 5.0
+    signals = signal_from_geometry(z_true, geometry_batch(template, mounting))
+    signals = signals + rng.normal(0.0, MEASUREMENT_NOISE_SIGMA_DB, len(template))
+    observations = [dataclasses.replace(o, signal_dbm=float(s)) for o, s in zip(template, signals, strict=True)]
+    return mounting, prior_mean, prior_cov, observations
+
+
+def bench_filter(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """Measurement updates per second, filterpy-based vs plain-numpy backend, same samples, same numbers."""
+    from hga_pointing.estimation.filter import CalibrationFilter
+
+    mounting, prior_mean, prior_cov, observations = synthetic_observations(np.random.default_rng(7))
+    rates: dict[str, list[float]] = {"filterpy": [], "numpy": []}
+    finals: dict[str, tuple[np.ndarray, np.ndarray, int]] = {}
+    for _ in range(cfg.filter_repeats):
+        for backend in ("filterpy", "numpy"):  # interleaved: both sides under the same load
+            kf = CalibrationFilter(mounting, prior_mean, prior_cov, backend=backend)
+            t0 = time.perf_counter()
+            kf.process(observations)
+            rates[backend].append(len(observations) / (time.perf_counter() - t0))
+            finals[backend] = (kf.x, kf.P, kf.n_accepted)
+    (x_f, p_f, n_f), (x_n, p_n, n_n) = finals["filterpy"], finals["numpy"]
+    scale_x = np.sqrt(np.diag(prior_cov))
+    max_dx = float(np.max(np.abs(x_f - x_n) / scale_x))
+    max_dp = float(np.max(np.abs(p_f - p_n)) / np.max(np.abs(p_f)))
+    same = bool(n_f == n_n and max_dx < 1e-9 and max_dp < 1e-9)
+    out = {
+        "what": "CalibrationFilter.process() of one synthetic 9-point box calibration (as test/estimation/"
+                "test_filter.py), geometry batch included; updates = samples processed",
+        "samples": len(observations),
+        "filterpy_updates_per_s": spread(rates["filterpy"]),
+        "numpy_updates_per_s": spread(rates["numpy"]),
+        "numpy_to_filterpy_ratio": statistics.median(rates["numpy"]) / statistics.median(rates["filterpy"]),
+        "same_numbers": {"equal": same, "accepted": [n_f, n_n], "max_state_diff_in_prior_sigma": max_dx,
+                         "max_covariance_rel_diff": max_dp, "tolerance": 1e-9},
+        "target_updates_per_s": TARGETS["filter_updates_per_s"],
+    }
+    out["target_met"] = min(out["filterpy_updates_per_s"]["median"],
+                            out["numpy_updates_per_s"]["median"]) >= TARGETS["filter_updates_per_s"]
+    return out
+
+
+# --- offline campaign and Monte Carlo -------------------------------------------------------------
+
+def truncated_world(world: Any, calibrations: int) -> Any:
+    schedule = dataclasses.replace(world.schedule, calibrations=world.schedule.calibrations[:calibrations])
+    return dataclasses.replace(world, schedule=schedule)
+
+
+def bench_offline(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """Wall time of the offline campaign (pure core, one process)."""
+    from hga_pointing.estimation.campaign import run_offline
+    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sim.world import WorldConfig
+
+    world = WorldConfig.load(seed=0)
+    seq = SequencerConfig(shortened_points=SHORT_POINTS, shortened_dwell_s=SHORT_DWELL_S) if cfg.offline_short \
+        else SequencerConfig()
+    walls, sims = [], []
+    calibrations = 0
+    for _ in range(cfg.offline_repeats):
+        t0 = time.perf_counter()
+        run = run_offline(world, seq, None, cfg.offline_max_calibrations)
+        walls.append(time.perf_counter() - t0)
+        sims.append(run.sim_time_s)
+        calibrations = len(run.calibrations)
+    return {
+        "configuration": {"seed": 0, "calibrations": calibrations,
+                          "max_calibrations": cfg.offline_max_calibrations,
+                          "sequencer": dataclasses.asdict(seq) if dataclasses.is_dataclass(seq) else str(seq)},
+        "wall_time_s": spread(walls), "sim_time_s": sims[-1],
+        "real_time_factor": spread([s / w for s, w in zip(sims, walls, strict=True)]),
+    }
+
+
+def bench_monte_carlo(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """Campaigns per second at increasing run counts and worker counts (scaling in runs and in cores)."""
+    from hga_pointing.estimation.campaign import run_monte_carlo
+    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sim.world import WorldConfig
+
+    world = truncated_world(WorldConfig.load(seed=0), cfg.mc_max_calibrations)
+    seq = SequencerConfig(shortened_points=SHORT_POINTS, shortened_dwell_s=SHORT_DWELL_S)
+    points = []
+    for runs in cfg.mc_runs:
+        for workers in cfg.mc_workers:
+            mc = run_monte_carlo(world, runs, seq, draw_from_prior=True, workers=workers)
+            points.append({"runs": runs, "workers": workers, "wall_time_s": mc["wall_time_s"],
+                           "campaigns_per_s": runs / mc["wall_time_s"],
+                           "wall_s_per_campaign": mc["wall_time_s"] / runs})
+    by = {(p["runs"], p["workers"]): p["campaigns_per_s"] for p in points}
+    lo, hi = min(cfg.mc_runs), max(cfg.mc_runs)
+    w1, wn = min(cfg.mc_workers), max(cfg.mc_workers)
+    scaling = {
+        "core_speedup_at_max_runs": by[(hi, wn)] / by[(hi, w1)],
+        "ideal_core_speedup": wn / w1,
+        "core_efficiency": by[(hi, wn)] / by[(hi, w1)] / (wn / w1),
+        "throughput_ratio_max_to_min_runs_all_workers": by[(hi, wn)] / by[(lo, wn)],
+        "note": "linear in runs = throughput independent of the run count (ratio 1); linear in cores = "
+                "efficiency 1; the lead's work shares the two cores, so efficiency < 1 partly measures that",
+    }
+    return {
+        "configuration": {"seed": 0, "draw_from_prior": True, "calibrations_per_campaign": cfg.mc_max_calibrations,
+                          "schedule": f"first {cfg.mc_max_calibrations} calibration(s) of Table A1 "
+                                      "(world.schedule truncated; run_monte_carlo has no max_calibrations)",
+                          "sequencer": f"SequencerConfig(shortened_points={SHORT_POINTS}, "
+                                       f"shortened_dwell_s={SHORT_DWELL_S})",
+                          "runs": list(cfg.mc_runs), "workers": list(cfg.mc_workers)},
+        "repeats": 1, "points": points, "scaling": scaling,
+    }
+
+
+# --- graph campaign --------------------------------------------------------------------------------
+
+def node_of(proc: Any) -> str | None:
+    """The graph executable a process runs (its command line names a file in the install space)."""
+    try:
+        for arg in proc.cmdline():
+            if arg.startswith(str(EXE_DIR) + "/"):
+                return Path(arg).name
+    except Exception:  # noqa: BLE001 - a process that ended between listing and reading
+        return None
+    return None
+
+
+def run_graph_campaign(cfg: BenchConfig, work: Path, name: str, executor: str, timeout_s: float,
+                       record: bool = True) -> dict[str, Any]:
+    """One hga-campaign through the graph, sampling every node's CPU time and RSS with psutil."""
+    import psutil
+
+    out_json = work / f"{name}.json"
+    cmd = [str(exe("hga-campaign")), "--seed", "0", "--name", name, "--bags", str(work), "--json", str(out_json),
+           "--executor", executor, "--quiet", "--timeout-s", str(timeout_s)]
+    if cfg.graph_short:
+        cmd += ["--short", str(cfg.graph_short)]
+    if cfg.graph_max_calibrations:
+        cmd += ["--max-calibrations", str(cfg.graph_max_calibrations)]
+    if not record:
+        cmd.append("--no-record")
+    log_path = work / f"{name}.stdout.log"
+    nodes: dict[str, dict[str, float]] = {}
+    t0 = time.perf_counter()
+    with log_path.open("w") as log:
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ),
+                                start_new_session=True)
+        parent = psutil.Process(proc.pid)
+        while proc.poll() is None:
+            if time.perf_counter() - t0 > timeout_s + 60.0:
+                stop_process(proc)
+                break
+            try:
+                children = parent.children(recursive=True)
+            except psutil.Error:
+                children = []
+            for child in [parent, *children]:
+                node = "hga-campaign (orchestrator)" if child.pid == proc.pid else node_of(child)
+                if node is None or node == "hga-campaign":  # a forked child not yet exec'd
+                    continue
+                try:
+                    with child.oneshot():
+                        cpu = child.cpu_times()
+                        rss = child.memory_info().rss
+                except psutil.Error:
+                    continue
+                entry = nodes.setdefault(node, {"cpu_s": 0.0, "peak_rss_mib": 0.0})
+                entry["cpu_s"] = max(entry["cpu_s"], cpu.user + cpu.system)
+                entry["peak_rss_mib"] = max(entry["peak_rss_mib"], rss / 2**20)
+            time.sleep(0.25)
+    wall = time.perf_counter() - t0
+    result: dict[str, Any] = {"command": " ".join(cmd[1:]), "returncode": proc.returncode,
+                              "process_wall_time_s": wall, "nodes": nodes, "bag": str(work / name)}
+    if out_json.is_file():
+        payload = json.loads(out_json.read_text())
+        result.update({k: payload.get(k) for k in ("wall_time_s", "sim_time_s", "real_time_factor")})
+        result["calibrations"] = len(payload.get("calibrations", []))
+    else:
+        result["log_tail"] = log_path.read_text()[-1500:]
+    for entry in nodes.values():
+        entry["cpu_fraction_of_wall"] = entry["cpu_s"] / wall if wall > 0 else math.nan
+    return result
+
+
+def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """The campaign through the live graph: real-time factor, per-node CPU and peak RSS."""
+    run = run_graph_campaign(cfg, ctx["work"], f"bench_{cfg.mode}", "single", cfg.graph_timeout_s)
+    if run.get("real_time_factor") is None:
+        raise RuntimeError(f"graph campaign failed (rc {run['returncode']}): {run.get('log_tail', '')}")
+    ctx["campaign_bag"] = Path(run["bag"])
+    out = {"configuration": {"executor": "single", "short_points": cfg.graph_short,
+                             "max_calibrations": cfg.graph_max_calibrations, "speedup_requested": 360.0,
+                             "seed": 0, "recorder": True},
+           "repeats": 1, **run,
+           "wall_time": spread([run["wall_time_s"]]), "real_time_factor_spread": spread([run["real_time_factor"]]),
+           "targets": {"wall_time_s": TARGETS["graph_campaign_wall_s"],
+                       "real_time_factor": TARGETS["graph_real_time_factor"],
+                       "applies_to": "the full nine-calibration campaign"}}
+    out["target_met"] = (None if cfg.graph_short or cfg.graph_max_calibrations else
+                         run["wall_time_s"] < TARGETS["graph_campaign_wall_s"]
+                         and run["real_time_factor"] >= TARGETS["graph_real_time_factor"])
+    return out
+
+
+# --- recorder trials (executors, sustained rate) ---------------------------------------------------
+
+def recorded_counts(campaign_dir: Path, wanted: set[str] | None = None) -> tuple[dict[str, int], list[int]]:
+    """Messages per topic over every segment (latched repeats taken out), and every log time."""
+    from hga_pointing.bag import passes
+    from hga_pointing.bag.reader import BagReader
+
+    totals: dict[str, int] = {}
+    times: list[int] = []
+    for entry in passes.load_index(campaign_dir).segments:
+        bag = BagReader(campaign_dir / entry.name)
+        for topic, count in bag.info.counts().items():
+            if wanted is None or topic in wanted:
+                totals[topic] = totals.get(topic, 0) + count - entry.repeated_latched.get(topic, 0)
+        if wanted is not None:
+            times += [m.log_time_ns for m in bag.messages(sorted(t for t in bag.info.counts() if t in wanted))]
+    return totals, times
+
+
+def recorder_trial(work: Path, tag: str, executor: str, ticks: int, rate_hz: float,
+                   extra: Sequence[str] = ()) -> dict[str, Any]:
+    """graph_publisher.py -> recorder: published vs recorded per topic."""
+    out_dir = work / tag
+    out_dir.mkdir(parents=True, exist_ok=True)
+    recorder = start_node("recorder", ["--executor", executor, "--ros-args", "-p", f"output_dir:={out_dir}",
+                                       "-p", f"campaign:={RECORDER_CAMPAIGN}", "-p", "discovery_period_s:=0.2",
+                                       "-p", "flush_period_s:=0.2", "-p", "index_period_s:=0.5", *extra],
+                          out_dir / "recorder.log")
+    try:
+        peer = subprocess.Popen([sys.executable, str(PEERS / "graph_publisher.py"), str(ticks), str(rate_hz)],
+                                env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        out, err = peer.communicate(timeout=120 + ticks / rate_hz * 3)
+        if peer.returncode != 0:
+            raise RuntimeError(f"graph_publisher failed: {err[-800:]}")
+        published = json.loads(out.strip().splitlines()[-1])
+    finally:
+        code = stop_process(recorder)
+    recorded, _ = recorded_counts(out_dir / RECORDER_CAMPAIGN)
+    total_pub = sum(published["counts"].values())
+    total_rec = sum(recorded.get(t, 0) for t in published["counts"])
+    ticks_wall = published["tick_wall_s"]
+    span = ticks_wall[-1] - ticks_wall[0] if len(ticks_wall) > 1 else math.nan
+    lost = {t: n - recorded.get(t, 0) for t, n in published["counts"].items() if recorded.get(t, 0) != n}
+    failure = {} if code in (0, -signal.SIGINT) else {
+        "recorder_log_tail": (out_dir / "recorder.log").read_text(errors="replace")[-600:]}
+    return {**failure, "executor": executor, "ticks": ticks, "requested_tick_rate_hz": rate_hz, "published": total_pub,
+            "recorded": total_rec, "lost_by_topic": lost, "lossless": not lost, "publish_span_s": span,
+            "published_msgs_per_s": total_pub * (len(ticks_wall) - 1) / len(ticks_wall) / span if span > 0 else math.nan,
+            "recorder_exit_code": code}
+
+
+def bench_executors(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """Message throughput of the recorder (the node with the highest message rate) per rclpy executor."""
+    per: dict[str, Any] = {}
+    for executor in ("single", "multi", "events"):
+        trials = []
+        for k in range(cfg.executor_repeats):
+            try:
+                trials.append(recorder_trial(ctx["work"], f"exec_{executor}_{k}", executor, cfg.executor_ticks, 1.0e5))
+            except Exception as exc:  # noqa: BLE001 - recorded per executor
+                trials.append({"error": f"{type(exc).__name__}: {exc}"})
+        good = [t for t in trials if "error" not in t]
+        per[executor] = {
+            "trials": trials,
+            "delivered_msgs_per_s": spread([t["recorded"] / t["publish_span_s"] for t in good]),
+            "lossless_all": all(t["lossless"] for t in good) if good else None,
+        }
+    events = run_graph_campaign(dataclasses.replace(cfg, graph_short=6, graph_max_calibrations=1), ctx["work"],
+                                f"bench_events_{cfg.mode}", "events", cfg.events_timeout_s, record=False)
+    best = max((e for e in per if per[e]["delivered_msgs_per_s"]["median"]),
+               key=lambda e: per[e]["delivered_msgs_per_s"]["median"], default=None)
+    lossless = [e for e in per if per[e]["lossless_all"]]
+    fastest_lossless = max(lossless, key=lambda e: per[e]["delivered_msgs_per_s"]["median"], default=None)
+    return {
+        "fastest_lossless": fastest_lossless,
+        "what": "graph_publisher.py (test peer, as fast as it can: requested 1e5 ticks/s, ~4.4 messages/tick on "
+                "7 topics) -> recorder --executor X; delivered = recorded messages / publishing wall span",
+        "ticks": cfg.executor_ticks, "per_executor": per, "fastest": best,
+        "events_graph_campaign": {
+            "configuration": "--executor events --short 6 --max-calibrations 1 --no-record",
+            "timeout_s": cfg.events_timeout_s, "returncode": events["returncode"],
+            "finished": events.get("real_time_factor") is not None,
+            "real_time_factor": events.get("real_time_factor"),
+            "finding": "EventsExecutor does not fire sim-time (/clock) timers in rclpy 9.1.2: the graph campaign "
+                       "does not progress with it" if events.get("real_time_factor") is None else "finished",
+        },
+    }
+
+
+def bench_recorder(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """Sustained recorder throughput without loss at increasing publish rates, until drops."""
+    levels = []
+    best_lossless = 0.0
+    for rate in cfg.recorder_rates_hz:
+        ticks = int(rate * cfg.recorder_seconds)
+        trials = [recorder_trial(ctx["work"], f"rec_{int(rate)}_{k}", "single", ticks, rate)
+                  for k in range(cfg.recorder_repeats)]
+        achieved = [t["published_msgs_per_s"] for t in trials]
+        lossless = all(t["lossless"] for t in trials)
+        levels.append({"requested_tick_rate_hz": rate, "ticks": ticks, "published_msgs_per_s": spread(achieved),
+                       "lossless": lossless, "lost": [sum(t["lost_by_topic"].values()) for t in trials],
+                       "lost_by_topic": [t["lost_by_topic"] for t in trials]})
+        ctx.setdefault("recorder_bag", ctx["work"] / f"rec_{int(rate)}_0" / RECORDER_CAMPAIGN)
+        if not lossless:
+            break
+        best_lossless = max(best_lossless, statistics.median(achieved))
+    return {"what": "graph_publisher.py at increasing tick rates -> recorder (single executor); lossless = every "
+                    "published message in the bag", "levels": levels,
+            "max_lossless_msgs_per_s": best_lossless, "drops_reached": not levels[-1]["lossless"],
+            "target_msgs_per_s": TARGETS["recorder_lossless_msgs_per_s"],
+            "target_met": best_lossless >= TARGETS["recorder_lossless_msgs_per_s"]}
+
+
+# --- replay vs raw read ----------------------------------------------------------------------------
+
+LIVE_TOPICS = ("/clock", "/rosout", "/parameter_events", "/diagnostics")
+"""Topics the replay node and the receiving recorder also publish themselves (or, /clock, never replay)."""
+
+
+def largest_segment(campaign_dir: Path) -> Path:
+    from hga_pointing.bag.reader import split_files
+
+    segments = [d for d in campaign_dir.iterdir() if d.is_dir() and split_files(d)]
+    if not segments:
+        raise FileNotFoundError(f"no bag segment under {campaign_dir}")
+    return max(segments, key=lambda d: sum(p.stat().st_size for p in split_files(d)))
+
+
+def raw_read_rate(bag_dir: Path, repeats: int) -> tuple[dict[str, Any], int]:
+    """Messages per second of a plain mcap read (records, no decoding) of every split of the bag."""
+    from mcap.reader import make_reader
+
+    from hga_pointing.bag.reader import split_files
+
+    rates, count = [], 0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        count = 0
+        for split in split_files(bag_dir):
+            with split.open("rb") as stream:
+                for _schema, _channel, _message in make_reader(stream).iter_messages(log_time_order=True):
+                    count += 1
+        rates.append(count / (time.perf_counter() - t0))
+    return spread(rates), count
+
+
+def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """Replay as fast as possible (delivered to a recorder) vs a raw mcap read of the same bag."""
+    from hga_pointing.bag.reader import BagReader
+
+    source = ctx.get("campaign_bag") or ctx.get("recorder_bag")
+    if source is None:
+        raise RuntimeError("no recorded bag (graph campaign and recorder sections both failed)")
+    bag_dir = largest_segment(Path(source))
+    info = BagReader(bag_dir).info
+    wanted = {t for t, n in info.counts().items() if n > 0 and t not in LIVE_TOPICS}
+    expected = sum(n for t, n in info.counts().items() if t in wanted)
+    raw, raw_count = raw_read_rate(bag_dir, cfg.raw_repeats)
+    trials, rates = [], []
+    for k in range(cfg.replay_repeats):
+        out_dir = ctx["work"] / f"replay_{k}"
+        out_dir.mkdir(parents=True, exist_ok=True)
+        recorder = start_node("recorder", ["--ros-args", "-p", f"output_dir:={out_dir}", "-p",
+                                           f"campaign:={RECORDER_CAMPAIGN}", "-p", "discovery_period_s:=0.2",
+                                           "-p", "log_time:=wall", "-p", "flush_period_s:=0.2"],
+                              out_dir / "recorder.log")
+        try:
+            replay = start_node("replay", ["--ros-args", "-p", f"bag:={bag_dir}", "-p", "rate:=1000000.0",
+                                           "-p", "start_delay_s:=1.0", "-p", "linger_s:=1.0",
+                                           "-p", f"wait_for_topics:={','.join(sorted(wanted))}",
+                                           "-p", "wait_timeout_s:=20.0",
+                                           "-p", f"exclude:={','.join(LIVE_TOPICS)}"],
+                                out_dir / "replay.log")
+            replay.wait(timeout=300)
+        finally:
+            stop_process(recorder)
+        counts, times = recorded_counts(out_dir / RECORDER_CAMPAIGN, wanted)
+        received = sum(counts.values())
+        span_s = (max(times) - min(times)) / 1e9 if len(times) > 1 else math.nan
+        rate = received / span_s if span_s > 0 else math.nan
+        rates.append(rate)
+        trials.append({"received": received, "expected": expected, "complete": received >= expected,
+                       "receive_span_s": span_s, "msgs_per_s": rate, "replay_exit_code": replay.returncode})
+    replay_rate = spread(rates)
+    ratio = replay_rate["median"] / raw["median"]
+    return {"bag": str(bag_dir), "bag_messages": info.message_count, "replayed_topics": sorted(wanted),
+            "all_trials_complete": all(t["complete"] for t in trials),
+            "note_on_loss": "an incomplete trial lost messages between replay and recorder: as fast as possible, "
+                            "the replay publishers' keep-last depth (the graph's depth per topic) overwrites "
+                            "samples before DDS delivers them", "raw_read_messages": raw_count,
+            "raw_read_msgs_per_s": raw, "replay_msgs_per_s": replay_rate, "trials": trials,
+            "replay_to_raw_ratio": ratio,
+            "what": "replay node rate:=1e6 -> recorder log_time:=wall; rate = messages received / span of their "
+                    "wall receive times (topics except /clock, /rosout); raw = mcap make_reader().iter_messages() "
+                    "over the same bag's split files",
+            "target_ratio": TARGETS["replay_to_raw_ratio"], "target_met": ratio >= TARGETS["replay_to_raw_ratio"]}
+
+
+# --- offline reduction of a recorded bag -----------------------------------------------------------
+
+def bench_reduction(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """hga-reduce on the recorded campaign bag: total time and messages per second."""
+    import importlib.util
+
+    source = ctx.get("campaign_bag")
+    if source is None:
+        raise RuntimeError("no recorded campaign bag (the graph campaign section failed)")
+    if importlib.util.find_spec("hga_pointing.cli.reduce") is None:
+        raise RuntimeError("hga_pointing.cli.reduce (the hga-reduce entry point) is not implemented yet")
+    total_messages = sum(sum(r.values()) for r in [recorded_counts(Path(source))[0]])
+    walls, codes, tail = [], [], ""
+    for k in range(cfg.reduction_repeats):
+        t0 = time.perf_counter()
+        done = subprocess.run([str(exe("hga-reduce")), str(source), "--json", str(ctx["work"] / f"reduce_{k}.json")],
+                              capture_output=True, text=True, timeout=600)
+        walls.append(time.perf_counter() - t0)
+        codes.append(done.returncode)
+        tail = (done.stdout + done.stderr)[-800:]
+    if any(codes):
+        raise RuntimeError(f"hga-reduce exit codes {codes}: {tail}")
+    wall = spread(walls)
+    return {"bag": str(source), "messages": total_messages, "total_time_s": wall,
+            "msgs_per_s": spread([total_messages / w for w in walls]),
+            "note": "process wall time of hga-reduce, Python start-up included",
+            "target_total_s": TARGETS["offline_reduction_total_s"],
+            "target_met": (wall["median"] < TARGETS["offline_reduction_total_s"]) if cfg.mode == "full" else None}
+
+
+# --- driver ----------------------------------------------------------------------------------------
+
+SECTIONS: dict[str, Callable[[BenchConfig, dict[str, Any]], dict[str, Any]]] = {
+    "filter": bench_filter,
+    "offline_campaign": bench_offline,
+    "monte_carlo": bench_monte_carlo,
+    "graph_campaign": bench_graph_campaign,
+    "executors": bench_executors,
+    "recorder": bench_recorder,
+    "replay": bench_replay,
+    "offline_reduction": bench_reduction,
+}
+
+
+def fmt(value: Any, digits: int = 3) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "NO"
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return str(value)
+        return f"{value:.{digits}g}" if abs(value) < 1000 else f"{value:,.0f}"
+    return str(value)
+
+
+def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, Any, str]]:
+    """(section, figure, median, min, max, repeats, target) for the printed table."""
+    rows: list[tuple[str, str, Any, Any, Any, Any, str]] = []
+    sec = results["sections"]
+
+    def add(section: str, figure: str, stats: dict[str, Any] | None, target: str = "") -> None:
+        if stats:
+            rows.append((section, figure, stats["median"], stats["min"], stats["max"], stats["repeats"], target))
+
+    def met(entry: dict[str, Any]) -> str:
+        return {True: "met", False: "MISSED", None: "n/a (quick)"}[entry.get("target_met")]
+
+    for name, entry in sec.items():
+        if "error" in entry:
+            rows.append((name, "ERROR: " + entry["error"].splitlines()[0][:70], None, None, None, None, ""))
+    if "result" in sec.get("filter", {}):
+        f = sec["filter"]["result"]
+        add("filter", "filterpy updates/s", f["filterpy_updates_per_s"], f">= 10,000 {met(f)}")
+        add("filter", "numpy updates/s", f["numpy_updates_per_s"],
+            f"same numbers: {fmt(f['same_numbers']['equal'])}")
+    if "result" in sec.get("offline_campaign", {}):
+        o = sec["offline_campaign"]["result"]
+        add("offline", f"campaign wall s ({o['configuration']['calibrations']} cal)", o["wall_time_s"])
+        add("offline", "real-time factor", o["real_time_factor"])
+    if "result" in sec.get("monte_carlo", {}):
+        m = sec["monte_carlo"]["result"]
+        for p in m["points"]:
+            rows.append(("monte carlo", f"{p['runs']} runs, {p['workers']} worker(s): campaigns/s",
+                         p["campaigns_per_s"], None, None, 1, ""))
+        rows.append(("monte carlo", "core efficiency (1 = linear)", m["scaling"]["core_efficiency"], None, None, 1,
+                     "close to 1"))
+    if "result" in sec.get("graph_campaign", {}):
+        g = sec["graph_campaign"]["result"]
+        target = "< 60 s, >= 360x " + met(g)
+        add("graph", f"campaign wall s ({g.get('calibrations')} cal)", g["wall_time"], target)
+        add("graph", "real-time factor", g["real_time_factor_spread"])
+        for node, n in sorted(g["nodes"].items()):
+            rows.append(("graph node", f"{node}: CPU s / peak RSS MiB", n["cpu_s"], None, n["peak_rss_mib"], 1, ""))
+    if "result" in sec.get("executors", {}):
+        e = sec["executors"]["result"]
+        for name, per in e["per_executor"].items():
+            add("executor", f"{name}: recorder msgs/s", per["delivered_msgs_per_s"],
+                f"lossless {fmt(per['lossless_all'])}")
+        ev = e["events_graph_campaign"]
+        rows.append(("executor", "events: graph campaign finishes", ev["finished"], None, None, 1, ""))
+    if "result" in sec.get("recorder", {}):
+        r = sec["recorder"]["result"]
+        for level in r["levels"]:
+            add("recorder", f"{level['requested_tick_rate_hz']:g} ticks/s: msgs/s (lossless {fmt(level['lossless'])})",
+                level["published_msgs_per_s"])
+        rows.append(("recorder", "max lossless msgs/s", r["max_lossless_msgs_per_s"], None, None, None,
+                     f">= 2,000 {met(r)}"))
+    if "result" in sec.get("replay", {}):
+        p = sec["replay"]["result"]
+        add("replay", "raw mcap read msgs/s", p["raw_read_msgs_per_s"])
+        add("replay", "replay msgs/s", p["replay_msgs_per_s"])
+        rows.append(("replay", "replay / raw", p["replay_to_raw_ratio"], None, None, None, f">= 0.5 {met(p)}"))
+        rows.append(("replay", "every replay trial complete", p["all_trials_complete"], None, None,
+                     len(p["trials"]), ""))
+    if "result" in sec.get("offline_reduction", {}):
+        d = sec["offline_reduction"]["result"]
+        add("reduction", "total s", d["total_time_s"], f"< 2 s {met(d)}")
+        add("reduction", "msgs/s", d["msgs_per_s"])
+    return rows
+
+
+def print_table(results: dict[str, Any]) -> None:
+    rows = table_rows(results)
+    header = ("section", "figure", "median", "min", "max", "n", "target")
+    cells = [header] + [(a, b, fmt(c), fmt(d), fmt(e), fmt(f), g) for a, b, c, d, e, f, g in rows]
+    widths = [max(len(str(row[i])) for row in cells) for i in range(len(header))]
+    m = results["machine"]
+    print(f"\nbench ({results['mode']}) on {m['cpu_model']}, {m['logical_cores']} cores, "
+          f"load at start {m['load_average_at_start'][0]:.1f}")
+    for k, row in enumerate(cells):
+        print("  ".join(str(c).ljust(w) if i < 2 or i == 6 else str(c).rjust(w)
+                        for i, (c, w) in enumerate(zip(row, widths, strict=True))))
+        if k == 0:
+            print("  ".join("-" * w for w in widths))
+    print("(graph node rows: CPU s in 'median', peak RSS MiB in 'max')")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="minutes-long configuration")
+    parser.add_argument("--out", type=Path, default=ROOT / "bench" / "results.json")
+    parser.add_argument("--only", nargs="*", choices=sorted(SECTIONS), help="run only these sections")
+    parser.add_argument("--keep-work", action="store_true", help="keep the bags and logs (path printed)")
+    args = parser.parse_args(argv)
+    cfg = QUICK if args.quick else FULL
+    os.environ.setdefault("ROS_DOMAIN_ID", "217")
+    work = Path(tempfile.mkdtemp(prefix="hga_bench_"))
+    ctx: dict[str, Any] = {"work": work}
+    results: dict[str, Any] = {
+        "mode": cfg.mode, "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "machine": machine(), "configuration": dataclasses.asdict(cfg), "targets": TARGETS,
+        "ros_domain_id": os.environ["ROS_DOMAIN_ID"], "sections": {},
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    t_all = time.perf_counter()
+    for name, section in SECTIONS.items():
+        if args.only and name not in args.only:
+            continue
+        print(f"[bench] {name} ...", flush=True)
+        t0 = time.perf_counter()
+        try:
+            entry: dict[str, Any] = {"result": section(cfg, ctx)}
+        except Exception as exc:  # noqa: BLE001 - one failing section must not stop the others
+            entry = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()[-3000:]}
+        entry["section_wall_s"] = time.perf_counter() - t0
+        results["sections"][name] = entry
+        print(f"[bench] {name}: {'ERROR ' + entry['error'] if 'error' in entry else 'ok'} "
+              f"({entry['section_wall_s']:.1f} s)", flush=True)
+        args.out.write_text(json.dumps(results, indent=1, default=str))
+    results["total_wall_s"] = time.perf_counter() - t_all
+    results["load_average_at_end"] = list(os.getloadavg())
+    results["work_dir"] = str(work) if args.keep_work else None
+    args.out.write_text(json.dumps(results, indent=1, default=str))
+    print_table(results)
+    print(f"\nwrote {args.out}")
+    if args.keep_work:
+        print(f"bags and logs kept in {work}")
+    else:
+        import shutil
+
+        shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
