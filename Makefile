@@ -47,11 +47,13 @@ build: setup
 test: setup
 	$(WITH_ENV) python -m pytest test $(PYTEST_ARGS)
 
-CAMPAIGN_ARGS ?= --seed 0 --name campaign_seed0
+CAMPAIGN_NAME ?= campaign_seed0
+CAMPAIGN_ARGS ?= --seed 0 --name $(CAMPAIGN_NAME)
 BENCH_ARGS ?=
 
 campaign: setup
 	$(WITH_ENV) hga-campaign $(CAMPAIGN_ARGS)
+	$(WITH_ENV) hga-report bags/$(CAMPAIGN_NAME)
 
 bench: setup
 	$(WITH_ENV) python scripts/bench.py $(BENCH_ARGS)
