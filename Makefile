@@ -48,7 +48,9 @@ test: setup
 	$(WITH_ENV) python -m pytest test $(PYTEST_ARGS)
 
 CAMPAIGN_NAME ?= campaign_seed0
-CAMPAIGN_ARGS ?= --seed 0 --name $(CAMPAIGN_NAME)
+# 60x: at higher speed-ups the Slew round trips land late in their slots and the
+# graph accepts fewer samples than the offline campaign (README, "Graph versus offline").
+CAMPAIGN_ARGS ?= --seed 0 --name $(CAMPAIGN_NAME) --speedup 60
 BENCH_ARGS ?=
 
 campaign: setup
