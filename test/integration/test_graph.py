@@ -6,7 +6,8 @@
   topic while the emulators publish there;
 - a shortened two-calibration campaign through the real multi-process graph
   moves the estimate toward the truth with a consistent covariance and
-  agrees with the offline campaign within the reported 1-sigma.
+  agrees with the offline campaign within the reported 1-sigma (at 60x, the
+  speed-up make campaign uses; README "Graph versus offline").
 """
 
 from __future__ import annotations
@@ -148,7 +149,7 @@ def graph_campaign(tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("graph_campaign")
     result = out / "graph.json"
     cmd = [str(EXE_DIR / "hga-campaign"), "--short", "6", "--short-dwell", "150", "--max-calibrations", "2",
-           "--speedup", "120", "--seed", "3", "--bags", str(out), "--name", "short", "--json", str(result),
+           "--speedup", "60", "--seed", "3", "--bags", str(out), "--name", "short", "--json", str(result),
            "--no-record", "--quiet", "--timeout-s", "600"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=700, env=dict(os.environ))
     assert proc.returncode == 0, proc.stdout + proc.stderr

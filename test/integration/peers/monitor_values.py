@@ -116,4 +116,6 @@ def plain(value: Any) -> Any:
         return plain(value.tolist())
     if isinstance(value, (list, tuple)) or type(value).__name__ == "array":
         return [plain(v) for v in value]
+    if isinstance(value, float) and value != value:
+        return "nan"  # NaN marks "no value" in some fields (a target when idle): compare it as equal
     return value
