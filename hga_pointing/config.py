@@ -96,7 +96,7 @@ def default_config_dir() -> Path:
     source = Path(__file__).resolve().parent.parent / "config"
     if (source / PRIOR_FILE).is_file():
         return source
-    installed = _installed_config_dir()
+    installed = installed_config_dir()
     if installed is not None:
         return installed
     raise ConfigError(
@@ -105,7 +105,8 @@ def default_config_dir() -> Path:
     )
 
 
-def _installed_config_dir() -> Path | None:
+def installed_config_dir() -> Path | None:
+    """``share/hga_pointing/config`` of the colcon install, if there is one."""
     try:
         from ament_index_python.packages import get_package_share_directory
     except ImportError:

@@ -42,16 +42,11 @@ SOURCE_MISSION_YAML = Path(__file__).resolve().parents[2] / "config" / MISSION_Y
 
 def _installed_mission_yaml() -> Path | None:
     """``share/hga_pointing/config/mission.yaml`` of an installed package, if any."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-    except ImportError:
-        return None
-    try:
-        share = Path(get_package_share_directory(PACKAGE_NAME))
-    except Exception:  # PackageNotFoundError, or no AMENT_PREFIX_PATH
-        return None
-    candidate = share / "config" / MISSION_YAML_NAME
-    return candidate if candidate.is_file() else None
+    from hga_pointing.config import installed_config_dir
+
+    directory = installed_config_dir()
+    candidate = None if directory is None else directory / MISSION_YAML_NAME
+    return candidate if candidate is not None and candidate.is_file() else None
 
 
 def find_mission_yaml() -> Path:
