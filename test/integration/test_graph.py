@@ -5,8 +5,8 @@
 - graph introspection proves the calibration node subscribes to no /truth/...
   topic while the emulators publish there;
 - a shortened two-calibration campaign through the real multi-process graph
-  moves the estimate toward the truth with a shrinking covariance, is as
-  consistent (NEES) as the offline campaign, and agrees with it within the reported 1-sigma (at 60x, the
+  moves the estimate toward the truth with a shrinking covariance, and
+  agrees with the offline campaign (estimates and sigmas) within the reported 1-sigma (at 60x, the
   speed-up make campaign uses; README "Graph versus offline").
 """
 
@@ -185,9 +185,9 @@ def test_graph_agrees_with_offline_within_one_sigma(graph_campaign: dict) -> Non
             diff = abs(graph_cal["estimate"][key] - off_cal["estimate"][key])
             assert diff <= off_cal["sigma"][key], (graph_cal["number"], key, diff, off_cal["sigma"][key])
         assert abs(graph_cal["samples_used"] - off_cal["samples_used"]) <= 0.4 * off_cal["samples_used"]
-        # As consistent as the core: the graph's NEES is the offline campaign's, within half of it
-        # (the core's statistical honesty is the Monte Carlo's to show).
-        assert abs(graph_cal["nees"] - off_cal["nees"]) <= 0.5 * off_cal["nees"] + 3.0, (
-            graph_cal["nees"], off_cal["nees"])
+        # The covariances agree too: every z4..z11 sigma within 30 % of the offline one.
+        for key in ("z4", "z5", "z6", "z7", "z8", "z9", "z10", "z11"):
+            ratio = graph_cal["sigma"][key] / off_cal["sigma"][key]
+            assert 0.7 <= ratio <= 1.3, (graph_cal["number"], key, ratio)
     np.testing.assert_allclose(
         [c["truth"]["z7"] for c in graph_campaign["calibrations"]], [c["truth"]["z7"] for c in offline.calibrations])
