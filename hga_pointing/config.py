@@ -50,6 +50,7 @@ from hga_pointing.constants import (
     Z11_PRIOR_VARIANCE_DBM2,
 )
 from hga_pointing.errors import ConfigError
+from hga_pointing.estimation.filter import ResetPolicy  # the one definition of the policies
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, PARAMETERS, Z11
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution
@@ -719,15 +720,6 @@ class FilterSettings:
     iterations: int
     backlash_allowance_boom_rad: float
     backlash_allowance_dish_rad: float
-
-
-class ResetPolicy(enum.Enum):
-    """What the flip-flop throws away (Section V; reading-the-memo.md)."""
-
-    NONE = "none"
-    COMPENSATION_ONLY = "compensation_only"
-    COVARIANCE = "covariance"
-    ALL = "all"
 
 
 @dataclass(frozen=True)

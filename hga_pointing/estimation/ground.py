@@ -28,7 +28,6 @@ from numpy.typing import NDArray
 
 from hga_pointing.config import FlipFlopReset, ResetPolicy
 from hga_pointing.estimation.filter import CalibrationFilter, flip_flop_reset
-from hga_pointing.estimation.filter import ResetPolicy as FilterResetPolicy
 from hga_pointing.estimation.pipeline import POT_SIGMA_RAD, CalibrationPass, PassResult, PassSettings
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import NavRecord
@@ -79,7 +78,7 @@ class GroundSegment:
         mean, cov = self.mean.copy(), self.cov.copy()
         if self.last_solution is not None and plan.solution is not self.last_solution:
             mean, cov = flip_flop_reset(
-                FilterResetPolicy(self.flip_flop.policy.value), mean, cov, self.prior_mean, self.prior_cov,
+                self.flip_flop.policy, mean, cov, self.prior_mean, self.prior_cov,
                 self.flip_flop.covariance_parameters or None,
             )
         if self.calibrations_done > 0:
