@@ -99,9 +99,7 @@ def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: Pa
     sigma = np.sqrt(np.diag(result.cov))
     acc = accuracy_at(world, nav, plan.solution, result.cov, result.mean)
     comp = gimbal_compensation(result.mean, world.mounting, nav.earth_unit_a_array, nav.beta_s_rad, plan.solution)
-    backlash = (result.backlash["boom"].value_rad if "boom" in result.backlash else 0.0,
-                result.backlash["dish"].value_rad if "dish" in result.backlash else 0.0)
-    err = boresight_error(world, truth_signal, nav, plan.solution, result.mean, backlash)
+    err = boresight_error(world, truth_signal, nav, plan.solution, result.mean, result.gap_rad)
     return {
         "number": plan.number,
         "day": plan.day_from_launch,
@@ -130,6 +128,8 @@ def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: Pa
         "degraded_points": list(result.degraded_points),
         "external_backlash_deg": {axis: math.degrees(b.value_rad) for axis, b in result.backlash.items()},
         "external_backlash_sigma_deg": {axis: math.degrees(b.sigma_rad) for axis, b in result.backlash.items()},
+        "gap_deg": {"boom": math.degrees(result.gap_rad[0]), "dish": math.degrees(result.gap_rad[1])},
+        "gap_sigma_deg": {"boom": math.degrees(result.gap_sigma_rad[0]), "dish": math.degrees(result.gap_sigma_rad[1])},
     }
 
 
@@ -163,11 +163,8 @@ def finish_reports(world: WorldConfig, truth_signal: TruthSignal, navigation: Na
     nav_first = navigation.record(first["start_time_s"])
     sol_first = Solution(first["solution"])
     a_priori_error = boresight_error(world, truth_signal, nav_first, sol_first, None, (0.0, 0.0)).error_rad
-    backlash = (0.0, 0.0)
     for k, (rep, res) in enumerate(zip(reports, results, strict=True)):
-        if res.backlash:
-            backlash = (res.backlash["boom"].value_rad if "boom" in res.backlash else backlash[0],
-                        res.backlash["dish"].value_rad if "dish" in res.backlash else backlash[1])
+        backlash = res.gap_rad
         if k + 1 < len(reports):
             nxt = reports[k + 1]
             nav_next, sol_next, at = navigation.record(nxt["start_time_s"]), Solution(nxt["solution"]), nxt["number"]
@@ -393,8 +390,10 @@ def run_monte_carlo(world: WorldConfig, runs: int, sequencer_config: SequencerCo
     per_cal = []
     for k, number in enumerate(numbers):
         mean_nees = float(np.mean(nees_matrix[:, k]))
-        per_cal.append({"number": number, "mean_nees": mean_nees, "band_95": [lo, hi],
+        per_cal.append({"number": number, "mean_nees": mean_nees, "median_nees": float(np.median(nees_matrix[:, k])),
+                        "band_95": [lo, hi],
                         "in_band": bool(lo <= mean_nees <= hi)})
     return {"runs": runs, "workers": workers, "draw_from_prior": draw_from_prior, "calibrations": per_cal,
             "wall_time_s": time.perf_counter() - wall0,
-            "final_boresight_error_deg": [o["final_boresight_error_deg"] for o in outcomes]}
+            "final_boresight_error_deg": [o["final_boresight_error_deg"] for o in outcomes],
+            "nees_per_run": [{"run": o["run"], "nees": o["nees"]} for o in outcomes]}

@@ -7,9 +7,14 @@ per calibration with the right prior, and closes it:
 - the a posteriori of one calibration is the a priori of the next, except
   z11, whose mean is re-centred at the predicted link level for the new
   range, its variance reset to 1.0 dBm^2 and its correlations zeroed;
-- the fine-pot resolution error of z7 and z9 changes with the commanded
-  positions, i.e. from calibration to calibration: its variance
-  (0.04 deg / sqrt(12))^2 is added to z7 and z9 between calibrations;
+- the fine-pot resolution error, which the data see as part of z7 and z9,
+  changes with the commanded positions, i.e. from calibration to
+  calibration; each pass models it as its own error beside the constant
+  nulls (:meth:`~hga_pointing.estimation.pipeline.CalibrationPass._telemetry_bias_sigma_rad`),
+  so no process noise is added to z7 and z9 here;
+- the external backlash gap (boom, dish) is carried with its sigma: the
+  joint (z, gap) posterior of one pass is the gap prior of the next
+  (:mod:`hga_pointing.estimation.backlash`);
 - at the flip-flop (first calibration in the other gimbal solution) the
   configured policy throws knowledge out (none | compensation_only |
   covariance | all; the memo is ambiguous, see reading-the-memo.md).
@@ -28,7 +33,7 @@ from numpy.typing import NDArray
 
 from hga_pointing.config import FlipFlopReset, ResetPolicy
 from hga_pointing.estimation.filter import CalibrationFilter, flip_flop_reset
-from hga_pointing.estimation.pipeline import POT_SIGMA_RAD, CalibrationPass, PassResult, PassSettings
+from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import NavRecord
 from hga_pointing.sequencing.sequencer import CalibrationPlan
@@ -56,6 +61,8 @@ class GroundSegment:
     mean: NDArray[np.float64] | None = None
     cov: NDArray[np.float64] | None = None
     backlash_rad: tuple[float, float] = (0.0, 0.0)
+    backlash_sigma_rad: tuple[float, float] | None = None
+    """1-sigma of ``backlash_rad``; None until a calibration has estimated the gap."""
     last_solution: Solution | None = None
     calibrations_done: int = 0
     samples_used_total: int = 0
@@ -81,10 +88,6 @@ class GroundSegment:
                 self.flip_flop.policy, mean, cov, self.prior_mean, self.prior_cov,
                 self.flip_flop.covariance_parameters or None,
             )
-        if self.calibrations_done > 0:
-            # The pot-resolution part of z7 and z9 is new at every calibration.
-            cov[6, 6] += POT_SIGMA_RAD**2
-            cov[8, 8] += POT_SIGMA_RAD**2
         flt = CalibrationFilter(self.settings.mounting, mean, cov, noise_sigma_db=self.settings.noise_sigma_db)
         flt.next_calibration(nav.predicted_x_level_dbm + float(self.prior_mean[-1]))
         return flt.x, flt.P
@@ -92,17 +95,17 @@ class GroundSegment:
     def begin(self, plan: CalibrationPlan, nav: NavRecord) -> CalibrationPass:
         """Open the reduction of a calibration."""
         mean, cov = self.pass_prior(plan, nav)
-        return CalibrationPass(plan, mean, cov, self.settings, self.backlash_rad)
+        return CalibrationPass(plan, mean, cov, self.settings, self.backlash_rad, self.backlash_sigma_rad)
 
     def end(self, calibration: CalibrationPass, degraded_points: tuple[int, ...] = ()) -> PassResult:
         """Close a calibration: its posterior becomes the current knowledge."""
         result = calibration.finish(degraded_points)
         self.mean, self.cov = result.mean.copy(), result.cov.copy()
-        if result.backlash:
-            self.backlash_rad = (
-                result.backlash["boom"].value_rad if "boom" in result.backlash else self.backlash_rad[0],
-                result.backlash["dish"].value_rad if "dish" in result.backlash else self.backlash_rad[1],
-            )
+        if self.settings.estimate_backlash and result.samples_used > 0:
+            # The joint posterior of the gap (estimated with z), however
+            # little this pass told about it: the next pass's gap prior.
+            self.backlash_rad = result.gap_rad
+            self.backlash_sigma_rad = result.gap_sigma_rad
         self.last_solution = calibration.plan.solution
         self.calibrations_done += 1
         self.samples_used_total += result.samples_used
@@ -118,6 +121,7 @@ class GroundSegment:
         assert self.mean is not None and self.cov is not None
         return {
             "mean": self.mean.tolist(), "cov": self.cov.tolist(), "backlash_rad": list(self.backlash_rad),
+            "backlash_sigma_rad": None if self.backlash_sigma_rad is None else list(self.backlash_sigma_rad),
             "last_solution": None if self.last_solution is None else self.last_solution.value,
             "calibrations_done": self.calibrations_done, "samples_used_total": self.samples_used_total,
         }
@@ -126,6 +130,8 @@ class GroundSegment:
         self.mean = np.array(state["mean"], dtype=float)
         self.cov = np.array(state["cov"], dtype=float)
         self.backlash_rad = (float(state["backlash_rad"][0]), float(state["backlash_rad"][1]))
+        sigma = state.get("backlash_sigma_rad")
+        self.backlash_sigma_rad = None if sigma is None else (float(sigma[0]), float(sigma[1]))
         self.last_solution = None if state["last_solution"] is None else Solution(state["last_solution"])
         self.calibrations_done = int(state["calibrations_done"])
         self.samples_used_total = int(state["samples_used_total"])

@@ -211,14 +211,28 @@ def geometry_batch(
     """Vectorised :func:`geometry` over n observations: xi0 (n, 3), A (n, 3, 9)."""
     if len(observations) == 0:
         return MeasurementGeometry(np.zeros((0, 3)), np.zeros((0, 3, N_GEOMETRIC)))
-    columns = np.array(
+    return geometry_from_columns(observation_columns(observations), mounting, alpha_x_rad)
+
+
+def observation_columns(observations: Sequence[Observation]) -> FloatArray:
+    """The angles of n observations as columns (n, 9): boom and dish (backlash-corrected),
+    pitch, yaw, roll, beta_s, then the Earth unit vector in A."""
+    return np.array(
         [
-            (o.boom_corrected_rad, o.dish_corrected_rad, o.pitch_rad, o.yaw_rad, o.roll_rad, o.beta_s_rad)
+            (o.boom_corrected_rad, o.dish_corrected_rad, o.pitch_rad, o.yaw_rad, o.roll_rad, o.beta_s_rad,
+             *o.earth_unit_a)
             for o in observations
         ]
     )
-    boom, dish, pitch, yaw, roll, beta_s = columns.T
-    earth = np.array([o.earth_unit_a for o in observations])
+
+
+def geometry_from_columns(
+    columns: FloatArray, mounting: HgaMounting, alpha_x_rad: float = ALPHA_X_RAD
+) -> MeasurementGeometry:
+    """:func:`geometry_batch` from :func:`observation_columns` (callers that vary an
+    angle, e.g. the backlash correction, change the columns instead of the records)."""
+    boom, dish, pitch, yaw, roll, beta_s = columns[:, :6].T
+    earth = columns[:, 6:9]
     t10 = _rot_batch(roll, 3) @ _rot_batch(yaw, 2) @ _rot_batch(pitch, 1) @ rot(alpha_x_rad, 3)
     t21 = rot(mounting.clock_alpha_rad, 3) @ rot(-alpha_x_rad, 3)
     t32 = rot(mounting.cone_beta_rad - np.pi / 2.0, 2)

@@ -21,11 +21,13 @@ Per AGC sample (X band, Section IV):
    pointing points (memo: 1, 2, 3, 5, 7, 8, 9) go to the filter, backlash
    points (4, 5, 6, 7) to the external-backlash solution.
 
-At the end of the pass the external backlash is solved from the pairs of
-points reached from both sides (revised pattern), the pointing samples are
-corrected for it, and the whole pass is re-linearised about the solution
-(:meth:`~hga_pointing.estimation.filter.CalibrationFilter.process_global`,
-the Eq. 13 Kalman filter run to convergence).
+At the end of the pass the Eq. 13 Kalman filter is run to convergence over
+the pointing samples with the gap at the ground's prior value
+(:meth:`~hga_pointing.estimation.filter.CalibrationFilter.process_global`),
+and from that solution the external backlash is estimated jointly with
+z1..z11 over every accepted sample, pointing and backlash points alike
+(:func:`~hga_pointing.estimation.backlash.solve_joint`), so that z's
+covariance carries the gap's uncertainty and the gap carries z's.
 """
 
 from __future__ import annotations
@@ -37,20 +39,20 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize_scalar
 
 from hga_pointing.constants import (
     DEG,
     FINE_POT_RESOLUTION_RAD,
     MAIN_LOBE_CALIBRATION_DB,
+    POSITION_MODE_RESOLUTION_RAD,
     PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
     ROLL_TELEMETRY_RESOLUTION_RAD,
 )
 from hga_pointing.errors import MeasurementError
+from hga_pointing.estimation.backlash import SidedObservation, quantisation_covariance, solve_joint
 from hga_pointing.estimation.filter import CalibrationFilter
 from hga_pointing.estimation.measurement import (
     Observation,
-    expected_signal_dbm_batch,
     geometry_batch,
     jacobian_batch,
     signal_from_geometry,
@@ -66,10 +68,14 @@ from hga_pointing.sequencing.transients import TransientConfig, TransientRejecto
 
 HISTORY_S = 120.0
 """Telemetry kept for pairing, s."""
-MAX_BACKLASH_RAD = 1.0 * DEG
-"""Upper bound of the external-backlash solution."""
 MIN_BACKLASH_SAMPLES = 6
-"""Samples needed at each of the two points of a backlash pair."""
+"""Samples needed at each of the two points of a backlash pair for the pass
+to report a measured gap (the joint solution always updates the ground's
+knowledge of the gap, however little the pass told about it)."""
+MIN_JOINT_POINTS = 3
+"""Pointing points with accepted samples needed before the gap is estimated."""
+MIN_GAP_SIGMA_RAD = 1.0e-4
+"""Floor of a gap prior sigma, rad (a zero allowance is not a certainty)."""
 QUANTISATION_SIGMA = 1.0 / math.sqrt(12.0)
 """1-sigma of a uniform quantisation error, in quanta."""
 TELEMETRY_SIGMA_RAD = (
@@ -96,10 +102,10 @@ class PassSettings:
         sequencer: pattern settings (shortened patterns in tests).
         validity_k_sigma: "physically impossible" above the boresight level.
         telemetry_period_s: nominal telemetry period.
-        estimate_backlash: solve the external backlash from the backlash pairs.
-        backlash_allowance_rad: (boom, dish) external backlash the ground must
-            allow for while it has no estimate of it: samples taken on either
-            side of the hysteresis carry an unknown +-g/2 pointing error.
+        estimate_backlash: estimate the external backlash jointly with z.
+        backlash_allowance_rad: (boom, dish) external backlash the ground
+            expects before it has measured it: the gap prior is
+            N(allowance, allowance^2) until a calibration has estimated it.
     """
 
     mounting: HgaMounting
@@ -149,12 +155,35 @@ class PassResult:
     degraded_points: tuple[int, ...]
     converged: bool
     samples_per_point: dict[int, int]
+    gap_rad: tuple[float, float] = (0.0, 0.0)
+    gap_sigma_rad: tuple[float, float] = (0.0, 0.0)
+    """The ground's gap knowledge (boom, dish) after the pass: the joint posterior."""
 
 
 def _side_offset(side: int, gap_rad: float) -> float:
     """Telemetry -> antenna correction: the antenna lags the shaft by half the gap
     behind the direction of the last motion (side +1 after clockwise motion)."""
     return -0.5 * side * gap_rad
+
+
+def gap_prior(backlash_rad: tuple[float, float], backlash_sigma_rad: tuple[float, float] | None,
+              allowance_rad: tuple[float, float]) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The gap prior (mean, sigma) per axis of a pass (see :class:`CalibrationPass`)."""
+    means, sigmas = [], []
+    for k in range(2):
+        value = float(backlash_rad[k])
+        if backlash_sigma_rad is not None:
+            mean, sigma = value, float(backlash_sigma_rad[k])
+        elif value > 0.0:
+            mean, sigma = value, POT_SIGMA_RAD
+        else:
+            mean, sigma = float(allowance_rad[k]), float(allowance_rad[k])
+        if not (math.isfinite(mean) and math.isfinite(sigma)) or mean < 0.0 or sigma < 0.0:
+            raise MeasurementError(f"backlash prior {('boom', 'dish')[k]}: mean {mean!r} and sigma {sigma!r} rad "
+                                   "must be finite and >= 0")
+        means.append(mean)
+        sigmas.append(max(sigma, MIN_GAP_SIGMA_RAD))
+    return (means[0], means[1]), (sigmas[0], sigmas[1])
 
 
 class CalibrationPass:
@@ -164,18 +193,24 @@ class CalibrationPass:
         plan: the sequencer's plan (number, pattern, solution, expected angles).
         prior_mean, prior_cov: the prior of this calibration (SI; z11 absolute).
         settings: ground settings.
-        backlash_rad: external backlash known before this pass (boom, dish);
-            used for the pointing correction when the pattern cannot solve it.
+        backlash_rad: external backlash known before this pass (boom, dish),
+            0 = never measured.
+        backlash_sigma_rad: its 1-sigma (boom, dish).  None: the allowance
+            (mean and sigma) for an axis never measured, and the fine-pot
+            resolution for one measured by a ground that recorded no sigma.
     """
 
     def __init__(self, plan: CalibrationPlan, prior_mean: NDArray[np.float64], prior_cov: NDArray[np.float64],
-                 settings: PassSettings, backlash_rad: tuple[float, float] = (0.0, 0.0)) -> None:
+                 settings: PassSettings, backlash_rad: tuple[float, float] = (0.0, 0.0),
+                 backlash_sigma_rad: tuple[float, float] | None = None) -> None:
         self.plan = plan
         self.settings = settings
         self.prior_mean = np.array(prior_mean, dtype=float)
         self.prior_cov = np.array(prior_cov, dtype=float)
-        self.backlash_rad = {"boom": float(backlash_rad[0]), "dish": float(backlash_rad[1])}
-        self._backlash_known = {axis: value > 0.0 for axis, value in self.backlash_rad.items()}
+        self.gap_prior_rad, self.gap_prior_sigma_rad = gap_prior(backlash_rad, backlash_sigma_rad,
+                                                                 settings.backlash_allowance_rad)
+        self.backlash_rad = {"boom": self.gap_prior_rad[0], "dish": self.gap_prior_rad[1]}
+        self.backlash_sigma_rad = {"boom": self.gap_prior_sigma_rad[0], "dish": self.gap_prior_sigma_rad[1]}
         self.points: dict[int, PatternPoint] = pattern_points(plan.pattern, settings.sequencer)
         self.rejector = TransientRejector(settings.transient)
         self.monitors = {name: StreamMonitor(name) for name in ("attitude", "gimbal", "agc_x", "status", "nav")}
@@ -183,7 +218,7 @@ class CalibrationPass:
         self._gimbal: deque[GimbalRecord] = deque()
         self._status: deque[StatusRecord] = deque()
         self._nav: NavRecord | None = None
-        self._nav_history: deque[NavRecord] = deque(maxlen=64)
+        self._nav_history: deque[NavRecord] = deque()
         self._agc_pending: deque[AgcRecord] = deque()
         self._awaiting: dict[float, AgcRecord] = {}
         self._was_moving: bool | None = None
@@ -198,9 +233,25 @@ class CalibrationPass:
 
     # --- inputs -----------------------------------------------------------------
     def on_nav(self, rec: NavRecord) -> None:
+        if rec.problem():
+            self.rejections["unusable navigation"] += 1
+            return
+        history = self._nav_history
+        if history and rec.time_s <= history[-1].time_s:
+            # Older than the newest product seen (a pass opens with the latest
+            # product its node holds; the earlier ones follow from the backlog):
+            # the product in effect before it, kept in time order.
+            if all(nav.time_s != rec.time_s for nav in history):
+                at = next(k for k, nav in enumerate(history) if nav.time_s > rec.time_s)
+                history.insert(at, rec)
+            return
         if self.monitors["nav"].check(rec.sequence, rec.time_s) in USABLE:
             self._nav = rec
             self._nav_history.append(rec)
+            # Pruned by the AGC frontier like the telemetry (a fixed length
+            # would drop the navigation of samples still undecided when the
+            # AGC lags).
+            self._prune(self._nav_history, rec.time_s, keep=HISTORY_S * 4)
 
     def on_attitude(self, rec: AttitudeRecord) -> None:
         if rec.time_s < self.start_s:
@@ -214,6 +265,12 @@ class CalibrationPass:
         if rec.time_s < self.start_s:
             return
         if self.monitors["gimbal"].check(rec.sequence, rec.time_s) not in USABLE:
+            return
+        if self._gimbal and rec.time_s <= self._gimbal[-1].time_s:
+            # A restarted publisher (sequence back to 1) with a stamp not
+            # after the last one: stale, never used (the slew windows only
+            # move forward in time).
+            self.rejections["stale gimbal telemetry"] += 1
             return
         self._slew_edges(rec)
         self._gimbal.append(rec)
@@ -269,6 +326,9 @@ class CalibrationPass:
         frontier = self.last_agc_time_s if math.isfinite(self.last_agc_time_s) else self.start_s
         if self._agc_pending:
             frontier = min(frontier, self._agc_pending[0].time_s)
+        if self._awaiting:
+            # Processed samples still waiting for the transient decision.
+            frontier = min(frontier, min(self._awaiting))
         horizon = min(now_s, frontier) - keep
         while buffer and buffer[0].time_s < horizon:
             buffer.popleft()
@@ -313,6 +373,11 @@ class CalibrationPass:
             return False
         agc_done = last_agc_s is not None and last_agc_s > self.end_s - self.settings.transient.averaging_s
         return agc_done and self._covered_until_s() >= self.end_s
+
+    def input_frontier_s(self, last_agc_s: float | None) -> float:
+        """Every input :meth:`complete` waits for has arrived up to here, s
+        (a finished pass that stops advancing it has lost a stream)."""
+        return min(self._covered_until_s(), -math.inf if last_agc_s is None else last_agc_s)
 
     def _boresight_limit_dbm(self) -> float:
         sigma = math.sqrt(max(self.prior_cov[Z11, Z11], 0.0))
@@ -396,13 +461,14 @@ class CalibrationPass:
 
     # --- estimates -------------------------------------------------------------------
     def _filter(self) -> CalibrationFilter:
-        return CalibrationFilter(self.settings.mounting, self.prior_mean, self.prior_cov,
+        return CalibrationFilter(self.settings.mounting, self.prior_mean, self._filter_prior_cov(),
                                  noise_sigma_db=self.settings.noise_sigma_db, gate_sigma=self.settings.gate_sigma)
 
     def _pointing(self) -> list[PointSample]:
         return [s for s in self.samples if self.points[s.point_index].for_pointing]
 
-    def _corrected(self, samples: list[PointSample], reference: NDArray[np.float64]) -> list[Observation]:
+    def _corrected(self, samples: list[PointSample], reference: NDArray[np.float64],
+                   filter_stage: bool = True) -> list[Observation]:
         """Pointing observations with the backlash correction and the telemetry
         resolution noise mapped into the signal (Section III).
 
@@ -431,20 +497,16 @@ class CalibrationPass:
         extra = np.zeros(len(observations))
         per_point = Counter(s.point_index for s in samples)
         counts = np.array([per_point[s.point_index] for s in samples], dtype=float)
-        if self.plan.pattern == "revised_backlash":
+        if filter_stage and self.plan.pattern == "revised_backlash":
             # Position-mode targets on the 0.125 deg grid fall on different
             # phases of the 0.04 deg fine-pot grid: a resolution error of its
             # own at every point, common to the point's samples.
             extra = extra + counts * (jac[:, 6] ** 2 + jac[:, 8] ** 2) * POT_SIGMA_RAD**2
-        unknown = [axis for axis, known in (("boom", self._backlash_known["boom"]), ("dish", self._backlash_known["dish"]))
-                   if not known]
-        if unknown:
-            # The unknown +-g/2 is the same for every sample of a point: an
-            # equivalent white variance n_point x (dS/dpsi x g/2)^2.
-            for axis in unknown:
-                column, allowance = (6, self.settings.backlash_allowance_rad[0]) if axis == "boom" else (
-                    8, self.settings.backlash_allowance_rad[1])
-                extra = extra + counts * (jac[:, column] * 0.5 * allowance) ** 2
+        if filter_stage:
+            # The gap error is the same for every sample of a point: an
+            # equivalent white variance n_point x (dS/dpsi x side x sigma_g / 2)^2.
+            for column, axis in ((6, "boom"), (8, "dish")):
+                extra = extra + counts * (jac[:, column] * 0.5 * self.backlash_sigma_rad[axis]) ** 2
         for axis in range(3):
             extra = extra + jac[:, axis] ** 2 * TELEMETRY_SIGMA_RAD[axis] ** 2
         return [replace(o, extra_variance_db2=float(v)) for o, v in zip(observations, extra, strict=True)]
@@ -502,62 +564,121 @@ class CalibrationPass:
                     best, best_cost = z, cost
         return best
 
-    def _solve_backlash(self, z: NDArray[np.float64]) -> dict[str, BacklashEstimate]:
-        estimates: dict[str, BacklashEstimate] = {}
+    def _solve_joint(self, start: NDArray[np.float64]):  # -> JointSolution
+        """The joint (z, gap) solution over every accepted sample, from ``start``."""
+        reference = start
+        observations = self._corrected(self.samples, reference, filter_stage=False)
+        (boom_groups, dish_groups), bias_cov = self._pot_groups(observations)
+        sided = [SidedObservation(o, s.boom_side, s.dish_side, gb, gd)
+                 for o, s, gb, gd in zip(observations, self.samples, boom_groups, dish_groups, strict=True)]
+        variances = [self.settings.noise_sigma_db**2 + o.extra_variance_db2 for o in observations]
+        return solve_joint(sided, variances, self.prior_mean, self.prior_cov, self.gap_prior_rad,
+                           self.gap_prior_sigma_rad, self.settings.mounting, start_mean=reference,
+                           gate_sigma=self.settings.gate_sigma,
+                           telemetry_bias_sigma_rad=self._telemetry_bias_sigma_rad(), telemetry_bias_cov=bias_cov)
+
+    def _telemetry_bias_sigma_rad(self) -> tuple[float, float]:
+        """1-sigma of the fine-pot resolution error of one pot group (boom, dish)."""
+        return (POT_SIGMA_RAD, POT_SIGMA_RAD)
+
+    def _pot_groups(self, observations: list[Observation]
+                    ) -> tuple[tuple[list[int], list[int]], tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """Which samples share one fine-pot resolution error (Section III,
+        "telemetry data resolution"), per axis, and the errors' covariance.
+
+        A Position-mode target is reached where the unquantised pot reads it,
+        so the telemetry error at a target is the 0.04 deg rounding error of
+        the target in the pot frame: a sawtooth of one grid phase that is
+        unknown (it depends on the null) but common to the pass.  Samples
+        read at one pot value share one error; errors at targets a fraction
+        f of a quantum apart have the sawtooth's covariance
+        (:func:`~hga_pointing.estimation.backlash.quantisation_covariance`).
+        The initial box (Fig. 5) moves in whole 0.04 deg Incremental steps
+        from one Position-mode centre: every point at the same phase, one
+        error per axis.  The revised pattern's targets lie on the 0.125 deg
+        Position-mode grid, so the target spacing between two groups is the
+        multiple of 0.125 deg nearest their reading difference.  Between
+        calibrations the targets move, so the errors are drawn anew while
+        the nulls z7, z9 stay constant.
+        """
+        sigma = self._telemetry_bias_sigma_rad()
+        if self.plan.pattern != "revised_backlash":
+            ones = np.full((1, 1), sigma[0] ** 2), np.full((1, 1), sigma[1] ** 2)
+            return ([0] * len(observations), [0] * len(observations)), ones
+        groups: list[list[int]] = []
+        covariances: list[NDArray[np.float64]] = []
+        for attribute in ("boom_rad", "dish_rad"):
+            keys: dict[int, int] = {}
+            groups.append([keys.setdefault(int(round(getattr(o, attribute) / FINE_POT_RESOLUTION_RAD)), len(keys))
+                           for o in observations])
+            readings = np.array(sorted(keys, key=keys.__getitem__), dtype=float) * FINE_POT_RESOLUTION_RAD
+            targets = readings[0] + np.round((readings - readings[0]) / POSITION_MODE_RESOLUTION_RAD) \
+                * POSITION_MODE_RESOLUTION_RAD
+            covariances.append(quantisation_covariance(targets, FINE_POT_RESOLUTION_RAD))
+        return (groups[0], groups[1]), (covariances[0], covariances[1])
+
+    def _filter_prior_cov(self) -> NDArray[np.float64]:
+        """The prior of the filter stage, which sees z7 and z9 with the pass's
+        pot-resolution error in them (box; the revised pattern's per-point
+        errors are in the sample variances instead, :meth:`_corrected`)."""
+        cov = self.prior_cov.copy()
+        if self.plan.pattern != "revised_backlash":
+            bias = self._telemetry_bias_sigma_rad()
+            cov[6, 6] += bias[0] ** 2
+            cov[8, 8] += bias[1] ** 2
+        return cov
+
+    def _measured_axes(self) -> list[str]:
+        """Axes whose backlash pair (both sides, enough samples at both points) was flown."""
+        axes = []
         for axis in ("boom", "dish"):
             pair = [s for s in self.samples if self.points[s.point_index].backlash_axis == axis]
             sides = {s.boom_side if axis == "boom" else s.dish_side for s in pair}
             counts = Counter(s.point_index for s in pair)
-            if sides != {-1, 1} or len(counts) < 2 or min(counts.values()) < MIN_BACKLASH_SAMPLES:
-                continue
-            signals = np.array([s.observation.signal_dbm for s in pair])
-            side = np.array([s.boom_side if axis == "boom" else s.dish_side for s in pair], dtype=float)
-
-            def predicted(gap: float) -> NDArray[np.float64]:
-                obs = [replace(s.observation, **{f"backlash_offset_{axis}_rad": _side_offset(
-                    s.boom_side if axis == "boom" else s.dish_side, gap)}) for s in pair]
-                return expected_signal_dbm_batch(z, obs, self.settings.mounting)
-
-            result = minimize_scalar(lambda g: float(np.sum((signals - predicted(g)) ** 2)),
-                                     bounds=(0.0, MAX_BACKLASH_RAD), method="bounded",
-                                     options={"xatol": 1.0e-7})
-            gap = float(result.x)
-            h = 1.0e-5
-            slope = (predicted(gap + h) - predicted(gap - h)) / (2.0 * h)
-            information = float(np.sum(slope**2)) / self.settings.noise_sigma_db**2
-            sigma = math.inf if information <= 0.0 else 1.0 / math.sqrt(information)
-            del side
-            estimates[axis] = BacklashEstimate(axis, gap, sigma, len(pair))
-        return estimates
+            if sides == {-1, 1} and len(counts) >= 2 and min(counts.values()) >= MIN_BACKLASH_SAMPLES:
+                axes.append(axis)
+        return axes
 
     def finish(self, degraded_points: tuple[int, ...] = ()) -> PassResult:
-        """Process what is left, solve the backlash, and return the pass's result."""
+        """Process what is left, estimate z (and the gap with it), and return the pass's result."""
         self._drain(final=True)
         flt, converged = self.solve()
+        mean, cov, used = flt.x, flt.P, flt.n_accepted
+        gap, gap_sigma = self.gap_prior_rad, self.gap_prior_sigma_rad
         backlash: dict[str, BacklashEstimate] = {}
-        if self.settings.estimate_backlash:
-            for _ in range(3):
-                found = self._solve_backlash(flt.x)
-                if not found:
-                    break
-                backlash = found
-                for axis, est in found.items():
-                    self.backlash_rad[axis] = est.value_rad
-                    self._backlash_known[axis] = True
-                flt, converged = self.solve()
+        gated = flt.n_rejected
+        pointing_points = {s.point_index for s in self._pointing()}
+        if self.settings.estimate_backlash and len(pointing_points) >= MIN_JOINT_POINTS:
+            joint = self._solve_joint(flt.x)
+            mean, cov = joint.mean, joint.cov
+            used = int(np.count_nonzero(joint.accepted))
+            gated = len(self.samples) - used
+            converged = converged and joint.converged
+            gap = (float(joint.gap_rad[0]), float(joint.gap_rad[1]))
+            gap_sigma = (float(joint.gap_sigma_rad[0]), float(joint.gap_sigma_rad[1]))
+            for axis in self._measured_axes():
+                k = 0 if axis == "boom" else 1
+                n_pair = sum(1 for s in self.samples if self.points[s.point_index].backlash_axis == axis)
+                backlash[axis] = BacklashEstimate(axis, gap[k], gap_sigma[k], n_pair)
+            self.backlash_rad = {"boom": gap[0], "dish": gap[1]}
+        elif self.samples:
+            # Too few pointing points to tell the pointing from the gap (the
+            # signal level at one or two positions): the filter's result over
+            # the pointing samples only, the gap unchanged.
+            unused = len(self.samples) - len(self._pointing())
+            if unused:
+                self.rejections["too few pointing points for the backlash solution"] += unused
         self.finished = True
         per_point = Counter(s.point_index for s in self.samples)
-        used = flt.n_accepted
-        gated = flt.n_rejected
         rejections = dict(self.rejections)
         if gated:
             rejections["innovation gate"] = rejections.get("innovation gate", 0) + gated
         return PassResult(
-            plan=self.plan, mean=flt.x, cov=flt.P, samples_used=used,
+            plan=self.plan, mean=mean, cov=cov, samples_used=used,
             samples_rejected=sum(rejections.values()), rejections=rejections, mean_nis=flt.mean_nis,
             last_innovation_db=flt.last_innovation_db if flt.last_innovation_db is not None else float("nan"),
             backlash=backlash, degraded_points=tuple(degraded_points), converged=converged,
-            samples_per_point=dict(sorted(per_point.items())),
+            samples_per_point=dict(sorted(per_point.items())), gap_rad=gap, gap_sigma_rad=gap_sigma,
         )
 
     # --- persistence ---------------------------------------------------------------
@@ -577,6 +698,7 @@ class CalibrationPass:
             "status": [asdict(r) for r in self._status],
             "nav": [{**asdict(r), "earth_unit_a": list(r.earth_unit_a)} for r in self._nav_history],
             "backlash_rad": dict(self.backlash_rad),
+            "gap_prior_rad": list(self.gap_prior_rad), "gap_prior_sigma_rad": list(self.gap_prior_sigma_rad),
         }
 
     def restore(self, state: dict[str, Any]) -> None:
@@ -590,6 +712,11 @@ class CalibrationPass:
         last = state.get("last_agc_time_s")
         self.last_agc_time_s = -math.inf if last is None else float(last)
         self.backlash_rad = {k: float(v) for k, v in state["backlash_rad"].items()}
+        if "gap_prior_rad" in state:
+            self.gap_prior_rad = (float(state["gap_prior_rad"][0]), float(state["gap_prior_rad"][1]))
+            self.gap_prior_sigma_rad = (float(state["gap_prior_sigma_rad"][0]),
+                                        float(state["gap_prior_sigma_rad"][1]))
+            self.backlash_sigma_rad = {"boom": self.gap_prior_sigma_rad[0], "dish": self.gap_prior_sigma_rad[1]}
         # The telemetry of the last HISTORY_S, for pairing; the slew windows it shows.
         self._attitude = deque(AttitudeRecord(**r) for r in state.get("attitude", []))
         self._status = deque(StatusRecord(**r) for r in state.get("status", []))

@@ -90,11 +90,9 @@ def test_z11_is_recentred_with_unit_variance_and_no_correlations(world: WorldCon
     assert cov[Z11, Z11] == 1.0
     assert np.all(cov[Z11, :Z11] == 0.0) and np.all(cov[:Z11, Z11] == 0.0)
     np.testing.assert_array_equal(mean[GEOMETRY], before_mean[GEOMETRY])
-    # z7 and z9 get the fine-pot resolution variance; everything else unchanged
-    expected = before_cov[:Z11, :Z11].copy()
-    expected[Z7, Z7] += POT_VARIANCE_RAD2
-    expected[Z9, Z9] += POT_VARIANCE_RAD2
-    np.testing.assert_allclose(cov[:Z11, :Z11], expected, rtol=1e-14, atol=0.0)
+    # z1..z10 unchanged: the nulls are constants; the pass models the
+    # fine-pot resolution error beside them (no process noise here)
+    np.testing.assert_array_equal(cov[:Z11, :Z11], before_cov[:Z11, :Z11])
     # the ground's own state is not touched by asking for a prior
     np.testing.assert_array_equal(ground.cov, before_cov)
 
@@ -106,20 +104,14 @@ def test_flip_flop_none_and_compensation_only_keep_the_knowledge(world: WorldCon
     same, _ = ground.pass_prior(plan(7, Solution.PRIMARY), nav)
     mean, cov = ground.pass_prior(plan(8, Solution.SECONDARY), nav)
     np.testing.assert_array_equal(mean, same)
-    expected = ground.cov.copy()
-    expected[Z7, Z7] += POT_VARIANCE_RAD2
-    expected[Z9, Z9] += POT_VARIANCE_RAD2
-    np.testing.assert_allclose(cov[:Z11, :Z11], expected[:Z11, :Z11], rtol=1e-14, atol=0.0)
+    np.testing.assert_array_equal(cov[:Z11, :Z11], ground.cov[:Z11, :Z11])
     assert compensation_reset(policy) is (policy is ResetPolicy.COMPENSATION_ONLY)
 
 
 def test_flip_flop_all_restores_the_prior_covariance(world: WorldConfig, nav: NavRecord) -> None:
     ground = ground_with(world, ResetPolicy.ALL)
     mean, cov = ground.pass_prior(plan(8, Solution.SECONDARY), nav)
-    expected = np.array(world.prior_cov, dtype=float)
-    expected[Z7, Z7] += POT_VARIANCE_RAD2
-    expected[Z9, Z9] += POT_VARIANCE_RAD2
-    np.testing.assert_allclose(cov, expected, rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(cov, np.array(world.prior_cov, dtype=float), rtol=1e-14, atol=0.0)
     np.testing.assert_array_equal(mean[GEOMETRY], ground.mean[GEOMETRY])  # the mean is kept
     assert compensation_reset(ResetPolicy.ALL) is True
     # same solution: no reset, whatever the policy
@@ -135,8 +127,6 @@ def test_flip_flop_covariance_resets_only_the_listed_parameters(world: WorldConf
     ground = ground_with(world, ResetPolicy.COVARIANCE, listed)
     _, cov = ground.pass_prior(plan(8, Solution.SECONDARY), nav)
     expected_block = np.array(world.prior_cov, dtype=float)[np.ix_(reset, reset)]
-    expected_block[reset.index(Z7), reset.index(Z7)] += POT_VARIANCE_RAD2
-    expected_block[reset.index(Z9), reset.index(Z9)] += POT_VARIANCE_RAD2
     np.testing.assert_allclose(cov[np.ix_(reset, reset)], expected_block, rtol=1e-14, atol=0.0)
     assert np.all(cov[np.ix_(reset, kept)] == 0.0)
     np.testing.assert_array_equal(cov[np.ix_(kept, kept)], ground.cov[np.ix_(kept, kept)])
@@ -158,7 +148,7 @@ def test_begin_and_end_carry_the_posterior(world: WorldConfig, nav: NavRecord) -
     assert ground.has_estimate
     np.testing.assert_array_equal(ground.estimate(), ground.mean)
     _, second_cov = ground.pass_prior(plan(2, Solution.PRIMARY), nav)
-    assert second_cov[Z7, Z7] == pytest.approx(ground.cov[Z7, Z7] + POT_VARIANCE_RAD2, rel=1e-14)
+    assert second_cov[Z7, Z7] == ground.cov[Z7, Z7]  # no process noise on the constant nulls
 
 
 def test_state_round_trip(world: WorldConfig, nav: NavRecord) -> None:
