@@ -18,3 +18,5 @@ float64 mean_nis                  # mean normalised innovation squared (expect ~
 float64 last_innovation_db        # last accepted innovation, dB
 float64 external_backlash_boom_rad  # estimated structural backlash (revised pattern)
 float64 external_backlash_dish_rad
+float64 external_backlash_boom_sigma_rad  # 1-sigma of the backlash estimates (the gap prior of the
+float64 external_backlash_dish_sigma_rad  # next pass); NaN until a calibration has estimated them

@@ -5,8 +5,14 @@ whole campaign directory (its ``index.yaml`` lists the passes) or a bare
 ``.mcap``; reduces every calibration pass in it from the prior the live node
 published at its start; prints the per-calibration result beside the
 estimate recorded in the bag, and writes it as JSON with ``--json``.  For
-the same inputs the reduction equals the live estimate (exit 1 otherwise
-with ``--check``).
+the same inputs the reduction equals the live estimate to float round-off
+(exit 1 otherwise with ``--check``); where the live node or the recorder
+lost messages, the gaps each saw are printed beside the difference.
+
+A pass bag is reduced together with the segments recorded just before and
+after it (the campaign's ``index.yaml`` names them): inputs stamped after
+the start of the pass may have been logged before the recording moved to
+the pass, and the last inputs of the pass after it moved on.
 """
 
 from __future__ import annotations
@@ -24,24 +30,43 @@ import yaml
 from hga_pointing import topics
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.campaign import pass_settings
-from hga_pointing.estimation.reduction import ReducedPass, reduce_messages
+from hga_pointing.estimation.reduction import ReducedPass, pass_ends, reduce_messages
 from hga_pointing.model.error_model import PARAMETER_NAMES, to_table_units
 from hga_pointing.sequencing.sequencer import SequencerConfig
 from hga_pointing.sim.world import WorldConfig
 
 WANTED = (topics.ESTIMATE.name, topics.STATUS.name, topics.NAVIGATION.name, topics.ATTITUDE_TELEMETRY.name,
-          topics.GIMBAL_TELEMETRY.name, topics.AGC_X.name)
-CHECK_TOLERANCE_SIGMA = 1.0e-6
-"""--check: largest allowed |reduced - recorded| in recorded 1-sigma."""
+          topics.GIMBAL_TELEMETRY.name, topics.AGC_X.name, topics.DIAGNOSTICS.name)
+CHECK_RELATIVE = 1.0e-9
+"""--check: largest allowed |reduced - recorded| of a mean or covariance entry,
+relative to the recorded entry (a mean entry: to the larger of |value| and its 1-sigma)."""
 
 
 def bag_paths(source: Path) -> list[Path]:
-    """The bag directories to read, in recording order."""
+    """The bag directories to read, in recording order (a pass bag of a campaign:
+    with the segments before and after it)."""
     from hga_pointing.bag.reader import list_passes, segment_dir
 
     if (source / "index.yaml").is_file():
         return [segment_dir(source, entry) for entry in list_passes(source)]
+    campaign = source.parent
+    if (campaign / "index.yaml").is_file():
+        names = [entry.name for entry in list_passes(campaign)]
+        if source.name in names:
+            at = names.index(source.name)
+            return [campaign / name for name in names[max(0, at - 1): at + 2]]
     return [source]
+
+
+def pass_numbers(source: Path) -> set[int] | None:
+    """The calibrations a pass bag inside a campaign holds (None: report every pass read)."""
+    from hga_pointing.bag.reader import list_passes
+
+    campaign = source.parent
+    if source.is_dir() and not (source / "index.yaml").is_file() and (campaign / "index.yaml").is_file():
+        numbers = {e.calibration_number for e in list_passes(campaign, passes_only=True) if e.name == source.name}
+        return numbers or None
+    return None
 
 
 def campaign_params(source: Path) -> dict[str, Any]:
@@ -53,16 +78,23 @@ def campaign_params(source: Path) -> dict[str, Any]:
     return {}
 
 
-def read_messages(paths: list[Path]):  # type: ignore[no-untyped-def]
+def read_messages(paths: list[Path], wanted: tuple[str, ...] = WANTED,  # type: ignore[no-untyped-def]
+                  report: bool = True):
     """(topic, decoded message) pairs of every wanted topic, in log-time order per bag."""
     from hga_pointing.bag.reader import BagReader
 
     for path in paths:
         reader = BagReader(path, allow_unclosed=True)
-        for problem in reader.info.problems:
-            print(f"hga-reduce: {path}: {problem}", file=sys.stderr)
-        for message in reader.messages(WANTED):
+        if report:
+            for problem in reader.info.problems:
+                print(f"hga-reduce: {path}: {problem}", file=sys.stderr)
+        for message in reader.messages(wanted):
             yield message.topic, reader.decode(message)
+
+
+def recorded_ends(paths: list[Path]) -> dict[int, float]:
+    """End stamp of every pass with a final estimate in the bags (read before the reduction)."""
+    return pass_ends(msg for _, msg in read_messages(paths, (topics.ESTIMATE.name,), report=False))
 
 
 def _table(z: np.ndarray) -> dict[str, float]:
@@ -81,7 +113,14 @@ def pass_json(reduced: ReducedPass) -> dict[str, Any]:
         "external_backlash_deg": {axis: float(np.degrees(b.value_rad)) for axis, b in result.backlash.items()},
         "recorded_estimate": None if reduced.recorded_mean is None else _table(reduced.recorded_mean),
         "recorded_samples_used": reduced.recorded_samples_used,
+        "recorded_samples_rejected": reduced.recorded_samples_rejected,
         "max_difference_sigma": reduced.max_difference_sigma,
+        "max_relative_difference": reduced.max_relative_difference,
+        "end_s": reduced.end_s,
+        "complete": reduced.complete,
+        "bag_lost": dict(reduced.bag_lost),
+        "live_lost": dict(reduced.live_lost),
+        "late_start_s": reduced.late_start_s,
         "messages": reduced.messages,
     }
 
@@ -91,8 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("bag", type=Path, help="a pass bag, a campaign directory, or an .mcap file")
     parser.add_argument("--json", type=Path, help="write the per-calibration results here")
     parser.add_argument("--check", action="store_true",
-                        help=f"exit 1 unless every reduced estimate equals the recorded one "
-                             f"(within {CHECK_TOLERANCE_SIGMA:g} sigma)")
+                        help=f"exit 1 unless every reduced estimate and covariance equals the recorded one "
+                             f"(relative {CHECK_RELATIVE:g}) with the same number of samples used")
     parser.add_argument("--seed", type=int, default=None, help="ignored by the reduction (kept for symmetry)")
     for name in ("truth", "schedule", "prior", "models", "mission"):
         parser.add_argument(f"--{name}", type=Path, help=f"{name} YAML the campaign ran with (default: config/)")
@@ -113,20 +152,35 @@ def main(argv: list[str] | None = None) -> int:
         seq = SequencerConfig(shortened_points=short or None, shortened_dwell_s=dwell)
         wall0 = time.perf_counter()
         paths = bag_paths(args.bag) if args.bag.is_dir() else [args.bag]
-        reduced = reduce_messages(world, pass_settings(world, seq), read_messages(paths))
+        reduced = reduce_messages(world, pass_settings(world, seq), read_messages(paths), recorded_ends(paths),
+                                  only=pass_numbers(args.bag))
         wall = time.perf_counter() - wall0
     except HgaError as exc:
         print(f"hga-reduce: {exc}", file=sys.stderr)
         return 2
     results = [pass_json(r) for r in reduced]
-    print("cal  samples  z7 (mrad)        z9 (mrad)        z11 (dBm)         recorded z11   |diff| (sigma)")
+    print("cal  samples  z7 (mrad)        z9 (mrad)        z11 (dBm)         recorded z11   |diff| (sigma)  "
+          "(relative)")
     for r in results:
         est, sig = r["estimate"], r["sigma"]
         recorded = r["recorded_estimate"]
         print(f"{r['number']:3d}  {r['samples_used']:7d}  {est['z7']:+7.2f} +/- {sig['z7']:4.2f}  "
               f"{est['z9']:+7.2f} +/- {sig['z9']:4.2f}  {est['z11']:8.2f} +/- {sig['z11']:4.2f}   "
               f"{'   -   ' if recorded is None else format(recorded['z11'], '8.2f')}   "
-              f"{r['max_difference_sigma']:.2e}")
+              f"{r['max_difference_sigma']:.2e}        {r['max_relative_difference']:.1e}")
+        notes = []
+        if not r["complete"]:
+            notes.append("the bag ends before every input of the pass")
+        if r["late_start_s"]:
+            notes.append(f"the bag lacks the first {r['late_start_s']:.0f} s of the pass (the recorder started late)")
+        if r["bag_lost"]:
+            notes.append("the bag lacks " + ", ".join(f"{n} {s}" for s, n in sorted(r["bag_lost"].items()))
+                         + " message(s)")
+        if r["live_lost"]:
+            notes.append("the live node lost " + ", ".join(f"{n} {s}" for s, n in sorted(r["live_lost"].items()))
+                         + " message(s)")
+        if notes:
+            print(f"     calibration {r['number']}: " + "; ".join(notes))
     messages = sum(r["messages"] for r in results)
     print(f"reduced {len(results)} pass(es), {messages} messages in {wall:.2f} s "
           f"({messages / wall if wall > 0 else float('nan'):.0f} messages/s)")
@@ -136,7 +190,8 @@ def main(argv: list[str] | None = None) -> int:
                                          "messages": messages}, indent=1))
     if args.check:
         bad = [r["number"] for r in results
-               if not (r["max_difference_sigma"] <= CHECK_TOLERANCE_SIGMA)]
+               if not (r["max_relative_difference"] <= CHECK_RELATIVE
+                       and r["samples_used"] == r["recorded_samples_used"])]
         if bad:
             print(f"hga-reduce: the reduction differs from the recorded estimate for calibration(s) {bad}",
                   file=sys.stderr)

@@ -55,7 +55,8 @@ def qos_profile(role: topics.Qos, depth: int | None = None) -> QoSProfile:
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth or 1000,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
     if role is topics.Qos.LATCHED:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+        # A reader that must see every value (not only the latest) asks for a deeper queue.
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth or 1,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     if role is topics.Qos.CLOCK:
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

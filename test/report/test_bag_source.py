@@ -9,6 +9,8 @@ must be its estimate message.
 
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 from typing import Any
 
@@ -84,7 +86,8 @@ def _estimate(t: float, z_si: np.ndarray, sigma_si: np.ndarray) -> bytes:
         header=_header(t), sequence=1, calibration_number=CALIBRATION["number"], final=True, value=p(z_si),
         sigma=p(sigma_si), covariance=np.diag(sigma_si ** 2).ravel().astype(np.float64), samples_used=100,
         samples_rejected=5, samples_used_total=100, mean_nis=1.0, last_innovation_db=0.0,
-        external_backlash_boom_rad=0.0, external_backlash_dish_rad=0.0)
+        external_backlash_boom_rad=0.0, external_backlash_dish_rad=0.0,
+        external_backlash_boom_sigma_rad=math.nan, external_backlash_dish_sigma_rad=math.nan)
     return _cdr(msg, topics.ESTIMATE.type_name)
 
 
