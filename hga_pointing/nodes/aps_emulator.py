@@ -11,9 +11,31 @@ Command policy: a goal is always accepted, then executed or ABORTED with
 out of range, more than 1023 steps, unknown mode, axis, direction or rate,
 NaN/inf, or a slew already running on that axis ("busy": no queueing; the
 other axis is independent).  A refused goal never moves the antenna.
+
+Restarts (issue #9 "Faults").  The node is the APS electronics; the antenna
+is hardware and stays where it is when the electronics reboot.  With
+``state_file`` set, the emulator writes the physical state of both axes
+(motor, shaft and antenna angles, so both backlash stages) there whenever
+it changes, and a restarted emulator resumes from it ("warm" boot): the
+antenna has not moved, a slew that was running has stopped where it was
+(the motor stops with its controller), and goals in flight died with the
+process.  Without a state file (or with one from a later sim time than the
+clock, i.e. another campaign) it boots "cold" at the launch angles: the
+ground then sees the pot telemetry jump.  Either way the telemetry sequence
+numbers start at 1 again, which is how the ground recognises the reboot
+(:class:`~hga_pointing.sequencing.streams.StreamMonitor` RESTART) before it
+re-establishes a known backlash state.  The boot kind, the boot count and
+the sim time of the boot are on /diagnostics (``boot``, ``boots``,
+``boot_time_s``).  A state file belongs to one campaign.
 """
 
 from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.task import Future
@@ -22,7 +44,7 @@ from hga_msgs.action import Slew
 from hga_msgs.msg import GimbalAxisTelemetry, GimbalAxisTruth, GimbalTelemetry, GimbalTruth
 from hga_pointing import topics
 from hga_pointing.errors import CommandError
-from hga_pointing.model.actuator import ApsAxis
+from hga_pointing.model.actuator import Aps, ApsAxis
 from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import command_from_goal, fill_header
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
@@ -31,7 +53,10 @@ from hga_pointing.sim.world import Navigation, initial_gimbal_angles, make_aps
 PARAMS = (
     *WORLD_PARAMS,
     ParamSpec("period_s", 1.0, "telemetry period, s of sim time", 0.1, 60.0),
+    ParamSpec("state_file", "", "where the APS keeps the physical state of its axes, so that a restart "
+                                "resumes there (empty: a restart boots at the launch angles)"),
 )
+STATE_VERSION = 1
 RESULT_TIMEOUT_S = 400 * 86400
 """Keep finished goals' results for the whole mission (sim seconds)."""
 MODE_CODE = {"idle": GimbalAxisTelemetry.MODE_IDLE, "position": GimbalAxisTelemetry.MODE_POSITION,
@@ -58,9 +83,21 @@ class ApsEmulatorNode(HgaNode):
     def __init__(self) -> None:
         super().__init__("aps_emulator", "spacecraft", PARAMS)
         world = world_from_node(self)
-        boom0, dish0 = _launch_angles(world)
-        # Created at launch, so the actuator state never depends on when the node starts.
-        self.aps = make_aps(world, boom0, dish0, 0.0)
+        self._world = world
+        self._state_path = Path(self.param("state_file")) if self.param("state_file") else None
+        saved = _read_state(self._state_path)
+        self.boots = 1 + (int(saved.get("boots", 0)) if saved else 0)
+        self.boot_time_s: float | None = None
+        if saved is not None:
+            self.aps = aps_from_state(world, saved)
+            self.boot = f"warm: restored from {self._state_path}"
+        else:
+            self.aps = _launch_aps(world)
+            self.boot = "cold: launch angles"
+            if self._state_path is not None and self._state_path.is_file():
+                self.boot = f"cold: launch angles ({self._state_path} unreadable or of another version)"
+                self.get_logger().warning(f"{self._state_path}: not an APS state this version reads; booting cold")
+        self._saved_marker: tuple[float, ...] | None = None
         self._sequence = 0
         self._accepted = 0
         self._rejected = 0
@@ -83,8 +120,11 @@ class ApsEmulatorNode(HgaNode):
         return self.aps.time_s
 
     def _on_tick(self, now: float) -> None:
+        if self.boot_time_s is None:
+            self._boot(now)
         if now > self.aps.time_s:
             self.aps.advance_to(now)
+        self._save()
         for name, future in list(self._waiting.items()):
             if not self.aps.axis(name).moving and not future.done():
                 future.set_result(now)
@@ -127,9 +167,37 @@ class ApsEmulatorNode(HgaNode):
         goal_handle.succeed()
         return result
 
+    def _boot(self, now: float) -> None:
+        """First tick after start: report the boot (and refuse a state file from the future)."""
+        if self.aps.time_s > now + float(self.param("period_s")):
+            self.get_logger().warning(
+                f"{self._state_path} holds the APS state at {self.aps.time_s:.1f} s, after the clock "
+                f"({now:.1f} s): another campaign's file; booting cold at the launch angles")
+            self.aps = _launch_aps(self._world)
+            self.boot = "cold: launch angles (state file from a later sim time ignored)"
+        self.boot_time_s = now
+        boom, dish = (math.degrees(a.pot_angle_rad()) for a in (self.aps.boom, self.aps.dish))
+        self.get_logger().info(f"boot {self.boots} at {now:.1f} s, {self.boot}: boom {boom:.3f} deg, "
+                               f"dish {dish:.3f} deg (telemetry sequence starts at 1)")
+
+    def _save(self) -> None:
+        if self._state_path is None:
+            return
+        state = aps_state(self.aps, self.boots)
+        marker = tuple(v for axis in ("boom", "dish") for v in state["axes"][axis].values())
+        if marker == self._saved_marker:
+            return
+        self._saved_marker = marker
+        self._state_path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self._state_path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(state))
+        os.replace(tmp, self._state_path)
+
     def fill_diagnostics(self, health) -> None:  # type: ignore[no-untyped-def]
-        health.message = "slewing" if self.aps.moving else "idle"
+        health.message = ("slewing" if self.aps.moving else "idle") + f" (boot {self.boots}, {self.boot.split(':')[0]})"
         health.values.update({
+            "boot": self.boot, "boots": str(self.boots),
+            "boot_time_s": "" if self.boot_time_s is None else f"{self.boot_time_s:.1f}",
             "commands_accepted": str(self._accepted), "commands_rejected": str(self._rejected),
             "boom_deg": f"{self.aps.boom.pot_angle_rad() * 57.29577951308232:.3f}",
             "dish_deg": f"{self.aps.dish.pot_angle_rad() * 57.29577951308232:.3f}",
@@ -139,6 +207,52 @@ class ApsEmulatorNode(HgaNode):
 
 def _launch_angles(world) -> tuple[float, float]:  # type: ignore[no-untyped-def]
     return initial_gimbal_angles(world, Navigation(world).record(0.0))
+
+
+def _launch_aps(world) -> Aps:  # type: ignore[no-untyped-def]
+    boom0, dish0 = _launch_angles(world)
+    # Created at launch, so the actuator state never depends on when the node starts.
+    return make_aps(world, boom0, dish0, 0.0)
+
+
+def aps_state(aps: Aps, boots: int) -> dict[str, Any]:
+    """The physical state of both axes (JSON-able): what survives a reboot of the electronics."""
+    return {"version": STATE_VERSION, "boots": int(boots), "time_s": aps.time_s,
+            "axes": {axis.axis: {"motor_rad": axis.motor_rad, "shaft_rad": axis.shaft_rad,
+                                 "antenna_rad": axis.antenna_rad} for axis in (aps.boom, aps.dish)}}
+
+
+def aps_from_state(world, state: dict[str, Any]) -> Aps:  # type: ignore[no-untyped-def]
+    """Both axes at a saved physical state, idle (a slew that was running has stopped)."""
+    b = world.models.backlash
+    axes = {}
+    for axis, null, internal_gap, structural_gap in (
+        ("boom", world.truth.z_si[6], b.internal_rad, b.structural_boom_rad),
+        ("dish", world.truth.z_si[8], b.internal_rad, b.structural_dish_rad),
+    ):
+        saved = state["axes"][axis]
+        shaft = float(saved["shaft_rad"])
+        # Engaged exactly on a side, the offsets sit on +-gap/2 (clamped against rounding).
+        internal = min(max(shaft - float(saved["motor_rad"]), -0.5 * internal_gap), 0.5 * internal_gap)
+        structural = min(max(float(saved["antenna_rad"]) - shaft, -0.5 * structural_gap), 0.5 * structural_gap)
+        axes[axis] = ApsAxis(axis, pot_null_offset_rad=float(null), initial_shaft_rad=shaft,
+                             internal_backlash_rad=internal_gap, structural_backlash_rad=structural_gap,
+                             internal_offset_rad=internal, structural_offset_rad=structural,
+                             start_time_s=float(state["time_s"]))
+    return Aps(axes["boom"], axes["dish"])
+
+
+def _read_state(path: Path | None) -> dict[str, Any] | None:
+    """The saved state, or None (no file, or one this version cannot read: cold boot)."""
+    if path is None or not path.is_file():
+        return None
+    try:
+        state = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(state, dict) or state.get("version") != STATE_VERSION:
+        return None
+    return state
 
 
 def main() -> int:

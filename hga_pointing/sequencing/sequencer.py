@@ -20,6 +20,58 @@ Per calibration of the schedule (Table A1):
 
 A refused command (range, busy, ...) marks its point degraded and the
 sequence goes on.
+
+Faults (issue #9).  The pattern's slots stay on their fixed time grid
+whatever happens; a fault costs points, never shifts the pattern.
+
+- **Link loss** (:mod:`hga_pointing.sequencing.link`): in SETUP, PATTERN,
+  or WAITING once a sample ever arrived, when neither the APS telemetry nor
+  the X-band AGC has arrived for more than ``link_timeout_s`` the sequencer
+  goes to PAUSED: no commands, the status message starts with "link lost"
+  and names the silent streams and since when, and every pattern point whose
+  slot overlaps the outage is degraded.  When a sample arrives again it goes
+  back to the phase it left.
+- **APS restart**: the gimbal telemetry's sequence going back while its
+  stamps go forward means the APS rebooted: goals in flight are abandoned
+  (they will never finish), the point being flown is degraded, and a
+  recovery follows.  In SETUP the set-up slews are simply issued again.
+- **APS unavailable**: a command falling due while the Slew action server
+  is not available starts a recovery instead of being refused.
+- **Lost goal results**: a goal with no result by its slew's upper-bound
+  duration plus :data:`GOAL_RESULT_GRACE_S`, while the telemetry stamped
+  after that shows its axis still, is released (the slew ended; its result
+  was lost with the link).
+- **Calibration node restart** (:meth:`CalibrationSequencer.restore`): the
+  pattern resumes with the commands not yet issued at the save; goals in
+  flight at the save are released by the first telemetry after the save that
+  shows their axis still (their results went to the dead process).
+
+Recovery policy (after a link outage, an APS restart, an unavailable APS or
+a restart of the calibration node):
+
+1. commands whose time passed meanwhile are *skipped*, never issued late in a
+   burst (counted in ``skipped_commands``);
+2. if nothing was skipped and no command can have gone astray (none in
+   flight at the loss, none issued after the link went silent, no APS
+   restart), the antenna is where the pattern left it: the pattern simply
+   continues (the points overlapping the outage stay degraded, their samples
+   outside it are good data);
+3. otherwise the backlash state is unknown.  When the APS is available, no
+   goal is in flight and telemetry from after the disruption shows both axes
+   still, the sequencer picks the first slot k that the set-up slews can
+   reach in time and re-establishes the state the pattern has at the end of
+   slot k-1: each axis goes in Position Mode at the high rate to that point's
+   commanded angle (on the 0.125 deg Position grid) minus its approach side
+   x the 0.5 deg preload, then at the low rate up (or down) to it -- the
+   pattern's own set-up/approach legs (sequencing/patterns.py).  The pattern
+   then resumes at slot k's own commands and times.  Slots from the
+   disruption to k-1 are degraded; the status reports phase SETUP and point
+   0 meanwhile, so the reduction uses none of their samples.  If no slot can
+   be reached in time, the rest of the pattern is skipped (degraded) and the
+   calibration ends at the pattern's end.  For the initial box (Incremental
+   Mode) the recovered position is the Position-grid point nearest the
+   pattern's, within 0.0625 deg; the later box points keep that offset, with
+   the right approach sides; the reduction uses the telemetered angles.
 """
 
 from __future__ import annotations
@@ -28,18 +80,34 @@ import enum
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from hga_pointing.config import SECONDS_PER_DAY, Calibration, Pattern, Schedule
-from hga_pointing.constants import POSITION_MODE_RESOLUTION_RAD, SLEW_RATE_HIGH_RAD_PER_S
+from hga_pointing.constants import (
+    ACTUATOR_BACKLASH_RAD,
+    INCREMENTAL_STEP_RAD,
+    POSITION_MODE_RESOLUTION_RAD,
+    SLEW_RATE_HIGH_RAD_PER_S,
+    SLEW_RATE_LOW_RAD_PER_S,
+)
 from hga_pointing.estimation.compensation import compensated_angles
-from hga_pointing.model.actuator import ApsCommand
+from hga_pointing.model.actuator import RANGE_RAD, ApsCommand
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution, direction_in_n, in_range, nominal_solutions
 from hga_pointing.records import GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.sequencing.link import (
+    DEFAULT_MIN_WALL_S,
+    DEFAULT_TIMEOUT_S,
+    LinkLost,
+    LinkRestored,
+    LinkWatch,
+)
 from hga_pointing.sequencing.patterns import (
+    COMMAND_MARGIN_S,
+    PRELOAD_RAD,
     CalibrationPattern,
     PatternPoint,
     TimedCommand,
@@ -47,6 +115,11 @@ from hga_pointing.sequencing.patterns import (
     revised_backlash_pattern,
     shortened,
 )
+
+GOAL_RESULT_GRACE_S = 60.0
+"""Sim seconds past a slew's upper-bound duration before a goal with no result may be released."""
+RECOVERY_MARGIN_S = 10.0
+"""Sim seconds allowed beyond the recovery slews' nominal durations (command round trips)."""
 
 
 class Phase(enum.IntEnum):
@@ -72,6 +145,8 @@ class SequencerConfig:
         gap_s: time between two calibrations on the same day (7 and 8).
         shortened_points: if set, a shortened pattern with this many points (tests).
         shortened_dwell_s: dwell of a shortened pattern's points.
+        link_timeout_s: silence of both link streams that pauses the sequence, s of sim time.
+        link_min_wall_s: the silence must also last this long in wall time (live only), s.
     """
 
     lead_s: float = 120.0
@@ -79,6 +154,8 @@ class SequencerConfig:
     gap_s: float = 60.0
     shortened_points: int | None = None
     shortened_dwell_s: float = 60.0
+    link_timeout_s: float = DEFAULT_TIMEOUT_S
+    link_min_wall_s: float = DEFAULT_MIN_WALL_S
 
 
 @dataclass(frozen=True)
@@ -102,9 +179,16 @@ class CalibrationPlan:
 
 @dataclass(frozen=True)
 class IssueCommand:
+    """Send this command to the APS.
+
+    Attributes:
+        purpose: ``"setup"`` (the set-up slews), ``"pattern"`` or ``"recovery"``.
+    """
+
     command: ApsCommand
     point_index: int
     slot: int
+    purpose: str = "pattern"
 
 
 @dataclass(frozen=True)
@@ -129,7 +213,24 @@ class CalibrationFinished:
     degraded_points: tuple[int, ...]
 
 
-Action = IssueCommand | RequestJump | CalibrationStarted | PatternStarted | CalibrationFinished
+@dataclass(frozen=True)
+class GoalsAbandoned:
+    """The goals in flight on ``axes`` will get no result worth waiting for: forget them."""
+
+    axes: tuple[str, ...]
+    reason: str
+
+
+@dataclass(frozen=True)
+class Notice:
+    """Something an operator should read in the log (APS restart, recovery, resume)."""
+
+    message: str
+    warning: bool = True
+
+
+Action = (IssueCommand | RequestJump | CalibrationStarted | PatternStarted | CalibrationFinished | GoalsAbandoned
+          | Notice | LinkLost | LinkRestored)
 
 
 def build_pattern(pattern: str, expected_boom_rad: float, expected_dish_rad: float,
@@ -179,6 +280,61 @@ def _grid(angle_rad: float) -> float:
     return round(angle_rad / POSITION_MODE_RESOLUTION_RAD) * POSITION_MODE_RESOLUTION_RAD
 
 
+def _axis_angle(gimbal: GimbalRecord, axis: str) -> float:
+    return gimbal.boom_rad if axis == "boom" else gimbal.dish_rad
+
+
+def _axis_moving(gimbal: GimbalRecord, axis: str) -> bool:
+    return gimbal.boom_moving if axis == "boom" else gimbal.dish_moving
+
+
+def slew_bound_s(command: ApsCommand, angle_rad: float | None) -> float:
+    """Upper bound of a slew's duration, s, from the axis angle at issue (None: unknown).
+
+    Position Mode: the distance plus the internal backlash taken up at the
+    rate (the whole axis range when the start is unknown); Incremental Mode:
+    the steps at the rate.
+    """
+    rate = command.rate_rad_per_s
+    if command.mode == "incremental":
+        return float(command.steps or 0) * INCREMENTAL_STEP_RAD / rate
+    low, high = RANGE_RAD[command.axis]
+    if angle_rad is None or command.target_rad is None or not math.isfinite(angle_rad):
+        distance = high - low
+    else:
+        distance = abs(command.target_rad - angle_rad)
+    return (distance + ACTUATOR_BACKLASH_RAD) / rate
+
+
+def approach_legs(axis: str, target_rad: float, side: int) -> list[ApsCommand]:
+    """Position Mode slews that leave ``axis`` at ``target_rad`` approached from ``side``.
+
+    The pattern's set-up/approach legs (sequencing/patterns.py): for side +1
+    (clockwise) dip the preload below the target at the high rate and come up
+    at the low rate; for -1 overshoot above and come down; for 0 (the
+    pattern does not care) one slew at the high rate.  A dip that would leave
+    the axis range is left out (one slew at the low rate).
+    """
+    target = _grid(target_rad)
+    if side == 0:
+        return [ApsCommand.position(axis, target, SLEW_RATE_HIGH_RAD_PER_S)]
+    dip = _grid(target - side * PRELOAD_RAD)
+    low, high = RANGE_RAD[axis]
+    if not low <= dip <= high:
+        return [ApsCommand.position(axis, target, SLEW_RATE_LOW_RAD_PER_S)]
+    return [ApsCommand.position(axis, dip, SLEW_RATE_HIGH_RAD_PER_S),
+            ApsCommand.position(axis, target, SLEW_RATE_LOW_RAD_PER_S)]
+
+
+def legs_duration_s(legs: list[ApsCommand], angle_rad: float) -> float:
+    """Nominal duration of consecutive legs on one axis, with the pattern's command margin."""
+    total, angle = 0.0, angle_rad
+    for leg in legs:
+        total += slew_bound_s(leg, angle) + COMMAND_MARGIN_S
+        angle = leg.target_rad if leg.target_rad is not None else angle
+    return total
+
+
 @dataclass
 class _Slot:
     starts_s: tuple[float, ...]
@@ -191,6 +347,41 @@ class _Slot:
             if time_s >= start:
                 slot = k
         return slot, (self.points[slot].index if slot >= 0 else 0)
+
+    def end_s(self, slot: int) -> float:
+        return self.starts_s[slot] + self.points[slot].dwell_s
+
+    def overlapping(self, from_s: float, to_s: float) -> list[int]:
+        """Slots whose [start, end) overlaps [from_s, to_s]."""
+        return [k for k, start in enumerate(self.starts_s) if start <= to_s and self.end_s(k) > from_s]
+
+
+@dataclass(frozen=True)
+class _Flight:
+    """A goal in flight: when it was issued, and when its result is overdue."""
+
+    issued_s: float
+    deadline_s: float
+
+
+@dataclass
+class _Recovery:
+    """A disruption of the pattern being dealt with (see the module docstring).
+
+    Attributes:
+        since_s: when the disruption began: commands due after it are skipped,
+            slots from it on are degraded.
+        fresh_after_s: the plan waits for gimbal telemetry stamped at or after this.
+    """
+
+    reason: str
+    since_s: float
+    needed: bool
+    fresh_after_s: float = -math.inf
+    planned: bool = False
+    resume_slot: int = -1
+    resume_s: float = math.inf
+    queue: deque[TimedCommand] = field(default_factory=deque)
 
 
 @dataclass
@@ -217,12 +408,28 @@ class CalibrationSequencer:
     pattern_start_s: float | None = None
     degraded: list[int] = field(default_factory=list)
     message: str = ""
+    link: LinkWatch | None = None
+    skipped_commands: int = 0
+    actuator_restarts: int = 0
+    recoveries: int = 0
     _pending: deque[TimedCommand] = field(default_factory=deque)
-    _in_flight: dict[str, float] = field(default_factory=dict)
+    _in_flight: dict[str, _Flight] = field(default_factory=dict)
     _slots: _Slot | None = None
     _jump_requested_for: int = -1
     _previous_end_s: float = 0.0
     _last_solution: Solution | None = None
+    _last_time_s: float = 0.0
+    _gimbal: GimbalRecord | None = None
+    _last_gimbal_key: tuple[int, float] | None = None
+    _last_issue_s: float = -math.inf
+    _paused_from: Phase | None = None
+    _pause_needs_recovery: bool = False
+    _setup_retry_since_s: float | None = None
+    _recovery: _Recovery | None = None
+
+    def __post_init__(self) -> None:
+        if self.link is None:
+            self.link = LinkWatch(self.config.link_timeout_s, self.config.link_min_wall_s)
 
     @property
     def calibrations(self) -> tuple[Calibration, ...]:
@@ -232,14 +439,30 @@ class CalibrationSequencer:
     def current(self) -> Calibration | None:
         return self.calibrations[self.index] if self.index < len(self.calibrations) else None
 
+    @property
+    def previous_end_s(self) -> float:
+        """When the last calibration's pattern ended (its CalibrationFinished), s."""
+        return self._previous_end_s
+
+    @property
+    def recovering(self) -> bool:
+        """True while a disrupted pattern is being re-established (status phase SETUP)."""
+        rec = self._recovery
+        return self.phase is Phase.PATTERN and rec is not None and (rec.needed or rec.planned)
+
+    @property
+    def reported_phase(self) -> Phase:
+        """The phase the status reports: SETUP while recovering, else :attr:`phase`."""
+        return Phase.SETUP if self.recovering else self.phase
+
     def window_start_s(self, index: int) -> float:
         """When calibration ``index`` may start: its day, or right after the previous one."""
         cal = self.calibrations[index]
         return max(cal.time_from_launch_s, self._previous_end_s + self.config.gap_s if index > 0 else 0.0)
 
     def point_index(self, time_s: float) -> int:
-        """The pattern point being flown at ``time_s`` (0 during set-up)."""
-        if self._slots is None or self.phase is not Phase.PATTERN:
+        """The pattern point being flown at ``time_s`` (0 during set-up and recovery)."""
+        if self._slots is None or self.phase is not Phase.PATTERN or self.recovering:
             return 0
         return self._slots.index_at(time_s)[1]
 
@@ -257,15 +480,30 @@ class CalibrationSequencer:
         """The APS reported the end of a slew on ``axis`` (or refused it)."""
         self._in_flight.pop(axis, None)
         if not success:
+            if self.recovering:
+                # The recovery's slots are degraded already; its next leg or plan goes on.
+                self.message = f"recovery command refused on {axis}: {reason}"
+                return
             point = self.point_index(self._last_time_s)
-            if point not in self.degraded:
-                self.degraded.append(point)
+            self._degrade([point])
             self.message = f"command refused on {axis}: {reason}; point {point} degraded"
 
-    _last_time_s: float = 0.0
+    def state_marker(self) -> tuple[Any, ...]:
+        """Changes whenever :meth:`to_state_dict` would save something new (the node saves then)."""
+        assert self.link is not None
+        rec = self._recovery
+        return (self.index, int(self.phase), len(self._pending), tuple(sorted(self._in_flight)), len(self.degraded),
+                len(self.link.outages), self.link.lost, None if rec is None else (rec.planned, rec.resume_slot),
+                self.actuator_restarts, self._paused_from)
+
+    def note_link_sample(self, stream: str, time_s: float, wall_s: float | None = None) -> None:
+        """A sample of a link stream (APS telemetry, X-band AGC) arrived (live node only)."""
+        assert self.link is not None
+        self.link.note(stream, time_s, wall_s)
 
     def tick(self, time_s: float, nav: NavRecord | None, gimbal: GimbalRecord | None,
-             estimate: NDArray[np.float64] | None, backlash_rad: tuple[float, float] = (0.0, 0.0)) -> list[Action]:
+             estimate: NDArray[np.float64] | None, backlash_rad: tuple[float, float] = (0.0, 0.0), *,
+             wall_s: float | None = None, lagging: bool = False, actuator_ready: bool = True) -> list[Action]:
         """Advance the state machine to ``time_s``; return what to do now.
 
         Args:
@@ -274,13 +512,23 @@ class CalibrationSequencer:
             gimbal: the latest gimbal telemetry (None: not yet received).
             estimate: the ground's current estimate of z (None before any).
             backlash_rad: estimated external backlash (boom, dish).
+            wall_s: wall time of the tick (live node: the link watch's wall guard).
+            lagging: the tick is delivered while the node catches up with the clock.
+            actuator_ready: whether the APS Slew action server is available.
         """
         self._last_time_s = time_s
+        self._gimbal = gimbal
         actions: list[Action] = []
         cal = self.current
         if cal is None:
             self.phase = Phase.DONE
             self.message = "schedule complete"
+            return actions
+        actions.extend(self._watch_actuator(time_s, gimbal))
+        actions.extend(self._release_stale_goals(gimbal))
+        actions.extend(self._watch_link(time_s, wall_s, lagging))
+        if self.phase is Phase.PAUSED:
+            self._paused(time_s)
             return actions
         if self.phase is Phase.WAITING:
             start = self.window_start_s(self.index)
@@ -296,9 +544,15 @@ class CalibrationSequencer:
             if gimbal is None:
                 self.message = "waiting for gimbal telemetry (/spacecraft/aps/telemetry)"
                 return actions
+            if not actuator_ready:
+                self.message = "waiting for the APS Slew action server (/spacecraft/aps/slew)"
+                return actions
             actions.extend(self._start(cal, time_s, nav, estimate, backlash_rad))
             return actions
         if self.phase is Phase.SETUP:
+            if self._setup_retry_since_s is not None:
+                actions.extend(self._retry_setup(time_s, gimbal, actuator_ready))
+                return actions
             if not self._in_flight and gimbal is not None and not gimbal.moving:
                 assert self.plan is not None
                 self.pattern = build_pattern(self.plan.pattern, self.plan.expected_boom_rad,
@@ -311,10 +565,15 @@ class CalibrationSequencer:
                 actions.append(PatternStarted(self.plan, self.pattern_start_s))
             return actions
         if self.phase is Phase.PATTERN:
-            actions.extend(self._issue_due(time_s))
+            if not actuator_ready and self._recovery is None and self._due(time_s):
+                self._disrupt(time_s, "APS Slew action server not available", needed=True)
+            if self._recovery is not None:
+                actions.extend(self._recover(time_s, gimbal, actuator_ready))
+            if self._recovery is None:
+                actions.extend(self._issue_due(time_s, self._pending, "pattern"))
             assert self.pattern is not None and self.pattern_start_s is not None and self.plan is not None
             end = self.pattern_start_s + self.pattern.duration_s
-            if time_s >= end and not self._pending and not self._in_flight:
+            if time_s >= end and not self._pending and not self._in_flight and self._recovery is None:
                 self.phase = Phase.REDUCING
                 self._previous_end_s = time_s
                 actions.append(CalibrationFinished(self.plan, tuple(self.degraded)))
@@ -326,6 +585,8 @@ class CalibrationSequencer:
             self.plan = None
             self.pattern = None
             self._slots = None
+            self._pending = deque()
+            self._recovery = None
             self.degraded = []
             if self.current is None:
                 self.phase = Phase.DONE
@@ -355,33 +616,277 @@ class CalibrationSequencer:
             return actions
         self.phase = Phase.SETUP
         self.message = f"calibration {cal.number}: slewing to the expected Earth direction"
-        for axis, target in (("boom", _grid(boom)), ("dish", _grid(dish))):
-            cmd = ApsCommand.position(axis, target, SLEW_RATE_HIGH_RAD_PER_S)
-            self._in_flight[axis] = time_s
-            actions.append(IssueCommand(cmd, 0, -1))
+        actions.extend(self._setup_commands(time_s))
         return actions
 
-    def _issue_due(self, time_s: float) -> list[Action]:
+    def _setup_commands(self, time_s: float) -> list[Action]:
+        """The set-up slews: both axes to the expected direction at the high rate."""
+        assert self.plan is not None
+        actions: list[Action] = []
+        targets = {"boom": _grid(self.plan.expected_boom_rad), "dish": _grid(self.plan.expected_dish_rad)}
+        for axis, target in targets.items():
+            cmd = ApsCommand.position(axis, target, SLEW_RATE_HIGH_RAD_PER_S)
+            actions.append(self._issue(cmd, 0, -1, "setup", time_s))
+        return actions
+
+    def _issue(self, command: ApsCommand, point_index: int, slot: int, purpose: str, time_s: float) -> IssueCommand:
+        angle = _axis_angle(self._gimbal, command.axis) if self._gimbal is not None else None
+        deadline = time_s + slew_bound_s(command, angle) + GOAL_RESULT_GRACE_S
+        self._in_flight[command.axis] = _Flight(time_s, deadline)
+        self._last_issue_s = time_s
+        return IssueCommand(command, point_index, slot, purpose)
+
+    def _due(self, time_s: float) -> bool:
+        return bool(self._pending) and self._pending[0].time_s <= time_s
+
+    def _issue_due(self, time_s: float, queue: deque[TimedCommand], purpose: str) -> list[Action]:
         actions: list[Action] = []
         held: list[TimedCommand] = []
-        while self._pending and self._pending[0].time_s <= time_s:
-            timed = self._pending.popleft()
+        while queue and queue[0].time_s <= time_s:
+            timed = queue.popleft()
             axis = timed.command.axis
             if axis in self._in_flight or any(h.command.axis == axis for h in held):
                 held.append(timed)
                 continue
-            self._in_flight[axis] = time_s
-            actions.append(IssueCommand(timed.command, timed.point_index, timed.slot))
+            actions.append(self._issue(timed.command, timed.point_index, timed.slot, purpose, time_s))
         for timed in reversed(held):
-            self._pending.appendleft(timed)
+            queue.appendleft(timed)
         return actions
 
-    def status(self, time_s: float, sequence: int, samples_accepted: int = 0, samples_rejected: int = 0) -> StatusRecord:
+    # --- faults ------------------------------------------------------------------
+    def _degrade(self, points: list[int]) -> None:
+        self.degraded = sorted(set(self.degraded) | set(points))
+
+    def _degrade_span(self, from_s: float, to_s: float) -> None:
+        """Degrade every pattern point whose slot overlaps [from_s, to_s]."""
+        if self._slots is None:
+            return
+        self._degrade([self._slots.points[k].index for k in self._slots.overlapping(from_s, to_s)
+                       if self._slots.points[k].index > 0])
+
+    def _watch_actuator(self, time_s: float, gimbal: GimbalRecord | None) -> list[Action]:
+        """An APS restart seen in the telemetry: sequence back, stamps forward."""
+        if gimbal is None:
+            return []
+        key = (int(gimbal.sequence), float(gimbal.time_s))
+        previous = self._last_gimbal_key
+        if previous == key:
+            return []
+        self._last_gimbal_key = key
+        if previous is None or not (key[0] < previous[0] and key[1] >= previous[1]):
+            return []
+        self.actuator_restarts += 1
+        reason = (f"APS restarted (telemetry sequence {previous[0]} -> {key[0]}, "
+                  f"silent from {previous[1]:.1f} to {key[1]:.1f} s)")
+        actions: list[Action] = [Notice(reason)]
+        if self._in_flight:
+            actions.append(GoalsAbandoned(tuple(sorted(self._in_flight)), reason))
+            self._in_flight.clear()
+        phase = self._paused_from if self.phase is Phase.PAUSED else self.phase
+        if phase is Phase.PATTERN:
+            self._degrade_span(previous[1], time_s)
+            if self.phase is Phase.PAUSED:
+                self._pause_needs_recovery = True
+            else:
+                self._disrupt(previous[1], reason, needed=True, fresh_after_s=key[1])
+        elif phase is Phase.SETUP:
+            self._setup_retry_since_s = key[1]
+        return actions
+
+    def _release_stale_goals(self, gimbal: GimbalRecord | None) -> list[Action]:
+        """Release goals whose result is overdue while the telemetry shows their axis still."""
+        if gimbal is None or not self._in_flight:
+            return []
+        stale = sorted(axis for axis, flight in self._in_flight.items()
+                       if gimbal.time_s > flight.deadline_s and not _axis_moving(gimbal, axis))
+        if not stale:
+            return []
+        for axis in stale:
+            del self._in_flight[axis]
+        reason = (f"no Slew result for {', '.join(stale)} by {gimbal.time_s:.1f} s and the telemetry shows "
+                  f"the axis still: released")
+        return [GoalsAbandoned(tuple(stale), reason), Notice(reason)]
+
+    def _watch_link(self, time_s: float, wall_s: float | None, lagging: bool) -> list[Action]:
+        assert self.link is not None
+        active = self.phase in (Phase.WAITING, Phase.SETUP, Phase.PATTERN)
+        event = self.link.update(time_s, wall_s, active=active, lagging=lagging)
+        if isinstance(event, LinkLost):
+            self._paused_from = self.phase
+            self.phase = Phase.PAUSED
+            outage = event.outage
+            if self._paused_from is Phase.PATTERN:
+                self._pause_needs_recovery = (self._pause_needs_recovery or bool(self._in_flight)
+                                              or self._last_issue_s >= outage.start_s)
+            self._paused(time_s)
+            return [event]
+        if isinstance(event, LinkRestored):
+            if self.phase is Phase.PAUSED:
+                outage = event.outage
+                resumed = self._paused_from or Phase.WAITING
+                self.phase = resumed
+                self._paused_from = None
+                if resumed is Phase.PATTERN:
+                    assert outage.end_s is not None
+                    self._degrade_span(outage.start_s, outage.end_s)
+                    self._disrupt(outage.start_s, f"link outage from {outage.start_s:.1f} s",
+                                  self._pause_needs_recovery, fresh_after_s=time_s)
+                self._pause_needs_recovery = False
+                self.message = event.message
+            return [event]
+        return []
+
+    def _paused(self, time_s: float) -> None:
+        assert self.link is not None
+        outage = self.link.current
+        if outage is None:
+            return
+        if self._paused_from is Phase.PATTERN:
+            self._degrade_span(outage.start_s, time_s)
+        left = (self._paused_from or Phase.WAITING).name.lower()
+        self.message = (f"link lost: {outage.describe()} (timeout {self.link.timeout_s:g} s); "
+                        f"{left} paused since {outage.detected_s:.1f} s, no commands")
+
+    def _retry_setup(self, time_s: float, gimbal: GimbalRecord | None, actuator_ready: bool) -> list[Action]:
+        """After an APS restart in SETUP: issue the set-up slews again once the APS is back."""
+        since = self._setup_retry_since_s
+        assert since is not None
+        if not actuator_ready or gimbal is None or gimbal.time_s < since or self._in_flight:
+            self.message = "set-up interrupted by an APS restart: waiting for the APS"
+            return []
+        self._setup_retry_since_s = None
+        self.message = "set-up slews issued again after the APS restart"
+        return [Notice(self.message, warning=False), *self._setup_commands(time_s)]
+
+    def _disrupt(self, since_s: float, reason: str, needed: bool, fresh_after_s: float | None = None) -> None:
+        """Open (or widen) a recovery of the pattern (see the module docstring)."""
+        fresh = since_s if fresh_after_s is None else fresh_after_s
+        if self._recovery is None:
+            self._recovery = _Recovery(reason, since_s, needed, fresh)
+            return
+        rec = self._recovery
+        rec.reason = reason if rec.reason == reason else f"{rec.reason}; {reason}"
+        rec.needed = rec.needed or needed or rec.planned
+        rec.since_s = min(rec.since_s, since_s)
+        rec.fresh_after_s = max(rec.fresh_after_s, fresh)
+        rec.planned = False
+        rec.queue.clear()
+
+    def _skip_past_due(self, time_s: float, after_s: float) -> int:
+        """Drop the commands that fell due in (after_s, time_s); those due before
+        ``after_s`` were held for a busy axis and still go out when it is free."""
+        kept = deque(c for c in self._pending if not after_s < c.time_s < time_s)
+        skipped = len(self._pending) - len(kept)
+        self._pending = kept
+        self.skipped_commands += skipped
+        return skipped
+
+    def _recover(self, time_s: float, gimbal: GimbalRecord | None, actuator_ready: bool) -> list[Action]:
+        rec = self._recovery
+        assert rec is not None and self._slots is not None and self.pattern is not None
+        if not rec.planned:
+            skipped = self._skip_past_due(time_s, rec.since_s)
+            rec.needed = rec.needed or skipped > 0
+            if not rec.needed:
+                self._recovery = None
+                self.message = f"pattern continues after {rec.reason} (no command missed)"
+                return [Notice(self.message, warning=False)]
+            waiting = self._recovery_blocked(rec, gimbal, actuator_ready)
+            end_s = (self.pattern_start_s or 0.0) + self.pattern.duration_s
+            if waiting and time_s >= end_s:
+                return self._give_up(rec, time_s, waiting)
+            if waiting:
+                self.message = f"recovering from {rec.reason}: waiting for {waiting}"
+                return []
+            return self._plan_recovery(rec, time_s, gimbal)
+        actions = self._issue_due(time_s, rec.queue, "recovery")
+        if not rec.queue and not self._in_flight and time_s >= rec.resume_s:
+            self._recovery = None
+            if rec.resume_slot < len(self._slots.starts_s):
+                if time_s > rec.resume_s + COMMAND_MARGIN_S:
+                    self._degrade([self._slots.points[rec.resume_slot].index])
+                point = self._slots.points[rec.resume_slot]
+                self.message = f"pattern resumed at slot {rec.resume_slot} (point {point.index}) after {rec.reason}"
+            else:
+                self.message = f"pattern ended after {rec.reason}: no slot left to resume"
+            actions.append(Notice(self.message, warning=False))
+        return actions
+
+    def _give_up(self, rec: _Recovery, time_s: float, waiting: str) -> list[Action]:
+        """The pattern's time is over while the recovery still waits: end the calibration."""
+        assert self._slots is not None
+        actions: list[Action] = []
+        if self._in_flight:
+            reason = f"pattern over while waiting for {waiting}"
+            actions.append(GoalsAbandoned(tuple(sorted(self._in_flight)), reason))
+            self._in_flight.clear()
+        self.skipped_commands += len(self._pending)
+        self._pending.clear()
+        self._degrade_span(rec.since_s, time_s)
+        self._recovery = None
+        self.message = f"pattern ended while recovering from {rec.reason} (still waiting for {waiting})"
+        actions.append(Notice(self.message))
+        return actions
+
+    def _recovery_blocked(self, rec: _Recovery, gimbal: GimbalRecord | None, actuator_ready: bool) -> str:
+        """What the recovery still waits for ('' when it can be planned)."""
+        if not actuator_ready:
+            return "the APS Slew action server"
+        if self._in_flight:
+            return f"the result of the {', '.join(sorted(self._in_flight))} slew"
+        if gimbal is None or gimbal.time_s < rec.fresh_after_s:
+            return "gimbal telemetry from after the disruption"
+        if gimbal.moving:
+            return "the gimbal to stop"
+        return ""
+
+    def _plan_recovery(self, rec: _Recovery, time_s: float, gimbal: GimbalRecord | None) -> list[Action]:
+        """Pick the resume slot and queue the set-up slews that reach its predecessor's state."""
+        assert self._slots is not None and self.pattern is not None and gimbal is not None
+        slots = self._slots
+        current = slots.index_at(time_s)[0]
+        count = len(slots.starts_s)
+        chosen, legs_by_axis = count, {}
+        for slot in range(max(current + 1, 1), count):
+            previous = slots.points[slot - 1]
+            angles = dict(zip(("boom", "dish"), self.pattern.commanded_angles_rad(previous), strict=True))
+            sides = {"boom": previous.boom_side, "dish": previous.dish_side}
+            legs = {axis: approach_legs(axis, angles[axis], sides[axis]) for axis in ("boom", "dish")}
+            duration = max(legs_duration_s(legs[axis], _axis_angle(gimbal, axis)) for axis in legs)
+            if slots.starts_s[slot] >= time_s + duration + RECOVERY_MARGIN_S:
+                chosen, legs_by_axis = slot, legs
+                break
+        first = slots.index_at(rec.since_s)[0]
+        lost = [slots.points[k].index for k in range(max(first, 0), chosen) if slots.points[k].index > 0]
+        self._degrade(lost)
+        while self._pending and self._pending[0].slot < chosen:
+            self._pending.popleft()
+            self.skipped_commands += 1
+        rec.planned = True
+        rec.resume_slot = chosen
+        end = self.pattern_start_s + self.pattern.duration_s if self.pattern_start_s is not None else time_s
+        rec.resume_s = slots.starts_s[chosen] if chosen < count else end
+        rec.queue = deque(TimedCommand(time_s, -1, 0, leg, None)
+                          for axis in ("boom", "dish") for leg in legs_by_axis.get(axis, []))
+        self.recoveries += 1
+        if chosen < count:
+            target = slots.points[chosen - 1]
+            self.message = (f"recovering from {rec.reason}: set-up slews to the state of slot {chosen - 1} "
+                            f"(point {target.index}), pattern resumes at slot {chosen} at {rec.resume_s:.1f} s; "
+                            f"degraded points {self.degraded}")
+        else:
+            self.message = (f"recovering from {rec.reason}: no slot can be reached in time; the rest of the "
+                            f"pattern is skipped; degraded points {self.degraded}")
+        return [Notice(self.message), *self._issue_due(time_s, rec.queue, "recovery")]
+
+    # --- status -----------------------------------------------------------------------
+    def status(self, time_s: float, sequence: int, samples_accepted: int = 0,
+               samples_rejected: int = 0) -> StatusRecord:
         """The status at ``time_s`` (what the calibration node publishes)."""
         plan = self.plan
         current = self.current
         return StatusRecord(
-            time_s=time_s, sequence=sequence, phase=int(self.phase),
+            time_s=time_s, sequence=sequence, phase=int(self.reported_phase),
             calibration_number=plan.number if plan else (current.number if current else 0),
             calibration_index=plan.index if plan else min(self.index + 1, len(self.calibrations)),
             calibrations_total=len(self.calibrations), point_index=self.point_index(time_s),
@@ -390,8 +895,21 @@ class CalibrationSequencer:
         )
 
     # --- persistence -----------------------------------------------------------
-    def to_state_dict(self) -> dict:
+    def _pending_indices(self) -> list[int] | None:
+        if self.pattern is None or self.pattern_start_s is None:
+            return None
+        remaining = list(self._pending)
+        indices, cursor = [], 0
+        for k, timed in enumerate(self.pattern.timed_commands(self.pattern_start_s)):
+            if cursor < len(remaining) and remaining[cursor] == timed:
+                indices.append(k)
+                cursor += 1
+        return indices
+
+    def to_state_dict(self) -> dict[str, Any]:
         """JSON-able state, so a restarted node continues the schedule."""
+        assert self.link is not None
+        rec = self._recovery
         return {
             "index": self.index, "phase": int(self.phase), "degraded": list(self.degraded),
             "previous_end_s": self._previous_end_s,
@@ -404,22 +922,53 @@ class CalibrationSequencer:
                 "compensated": self.plan.compensated,
             },
             "pattern_start_s": self.pattern_start_s,
+            "pending": self._pending_indices(),
+            "in_flight": {axis: [f.issued_s, f.deadline_s] for axis, f in self._in_flight.items()},
+            "paused_from": None if self._paused_from is None else int(self._paused_from),
+            "pause_needs_recovery": self._pause_needs_recovery,
+            "recovering": None if rec is None else {"reason": rec.reason, "needed": rec.needed or rec.planned},
+            "last_gimbal": None if self._last_gimbal_key is None else list(self._last_gimbal_key),
+            "last_issue_s": self._last_issue_s if math.isfinite(self._last_issue_s) else None,
+            "skipped_commands": self.skipped_commands, "actuator_restarts": self.actuator_restarts,
+            "recoveries": self.recoveries, "link": self.link.to_state_dict(),
         }
 
     def restore(self, state: dict, time_s: float) -> None:
-        """Continue from a state saved at ``time_s``.  A pattern in progress
-        resumes with the first command not yet issued at the save (those due
-        at or before it went out then and are not issued again); commands
-        that fell due while the node was down go out, late, at the next tick."""
+        """Continue from a state saved at ``time_s``.
+
+        A pattern in progress resumes with the commands not yet issued at the
+        save (those issued then are not issued again).  At the first tick, the
+        commands that fell due while the node was down are skipped and the
+        backlash state re-established (module docstring, recovery policy).
+        Goals in flight at the save are released by the first telemetry
+        after the save that shows their axis still.  A link outage in
+        progress at the save stays on until a sample arrives.
+        """
+        assert self.link is not None
         self.index = int(state["index"])
         self._previous_end_s = float(state["previous_end_s"])
         self._last_solution = None if state["last_solution"] is None else Solution(state["last_solution"])
         self.degraded = [int(p) for p in state["degraded"]]
+        self.skipped_commands = int(state.get("skipped_commands", 0))
+        self.actuator_restarts = int(state.get("actuator_restarts", 0))
+        self.recoveries = int(state.get("recoveries", 0))
+        self.link.restore(state.get("link", {}))
+        last_gimbal = state.get("last_gimbal")
+        self._last_gimbal_key = None if last_gimbal is None else (int(last_gimbal[0]), float(last_gimbal[1]))
+        last_issue = state.get("last_issue_s")
+        self._last_issue_s = -math.inf if last_issue is None else float(last_issue)
         plan = state["plan"]
         self.phase = Phase(int(state["phase"]))
+        paused_from = state.get("paused_from")
+        if self.phase is Phase.PAUSED:
+            self.phase = Phase(int(paused_from)) if paused_from is not None else Phase.WAITING
+        self._paused_from = None
+        self._recovery = None
+        self._in_flight = {}
         if plan is None or self.phase in (Phase.WAITING, Phase.DONE):
             self.phase = Phase.WAITING if self.current is not None else Phase.DONE
             self.plan = None
+            self._pause_if_lost()
             return
         self.plan = CalibrationPlan(
             number=int(plan["number"]), index=int(plan["index"]), total=int(plan["total"]),
@@ -433,10 +982,33 @@ class CalibrationSequencer:
             # known backlash state.
             self.phase = Phase.WAITING
             self.plan = None
+            self._pause_if_lost()
             return
         self.pattern = build_pattern(self.plan.pattern, self.plan.expected_boom_rad, self.plan.expected_dish_rad,
                                      self.config)
         self.pattern_start_s = float(state["pattern_start_s"])
         self._slots = _Slot(self.pattern.slot_start_times_s(self.pattern_start_s), self.pattern.points)
-        self._pending = deque(c for c in self.pattern.timed_commands(self.pattern_start_s) if c.time_s > time_s)
-        self.phase = Phase.PATTERN if self.phase is not Phase.REDUCING else Phase.REDUCING
+        timed = self.pattern.timed_commands(self.pattern_start_s)
+        pending = state.get("pending")
+        if pending is None:
+            self._pending = deque(c for c in timed if c.time_s > time_s)
+        else:
+            self._pending = deque(timed[int(k)] for k in pending)
+        if self.phase is Phase.REDUCING:
+            return
+        self.phase = Phase.PATTERN
+        # Their results went to the process that died: released by the first still telemetry after the save.
+        self._in_flight = {axis: _Flight(float(v[0]), time_s) for axis, v in state.get("in_flight", {}).items()}
+        recovering = state.get("recovering")
+        self._pause_needs_recovery = bool(state.get("pause_needs_recovery", False))
+        needed = bool(recovering and recovering.get("needed"))
+        reason = "calibration node restart" if not recovering else f"calibration node restart; {recovering['reason']}"
+        self._recovery = _Recovery(reason, time_s, needed, time_s)
+        self._pause_if_lost()
+
+    def _pause_if_lost(self) -> None:
+        assert self.link is not None
+        if self.link.lost and self.phase in (Phase.WAITING, Phase.PATTERN):
+            self._paused_from = self.phase
+            self.phase = Phase.PAUSED
+            self._paused(self._last_time_s)

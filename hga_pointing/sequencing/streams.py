@@ -7,6 +7,11 @@ backwards sequence (a restarted publisher, a replay) and time going
 backwards are detected and reported, and the caller decides whether the
 sample may be used (a sample older than the newest one seen is stale and is
 never used silently).
+
+A publisher that restarts numbers its messages from 1 again, but the first
+ones may be lost while the subscriber discovers it: a sequence that falls
+to half the last one or less while the stamps go forward is a restart too
+(a reordered or replayed message goes back in both, or by a few only).
 """
 
 from __future__ import annotations
@@ -37,7 +42,8 @@ class StreamMonitor:
     Attributes:
         name: stream name for messages (a topic name).
         restart_below: a sequence at or below this after a higher one is read
-            as a publisher restart rather than a reorder.
+            as a publisher restart rather than a reorder (so is a sequence
+            at or below half the last one with a later stamp).
     """
 
     name: str
@@ -66,7 +72,8 @@ class StreamMonitor:
             if sequence == self.last_sequence:
                 return self._drop(Verdict.DUPLICATE, f"{self.name}: sequence {sequence} repeated")
             if sequence < self.last_sequence:
-                if sequence <= self.restart_below:
+                later = self.last_time_s is not None and time_s > self.last_time_s
+                if sequence <= self.restart_below or (later and 2 * sequence <= self.last_sequence):
                     verdict = Verdict.RESTART
                     self.restarts += 1
                     self._note(f"{self.name}: publisher restarted (sequence {self.last_sequence} -> {sequence})")

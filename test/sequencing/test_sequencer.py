@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -18,20 +19,27 @@ import pytest
 from hga_pointing.config import SECONDS_PER_DAY, load_mission, load_schedule
 from hga_pointing.constants import DEG, POSITION_MODE_RESOLUTION_RAD, SLEW_RATE_HIGH_RAD_PER_S
 from hga_pointing.estimation.compensation import compensated_angles
+from hga_pointing.model.actuator import ApsCommand
 from hga_pointing.model.pointing import Solution, a_to_n, direction_in_n, nominal_solutions
 from hga_pointing.records import GimbalRecord, NavRecord
+from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
 from hga_pointing.sequencing.sequencer import (
     Action,
     CalibrationFinished,
     CalibrationSequencer,
     CalibrationStarted,
+    GoalsAbandoned,
     IssueCommand,
+    Notice,
     PatternStarted,
     Phase,
     RequestJump,
     SequencerConfig,
+    approach_legs,
     build_pattern,
     expected_direction,
+    legs_duration_s,
+    slew_bound_s,
 )
 from hga_pointing.sim.world import Navigation, WorldConfig
 
@@ -225,11 +233,11 @@ def test_a_command_waits_while_its_axis_is_busy(nav_first: NavRecord) -> None:
     _, start = start_first(seq, nav_first)
     first = seq.tick(start, nav_first, still(start), None)
     assert sorted(a.command.axis for a in first) == ["boom", "dish"]  # acquire slot
-    seq.command_finished("dish", True)  # the boom slew does not end
+    seq.command_finished("dish", True)  # the boom slew does not end (the telemetry shows it moving)
     preload = start + 180.0
-    held = seq.tick(preload, nav_first, still(preload), None)
+    held = seq.tick(preload, nav_first, moving(preload), None)
     assert [(a.command.axis, a.slot) for a in held] == [("dish", 1)]
-    assert seq.tick(preload + 1.0, nav_first, still(preload + 1.0), None) == []
+    assert seq.tick(preload + 1.0, nav_first, moving(preload + 1.0), None) == []
     assert seq.axis_busy("boom")
     seq.command_finished("boom", True)
     released = seq.tick(preload + 2.0, nav_first, still(preload + 2.0), None)
@@ -408,8 +416,10 @@ def test_state_round_trip_mid_pattern_keeps_the_remaining_commands(nav_first: Na
     assert rest_restored == rest_original
     assert len(rest_restored) == sum(1 for c in restored.pattern.timed_commands(start) if c.time_s > saved_at)
     assert all(t > saved_at for t, _ in rest_restored)
-    assert [type(a) for a in done_restored] == [CalibrationFinished] == [type(a) for a in done_original]
-    assert done_restored[0].plan == done_original[0].plan
+    assert [type(a) for a in done_restored] == [Notice, CalibrationFinished]  # "pattern continues ..."
+    assert isinstance(done_restored[0], Notice) and "no command missed" in done_restored[0].message
+    assert [type(a) for a in done_original] == [CalibrationFinished]
+    assert done_restored[1].plan == done_original[0].plan
 
 
 def test_restore_from_setup_or_waiting_restarts_the_calibration(nav_first: NavRecord) -> None:
@@ -445,10 +455,350 @@ def test_restore_at_the_save_time_does_not_reissue_a_command_issued_then(nav_fir
     assert again == []
 
 
-def test_restore_later_issues_the_commands_that_fell_due_while_down(nav_first: NavRecord) -> None:
+def test_restore_later_skips_the_commands_that_fell_due_while_down_and_recovers(nav_first: NavRecord) -> None:
     state, start, slot_3 = _pattern_state_at_slot_start(nav_first)
     restored = sequencer()
     restored.restore(state, slot_3)
     later = start + 5 * 180.0 + 60.0  # slots 4 and 5 passed while the node was down
-    issued, _ = fly(restored, nav_first, later, later + 1.0)
-    assert issued, "the commands due while the node was down must go out when it resumes"
+    issued, others = fly(restored, nav_first, later, later + 1.0)
+    assert all(i.purpose == "recovery" for _, i in issued), "no pattern command may go out late"
+    assert restored.skipped_commands == 2  # the commands of slots 4 and 5
+    assert restored.recovering and restored.status(later, 1).phase == int(Phase.SETUP)
+    # down from the save in slot 3 (point 2) on; the recovery reaches slot 6 (point 5) in time
+    assert restored.degraded == [2, 3, 4]
+    assert any(isinstance(a, Notice) and "pattern resumes at slot 6" in a.message for a in others)
+
+
+# --- faults (issue #9) ---------------------------------------------------------------------------
+# A small APS and link played by the test: telemetry every second (AGC every 5 s) while the
+# link is up, slews ending ``slew_s`` after they were commanded, Position/Incremental kinematics
+# on the telemetered angle, and a restart that numbers the telemetry from 1 again.
+
+SLOT_S = 180.0
+
+
+class Spacecraft:
+    def __init__(self, seq: CalibrationSequencer, nav: NavRecord, boom_rad: float, dish_rad: float) -> None:
+        self.seq, self.nav = seq, nav
+        self.angle = {"boom": boom_rad, "dish": dish_rad}
+        self.sequence = 0
+        self.slewing: dict[str, tuple[float, ApsCommand]] = {}
+        self.lost_results: set[str] = set()
+        self.link_up = True
+        self.aps_up = True
+        self.ready = True
+        self.gimbal: GimbalRecord | None = None
+        self.issued: Issued = []
+        self.others: list[Action] = []
+
+    def _land(self, axis: str, cmd: ApsCommand) -> None:
+        if cmd.mode == "position":
+            self.angle[axis] = float(cmd.target_rad)
+        else:
+            sign = 1.0 if cmd.direction == "cw" else -1.0
+            self.angle[axis] += sign * int(cmd.steps) * 0.04 * DEG
+
+    def restart_aps(self) -> None:
+        """The APS reboots where it stands: slews stop, telemetry numbers from 1."""
+        self.slewing.clear()
+        self.sequence = 0
+
+    def step(self, t: float, slew_s: float = 1.0) -> list[Action]:
+        for axis, (end, cmd) in list(self.slewing.items()):
+            if end <= t and self.aps_up:
+                del self.slewing[axis]
+                self._land(axis, cmd)
+                if self.link_up and axis not in self.lost_results:
+                    self.seq.command_finished(axis, True)
+        if self.aps_up and self.link_up:
+            self.sequence += 1
+            self.gimbal = GimbalRecord(t, self.sequence, self.angle["boom"], self.angle["dish"],
+                                       "boom" in self.slewing, "dish" in self.slewing)
+            self.seq.note_link_sample(GIMBAL_STREAM, t)
+        if self.link_up and t % 5.0 == 0.0:
+            self.seq.note_link_sample(AGC_STREAM, t)
+        actions = self.seq.tick(t, self.nav, self.gimbal, None, actuator_ready=self.ready)
+        for action in actions:
+            if isinstance(action, IssueCommand):
+                self.issued.append((t, action))
+                if self.aps_up and self.link_up:
+                    self.slewing[action.command.axis] = (t + slew_s, action.command)
+            else:
+                self.others.append(action)
+        return actions
+
+    def fly(self, t_from: float, t_to: float) -> None:
+        t = t_from
+        while t <= t_to:
+            self.step(t)
+            t += 1.0
+
+
+def in_pattern(nav: NavRecord) -> tuple[CalibrationSequencer, Spacecraft, float]:
+    """A sequencer flying the full initial box (13 slots of 180 s) with the test's spacecraft."""
+    seq = sequencer()
+    boom, dish, _ = expected_direction(MOUNTING, nav, Solution.PRIMARY, None)
+    craft = Spacecraft(seq, nav, boom, dish)
+    craft.fly(FIRST_START_S, FIRST_START_S + 10.0)
+    started = [a for a in craft.others if isinstance(a, PatternStarted)]
+    assert len(started) == 1
+    return seq, craft, started[0].start_time_s
+
+
+def pattern_commands_between(craft: Spacecraft, t_from: float, t_to: float) -> Issued:
+    return [(t, a) for t, a in craft.issued if t_from <= t <= t_to and a.purpose == "pattern"]
+
+
+def test_link_outage_within_a_dwell_pauses_degrades_the_point_and_the_pattern_goes_on(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    last_heard = start + 4 * SLOT_S + 60.0  # slot 4 = point 3, its slew long over
+    craft.fly(start, last_heard)
+    craft.link_up = False
+    craft.fly(last_heard + 1.0, last_heard + 30.0)
+    assert seq.phase is Phase.PATTERN  # 30 s of silence: not more than the 30-s timeout
+    craft.fly(last_heard + 31.0, last_heard + 49.0)
+    lost = [a for a in craft.others if isinstance(a, LinkLost)]
+    assert len(lost) == 1 and lost[0].outage.detected_s == last_heard + 31.0
+    status = seq.status(last_heard + 49.0, 1)
+    assert status.phase == int(Phase.PAUSED) == 6 and status.point_index == 0
+    assert status.message.startswith("link lost: ")
+    assert f"no /spacecraft/aps/telemetry since {last_heard:.1f} s" in status.message
+    assert f"no /ground/agc/x_band since {5.0 * math.floor(last_heard / 5.0):.1f} s" in status.message
+    assert status.degraded_points == 1 and seq.degraded == [3]
+    craft.link_up = True
+    craft.fly(last_heard + 50.0, start + 13 * SLOT_S)
+    restored = [a for a in craft.others if isinstance(a, LinkRestored)]
+    assert len(restored) == 1 and restored[0].message.startswith("link restored after 50 s")
+    # nothing was due during the outage: every later command goes out on time, no recovery
+    expected = [c for c in seq.pattern.timed_commands(start) if c.time_s > last_heard]
+    later = pattern_commands_between(craft, last_heard, start + 13 * SLOT_S)
+    assert [a.command for _, a in later] == [c.command for c in expected]
+    assert all(c.time_s <= t < c.time_s + 1.0 for (t, _), c in zip(later, expected, strict=True))
+    assert seq.recoveries == 0 and seq.skipped_commands == 0
+    finished = [a for a in craft.others if isinstance(a, CalibrationFinished)]
+    assert len(finished) == 1 and finished[0].degraded_points == (3,)
+
+
+def test_link_outage_over_commands_skips_them_and_recovers_the_backlash_state(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    last_heard = start + 4 * SLOT_S + 60.0
+    back = start + 6 * SLOT_S + 30.0  # slots 5 and 6 (points 4 and 5) began during the outage
+    craft.fly(start, last_heard)
+    craft.link_up = False
+    craft.fly(last_heard + 1.0, back - 1.0)
+    assert seq.phase is Phase.PAUSED and seq.degraded == [3, 4, 5]
+    assert pattern_commands_between(craft, last_heard + 1.0, back - 1.0) == []  # no commands while paused
+    craft.link_up = True
+    craft.fly(back, back + 40.0)
+    assert seq.skipped_commands == 2  # slot 5's and slot 6's, never issued late
+    status = seq.status(back + 40.0, 1)
+    assert (status.phase, status.point_index) == (int(Phase.SETUP), 0)  # recovering: no samples used
+    recovery = [a for _, a in craft.issued if a.purpose == "recovery"]
+    point_5 = seq.pattern.points[6]
+    assert point_5.index == 5 and (point_5.boom_side, point_5.dish_side) == (-1, 1)
+    boom, dish = seq.pattern.commanded_angles_rad(point_5)
+    grid = POSITION_MODE_RESOLUTION_RAD
+    assert [(a.command.axis, a.command.rate_rad_per_s) for a in recovery] == [
+        ("boom", SLEW_RATE_HIGH_RAD_PER_S), ("dish", SLEW_RATE_HIGH_RAD_PER_S),
+        ("boom", SLEW_RATE_HIGH_RAD_PER_S / 8.0), ("dish", SLEW_RATE_HIGH_RAD_PER_S / 8.0)]
+    # boom last moved ccw: comes down onto its angle from 0.5 deg above; dish comes up from below
+    assert recovery[0].command.target_rad == pytest.approx(round(boom / grid) * grid + 0.5 * DEG, abs=1e-12)
+    assert recovery[1].command.target_rad == pytest.approx(round(dish / grid) * grid - 0.5 * DEG, abs=1e-12)
+    assert recovery[2].command.target_rad == pytest.approx(round(boom / grid) * grid, abs=1e-12)
+    assert abs(recovery[2].command.target_rad - boom) <= 0.5 * grid
+    assert all(a.command.mode == "position" for a in recovery)
+    craft.fly(back + 41.0, start + 13 * SLOT_S)
+    slot_7 = start + 7 * SLOT_S
+    assert pattern_commands_between(craft, back, slot_7 - 1.0) == []
+    resumed = pattern_commands_between(craft, slot_7, slot_7 + 1.0)
+    assert [a.slot for _, a in resumed] == [7]
+    finished = [a for a in craft.others if isinstance(a, CalibrationFinished)]
+    assert len(finished) == 1 and finished[0].degraded_points == (3, 4, 5)
+    assert seq.recoveries == 1
+
+
+def test_status_after_a_recovery_is_the_pattern_point_again(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    last_heard = start + 4 * SLOT_S + 60.0
+    craft.fly(start, last_heard)
+    craft.link_up = False
+    craft.fly(last_heard + 1.0, start + 6 * SLOT_S + 29.0)
+    craft.link_up = True
+    slot_7 = start + 7 * SLOT_S
+    craft.fly(start + 6 * SLOT_S + 30.0, slot_7 + 10.0)
+    status = seq.status(slot_7 + 10.0, 1)
+    assert (status.phase, status.point_index) == (int(Phase.PATTERN), 6)
+    assert "pattern resumed at slot 7" in seq.message
+
+
+def test_aps_restart_abandons_the_goal_degrades_the_point_and_recovers(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    slot_5 = start + 5 * SLOT_S  # point 4: a boom slew issued at the slot start
+    craft.fly(start, slot_5)
+    assert seq.axis_busy("boom")
+    craft.aps_up = False  # dies mid-slew (no link loss: the AGC keeps arriving)
+    craft.fly(slot_5 + 1.0, slot_5 + 11.0)
+    craft.restart_aps()
+    craft.aps_up = True
+    actions = craft.step(slot_5 + 12.0)
+    notices = [a for a in actions if isinstance(a, Notice)]
+    assert notices and notices[0].message.startswith("APS restarted (telemetry sequence")
+    assert GoalsAbandoned(("boom",), notices[0].message) in actions
+    assert seq.actuator_restarts == 1 and seq.degraded == [4]
+    assert any(a.purpose == "recovery" for a in actions if isinstance(a, IssueCommand))
+    craft.fly(slot_5 + 13.0, start + 13 * SLOT_S)
+    assert [a.slot for _, a in pattern_commands_between(craft, slot_5 + 1.0, start + 6 * SLOT_S)] == [6]
+    finished = [a for a in craft.others if isinstance(a, CalibrationFinished)]
+    assert len(finished) == 1 and finished[0].degraded_points == (4,)
+
+
+def test_unavailable_aps_holds_the_command_and_recovers_when_it_is_back(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    slot_5 = start + 5 * SLOT_S
+    craft.fly(start, slot_5 - 1.0)
+    craft.ready = False
+    craft.fly(slot_5, slot_5 + 20.0)
+    assert pattern_commands_between(craft, slot_5, slot_5 + 20.0) == []
+    assert seq.message == "recovering from APS Slew action server not available: waiting for the APS Slew action server"
+    craft.ready = True
+    craft.fly(slot_5 + 21.0, start + 13 * SLOT_S)
+    assert seq.skipped_commands == 1 and seq.recoveries == 1
+    finished = [a for a in craft.others if isinstance(a, CalibrationFinished)]
+    assert finished[0].degraded_points == (4,)
+
+
+def test_a_goal_whose_result_never_comes_is_released_by_the_telemetry(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    slot_5 = start + 5 * SLOT_S
+    craft.fly(start, slot_5 - 1.0)
+    craft.lost_results.add("boom")  # the slew runs, its result is lost
+    craft.fly(slot_5, slot_5 + 10.0)
+    assert seq.axis_busy("boom")
+    craft.lost_results.clear()
+    bound = 22 * 0.04 / 0.125  # CCWI 22 at 0.125 deg/s
+    craft.fly(slot_5 + 11.0, slot_5 + math.ceil(bound) + 61.0)
+    assert not seq.axis_busy("boom")
+    released = [a for a in craft.others if isinstance(a, GoalsAbandoned)]
+    assert len(released) == 1 and released[0].axes == ("boom",)
+    assert "telemetry shows the axis still" in released[0].reason
+    craft.fly(slot_5 + math.ceil(bound) + 62.0, start + 13 * SLOT_S)
+    finished = [a for a in craft.others if isinstance(a, CalibrationFinished)]
+    assert finished[0].degraded_points == () and seq.skipped_commands == 0
+
+
+def test_state_round_trip_while_paused_keeps_the_outage(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    last_heard = start + 4 * SLOT_S + 60.0
+    craft.fly(start, last_heard)
+    craft.link_up = False
+    craft.fly(last_heard + 1.0, last_heard + 40.0)
+    state = json.loads(json.dumps(seq.to_state_dict()))
+    assert state["phase"] == int(Phase.PAUSED) and state["link"]["outages"][0]["end_s"] is None
+    again = sequencer()
+    again.restore(state, last_heard + 40.0)
+    assert again.phase is Phase.PAUSED and again.link.lost and again.degraded == [3]
+    again.tick(last_heard + 41.0, nav_first, craft.gimbal, None)
+    assert again.status(last_heard + 41.0, 1).message.startswith("link lost: ")
+    again.note_link_sample(GIMBAL_STREAM, last_heard + 60.0)
+    actions = again.tick(last_heard + 60.0, nav_first, replace(craft.gimbal, time_s=last_heard + 60.0,
+                                                               sequence=craft.gimbal.sequence + 20), None)
+    assert any(isinstance(a, LinkRestored) for a in actions)
+    assert again.phase is Phase.PATTERN and len(again.link.outages) == 1
+
+
+def test_aps_restart_during_setup_issues_the_setup_slews_again(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    first = seq.tick(FIRST_START_S, nav_first, GimbalRecord(FIRST_START_S, 40, 1.5, 0.3, False, False), None)
+    setup = [a for a in first if isinstance(a, IssueCommand)]
+    assert [a.purpose for a in setup] == ["setup", "setup"]
+    t = FIRST_START_S + 5.0
+    actions = seq.tick(t, nav_first, GimbalRecord(t, 1, 1.5, 0.3, False, False), None, actuator_ready=False)
+    assert GoalsAbandoned(("boom", "dish"), actions[0].message) in actions
+    assert not any(isinstance(a, IssueCommand) for a in actions)
+    again = seq.tick(t + 1.0, nav_first, GimbalRecord(t + 1.0, 2, 1.5, 0.3, False, False), None)
+    assert [a.command for a in again if isinstance(a, IssueCommand)] == [a.command for a in setup]
+    assert seq.phase is Phase.SETUP
+
+
+def test_link_loss_while_waiting_only_after_a_first_sample(nav_first: NavRecord) -> None:
+    seq = sequencer()
+    t0 = FIRST_START_S - 500.0  # waiting for the window, within the jump threshold
+    for k in range(100):
+        assert seq.tick(t0 + k, None, None, None) == []
+    seq.note_link_sample(AGC_STREAM, t0 + 100.0)
+    for k in range(100, 131):
+        assert seq.tick(t0 + k, None, None, None) == []
+    actions = seq.tick(t0 + 131.0, None, None, None)
+    assert [type(a) for a in actions] == [LinkLost] and seq.phase is Phase.PAUSED
+    assert "waiting paused since" in seq.message and seq.degraded == []
+    seq.note_link_sample(GIMBAL_STREAM, t0 + 140.0)
+    assert [type(a) for a in seq.tick(t0 + 140.0, None, None, None)] == [LinkRestored]
+    assert seq.phase is Phase.WAITING
+
+
+def test_restore_keeps_a_held_command_and_releases_the_orphaned_goal(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    slot_5, slot_6 = start + 5 * SLOT_S, start + 6 * SLOT_S  # a boom slew each (CCWI 22, CCWI 18)
+    craft.fly(start, slot_5)
+    craft.lost_results.add("boom")  # slot 5's result never arrives: the boom stays "busy"
+    craft.slewing["boom"] = (math.inf, craft.slewing["boom"][1])  # and the telemetry shows it moving
+    craft.fly(slot_5 + 1.0, slot_6 + 3.0)
+    assert seq.axis_busy("boom") and not pattern_commands_between(craft, slot_6, slot_6 + 3.0)
+    state = json.loads(json.dumps(seq.to_state_dict()))
+    held = seq.pattern.timed_commands(start)[state["pending"][0]]
+    assert state["in_flight"].keys() == {"boom"} and (held.slot, held.command.axis) == (6, "boom")
+    again = sequencer()
+    again.restore(state, slot_6 + 3.0)
+    assert again.axis_busy("boom")  # its result went to the process that died
+    t = slot_6 + 5.0
+    assert not any(isinstance(a, IssueCommand) for a in again.tick(t, nav_first, replace(craft.gimbal, time_s=t), None))
+    still = replace(craft.gimbal, time_s=t + 1.0, sequence=craft.gimbal.sequence + 3, boom_moving=False)
+    actions = again.tick(t + 1.0, nav_first, still, None)
+    assert any(isinstance(a, GoalsAbandoned) and a.axes == ("boom",) for a in actions)
+    issued = [a for a in actions if isinstance(a, IssueCommand)]
+    assert [(a.command, a.slot, a.purpose) for a in issued] == [(held.command, 6, "pattern")]  # held, not lost
+    assert again.skipped_commands == 0 and again.degraded == [] and again.recoveries == 0
+
+
+def test_restore_in_reducing_stays_reducing_and_moves_on(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    craft.fly(start, start + 13 * SLOT_S)
+    assert seq.phase is Phase.REDUCING
+    again = sequencer()
+    again.restore(json.loads(json.dumps(seq.to_state_dict())), start + 13 * SLOT_S)
+    assert again.phase is Phase.REDUCING and again.plan == seq.plan
+    assert again.previous_end_s == seq.previous_end_s
+    again.tick(start + 13 * SLOT_S + 1.0, nav_first, craft.gimbal, None)
+    assert (again.phase, again.index) == (Phase.WAITING, 1)
+
+
+def test_approach_legs_and_slew_bounds() -> None:
+    boom = 100.0 * DEG
+    cw = approach_legs("boom", boom + 0.01 * DEG, 1)  # onto the grid, approached from below
+    assert [(c.target_rad, c.rate_rad_per_s) for c in cw] == [
+        (pytest.approx(boom - 0.5 * DEG, abs=1e-12), SLEW_RATE_HIGH_RAD_PER_S),
+        (pytest.approx(boom, abs=1e-12), SLEW_RATE_HIGH_RAD_PER_S / 8.0)]
+    ccw = approach_legs("dish", 10.0 * DEG, -1)
+    assert ccw[0].target_rad == pytest.approx(10.5 * DEG, abs=1e-12)
+    assert [c.target_rad for c in approach_legs("dish", 10.0 * DEG, 0)] == [pytest.approx(10.0 * DEG, abs=1e-12)]
+    # a dip that would leave the dish range (-4.5 deg): one slow slew instead
+    low = approach_legs("dish", -4.25 * DEG, 1)
+    assert len(low) == 1 and low[0].rate_rad_per_s == SLEW_RATE_HIGH_RAD_PER_S / 8.0
+    # bounds: distance plus the 0.16 deg internal backlash at the rate; steps at the rate
+    assert slew_bound_s(cw[0], boom + 1.5 * DEG) == pytest.approx(2.16, abs=1e-9)
+    assert slew_bound_s(ApsCommand.incremental("boom", 22, "cw"), None) == pytest.approx(22 * 0.04 / 0.125, rel=1e-12)
+    assert legs_duration_s(cw, boom + 1.5 * DEG) == pytest.approx(2.16 + 2.0 + 0.66 / 0.125 + 2.0, abs=1e-9)
+
+
+def test_a_recovery_still_waiting_at_the_end_of_the_pattern_ends_the_calibration(nav_first: NavRecord) -> None:
+    seq, craft, start = in_pattern(nav_first)
+    slot_11 = start + 11 * SLOT_S
+    craft.fly(start, slot_11 + 1.0)
+    craft.aps_up = False  # dies for good after slot 11's slew went out (no telemetry, no result)
+    craft.ready = False
+    craft.fly(slot_11 + 2.0, start + 13 * SLOT_S + 5.0)
+    finished = [a for a in craft.others if isinstance(a, CalibrationFinished)]
+    # slot 12 (point 11) found the APS gone; nothing told the ground during point 10
+    assert len(finished) == 1 and finished[0].degraded_points == (11,)
+    assert seq.phase is Phase.WAITING and not seq.axis_busy("boom") and not seq.axis_busy("dish")  # next calibration
+    assert any(isinstance(a, Notice) and "pattern ended while recovering" in a.message for a in craft.others)

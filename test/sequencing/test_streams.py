@@ -64,3 +64,22 @@ def test_arbitrary_streams_never_crash_and_usable_times_never_decrease(samples: 
     non_restart = all(b >= a for a, b in zip(usable_times, usable_times[1:])) or mon.restarts > 0
     assert non_restart
     assert mon.received + mon.dropped == len(samples)
+
+
+def test_restart_whose_first_messages_were_lost_is_still_a_restart() -> None:
+    # A restarted publisher numbers from 1 again; its first messages may be lost to discovery.
+    mon = StreamMonitor("/spacecraft/aps/telemetry")
+    mon.check(500, 500.0)
+    assert mon.check(5, 503.0) is Verdict.RESTART
+    assert mon.check(6, 504.0) is Verdict.OK
+    assert mon.restarts == 1 and mon.dropped == 0
+    assert mon.last_problem == "/spacecraft/aps/telemetry: publisher restarted (sequence 500 -> 5)"
+
+
+def test_reorder_going_back_in_sequence_and_time_is_still_dropped() -> None:
+    mon = StreamMonitor("/x")
+    mon.check(10, 10.0)
+    assert mon.check(8, 8.0) is Verdict.TIME_BACKWARDS
+    assert mon.check(4, 10.0) is Verdict.TIME_BACKWARDS  # same stamp is not "later"
+    assert mon.check(6, 11.0) is Verdict.TIME_BACKWARDS  # later, but back by a few only
+    assert (mon.last_sequence, mon.restarts, mon.dropped) == (10, 0, 3)

@@ -1,0 +1,401 @@
+"""Faults on the real multi-process graph (issue #9): link loss, APS restart, calibration node SIGKILL.
+
+Each test starts the graph the way ``hga-campaign`` does
+(:func:`hga_pointing.cli.orchestrator.graph_processes`, one --params-file)
+for one shortened calibration (calibration 1, initial box, 6 points of
+100 s, seed 3, x30), follows it through /ground/calibration/status,
+/ground/calibration/estimate and /diagnostics, injects a fault, and checks
+the pass ends normally:
+
+- link loss: the aps_emulator and dss14_agc processes are SIGSTOPped for 7 s
+  of wall time (about 200 s of sim time, far beyond link_timeout_s = 30 s),
+  a loopback stand-in for a cut link that runs the same code path: the
+  status goes to PHASE_PAUSED with a "link lost" message naming both silent
+  streams, /diagnostics goes WARN with link_state "lost", and after SIGCONT
+  link_state is "ok", the node logs "link restored after N s", the pattern
+  resumes and the pass ends with the points of the outage degraded;
+- APS restart: the aps_emulator is SIGKILLed while point 3's slew runs and
+  started again from its state_file (warm boot); the ground sees the
+  telemetry sequence restart, abandons the goal, re-establishes the
+  backlash state, degrades point 3 and finishes; the final estimate is
+  within 3 sigma of the truth;
+- calibration SIGKILL: the calibration node is SIGKILLed mid-dwell of point
+  5 and restarted with the same state_file and resume:=true while the
+  mission clock is held (SIGSTOP, so that the graph's sim time does not run
+  on while the node is down, and the node has drained its input queue
+  before the kill: what a ground node had not yet received or processed
+  when it died is lost to it by design of the volatile QoS, which is not
+  what this test is about).  Every sample accepted before the kill is in the
+  restarted node's pass, none twice; the reference "uninterrupted run" is
+  hga-reduce of the recorded bag, i.e. the same data reduced without a
+  restart: same samples within 2, same estimate within 0.3 sigma.
+  No truth check here: in one run out of four the z11 estimate of this
+  short calibration 1 sat 3.4 of its 0.34-dB sigma from the truth, a
+  property of that run's data (hga-reduce of the bag agreed), not of the
+  restart; the APS test checks the truth.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy", reason="needs the colcon-built environment (make test)")
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+
+from hga_msgs.msg import CalibrationEstimate, CalibrationStatus  # noqa: E402
+from hga_pointing import topics  # noqa: E402
+from hga_pointing.cli.orchestrator import graph_processes, write_params  # noqa: E402
+from hga_pointing.cli.reduce import main as reduce_main  # noqa: E402
+from hga_pointing.estimation.scoring import truth_vector  # noqa: E402
+from hga_pointing.nodes.common import qos_profile  # noqa: E402
+from hga_pointing.sim.world import Navigation, WorldConfig  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from graph import NodeProcess  # noqa: E402
+
+pytestmark = pytest.mark.integration
+
+SEED, POINTS, DWELL_S, SPEEDUP = 3, 6, 100.0, 30.0
+LINK_TIMEOUT_S = 30.0
+PHASE_PAUSED = CalibrationStatus.PHASE_PAUSED
+TRUTH_SIGMAS = 3.0
+"""A final estimate within 3 sigma of the truth on every parameter (z1..z11)."""
+SAME_DATA_SIGMAS = 0.3
+"""Live (restarted) estimate vs. hga-reduce of the same bag: at most RE_DECIDED_MAX of ~35
+samples differ, each worth about 1/sqrt(35) ~ 0.17 sigma on the parameters the data determine."""
+RE_DECIDED_MAX = 2
+"""Samples undecided at the kill (waiting for the transient decision) are decided again after
+the restore by a transient rejector that starts without the history before the save
+(CalibrationPass does not save it), so one or two decisions near the restart may differ."""
+
+
+class Probe:
+    """The test's own node: collects statuses, estimates and the calibration node's diagnostics."""
+
+    def __init__(self) -> None:
+        self.node = rclpy.create_node("faults_test_probe")
+        self.statuses: list[Any] = []
+        self.estimates: list[Any] = []
+        self.diagnostics: dict[str, list[DiagnosticStatus]] = {}
+        self.node.create_subscription(CalibrationStatus, topics.STATUS.name, self.statuses.append,
+                                      qos_profile(topics.STATUS.qos, 1000))
+        self.node.create_subscription(CalibrationEstimate, topics.ESTIMATE.name, self.estimates.append,
+                                      qos_profile(topics.ESTIMATE.qos, 1000))
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
+                                      qos_profile(topics.DIAGNOSTICS.qos))
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            self.diagnostics.setdefault(status.name, []).append(status)
+
+    def until(self, predicate: Callable[[], bool], timeout_s: float, what: str, logs: Callable[[], str]) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+        raise AssertionError(f"timed out after {timeout_s:.0f} s waiting for {what}\n{logs()}")
+
+    def spin(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+
+    @property
+    def last(self) -> Any:
+        return self.statuses[-1] if self.statuses else None
+
+    def final(self) -> Any:
+        finals = [e for e in self.estimates if e.final and e.calibration_number == 1]
+        return finals[-1] if finals else None
+
+    def prior(self) -> Any:
+        return next(e for e in self.estimates if not e.final and e.samples_used == 0 and e.calibration_number == 1)
+
+    def first_stamp_at_point(self, point: int) -> float | None:
+        for s in self.statuses:
+            if s.phase == CalibrationStatus.PHASE_PATTERN and s.point_index == point:
+                return _stamp(s)
+        return None
+
+    def values(self, status: DiagnosticStatus) -> dict[str, str]:
+        return {kv.key: kv.value for kv in status.values}
+
+
+def _stamp(msg: Any) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+class Graph:
+    """The orchestrated graph of one shortened calibration, node by node."""
+
+    def __init__(self, out: Path, record: bool = False) -> None:
+        self.out = out
+        self.world = WorldConfig.load(seed=SEED)
+        args = SimpleNamespace(seed=SEED, truth=None, schedule=None, prior=None, models=None, mission=None,
+                               short=POINTS, short_dwell=DWELL_S, max_calibrations=1, speedup=SPEEDUP,
+                               bags=str(out / "bags"))
+        campaign = out / "bags" / "faults"
+        campaign.mkdir(parents=True, exist_ok=True)
+        self.processes = graph_processes(args, self.world, campaign, record=record)
+        self.state_file = campaign / "calibration_state.json"
+        self.aps_state_file = out / "aps_state.json"
+        for p in self.processes:
+            if p.executable == "calibration":
+                p.parameters.update({"resume": True, "link_timeout_s": LINK_TIMEOUT_S})
+            if p.executable == "aps_emulator":
+                p.parameters["state_file"] = str(self.aps_state_file)
+        self.params = campaign / "params.yaml"
+        write_params(self.processes, self.params)
+        self.campaign = campaign
+        self.procs: dict[str, NodeProcess] = {}
+        self.retired: list[NodeProcess] = []
+
+    def start(self, name: str | None = None) -> None:
+        for p in self.processes:
+            if name is None or p.executable == name:
+                self.procs[p.executable] = NodeProcess(p.executable, ["--ros-args", "--params-file", str(self.params)],
+                                                       self.out)
+
+    def signal(self, name: str, sig: int) -> None:
+        os.killpg(self.procs[name].proc.pid, sig)
+
+    def restart(self, name: str) -> None:
+        """SIGKILL ``name`` and start it again with the same parameters."""
+        old = self.procs[name]
+        old.kill()
+        self.retired.append(old)
+        self.start(name)
+
+    def logs(self) -> str:
+        return "\n".join(f"--- {n}\n{p.log()[-3000:]}" for n, p in [*self.procs.items(),
+                                                                    *(("retired", r) for r in self.retired)])
+
+    def stop(self) -> dict[str, int]:
+        """SIGINT every node at once (as hga-campaign does, recorder last) and collect the exit codes."""
+        order = [n for n in ("calibration", "dss14_agc", "aps_emulator", "attitude_control", "navigation",
+                             "mission_clock", "recorder") if n in self.procs]
+        for name in order:
+            proc = self.procs[name].proc
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGCONT)
+                proc.send_signal(signal.SIGINT)
+        codes = {}
+        for name in order:
+            try:
+                self.procs[name].proc.wait(timeout=20.0)
+            except subprocess.TimeoutExpired:
+                self.procs[name].kill()
+            codes[name] = self.procs[name].stop()  # closes the log (the process has ended)
+        for proc in self.retired:
+            proc.kill()
+        return codes
+
+
+@pytest.fixture(scope="module")
+def probe():
+    rclpy.init()
+    p = Probe()
+    yield p
+    p.node.destroy_node()
+    rclpy.try_shutdown()
+
+
+@pytest.fixture
+def graph(tmp_path: Path, probe: Probe, request):
+    probe.statuses.clear()
+    probe.estimates.clear()
+    probe.diagnostics.clear()
+    g = Graph(tmp_path, record=getattr(request, "param", False))
+    wall0 = time.monotonic()
+    try:
+        yield g
+    finally:
+        codes = g.stop()
+        print(f"{request.node.name}: {time.monotonic() - wall0:.1f} s wall; exit codes {codes}")
+
+
+def _truth(world: WorldConfig, probe: Probe) -> np.ndarray:
+    return truth_vector(world, 1, Navigation(world).record(_stamp(probe.prior())))
+
+
+def _vector(params: Any) -> np.ndarray:
+    return np.array([*params.z1_to_z9_rad, params.z10_per_rad, params.z11_dbm], dtype=float)
+
+
+def _assert_within_truth(final: Any, truth: np.ndarray) -> None:
+    mean, sigma = _vector(final.value), _vector(final.sigma)
+    deviation = np.abs(mean - truth) / sigma
+    print(f"|estimate - truth| / sigma (z1..z11): {np.round(deviation, 2)}")
+    assert np.all(deviation <= TRUTH_SIGMAS), f"|estimate - truth| / sigma = {np.round(deviation, 2)}"
+
+
+def _degraded_logged(log: str) -> list[int]:
+    found = re.findall(r"pattern of calibration 1 ended at [\d.]+ s; degraded points \[([\d, ]*)\]", log)
+    assert found, "no 'pattern of calibration 1 ended' line in the calibration log"
+    return [int(v) for v in found[-1].split(",") if v.strip()]
+
+
+def _wait_for_point(graph: Graph, probe: Probe, point: int, into_slot_s: float) -> float:
+    """Wait until the pattern has flown ``into_slot_s`` of point ``point``'s slot; returns that sim time."""
+    probe.until(lambda: probe.first_stamp_at_point(point) is not None, 120.0, f"point {point}", graph.logs)
+    start = probe.first_stamp_at_point(point)
+    assert start is not None
+    probe.until(lambda: _stamp(probe.last) >= start + into_slot_s, 60.0, f"{into_slot_s} s into point {point}",
+                graph.logs)
+    return _stamp(probe.last)
+
+
+def test_link_outage_pauses_warns_and_the_pass_ends_with_degraded_points(graph: Graph, probe: Probe) -> None:
+    graph.start()
+    _wait_for_point(graph, probe, 2, 20.0)
+    stopped_at = time.monotonic()
+    for name in ("aps_emulator", "dss14_agc"):
+        graph.signal(name, signal.SIGSTOP)
+    probe.until(lambda: probe.last.phase == PHASE_PAUSED, 20.0, "PHASE_PAUSED", graph.logs)
+    paused = probe.last
+    assert paused.message.startswith("link lost: ")
+    assert "no /spacecraft/aps/telemetry since" in paused.message and "no /ground/agc/x_band since" in paused.message
+    def link_lost_reported() -> bool:
+        return any(probe.values(s).get("link_state") == "lost" for s in probe.diagnostics.get("/calibration", []))
+
+    probe.until(link_lost_reported, 10.0, "link_state lost on /diagnostics", graph.logs)
+    lost = next(s for s in probe.diagnostics["/calibration"] if probe.values(s).get("link_state") == "lost")
+    values = probe.values(lost)
+    assert lost.level == DiagnosticStatus.WARN
+    assert values["link_outages"] == "1"
+    since_s = float(values["link_lost_since_s"])
+    assert f"since {since_s:.1f} s" in paused.message
+    probe.spin(max(0.0, 7.0 - (time.monotonic() - stopped_at)))
+    for name in ("aps_emulator", "dss14_agc"):
+        graph.signal(name, signal.SIGCONT)
+    probe.until(lambda: probe.final() is not None, 60.0, "the final estimate", graph.logs)
+    probe.spin(1.5)
+    after = probe.values(probe.diagnostics["/calibration"][-1])
+    assert after["link_state"] == "ok" and after["link_outages"] == "1"
+    assert probe.diagnostics["/calibration"][-1].level == DiagnosticStatus.OK
+    log = graph.procs["calibration"].log()
+    restored = re.search(r"link restored after (\d+) s", log)
+    assert restored and int(restored.group(1)) > LINK_TIMEOUT_S, log[-3000:]
+    degraded = _degraded_logged(log)
+    # point 2 was being flown when the link went silent; every degraded point is a pattern point
+    assert 2 in degraded and set(degraded) <= set(range(1, POINTS + 1))
+    assert max(s.degraded_points for s in probe.statuses if s.calibration_number == 1) == len(degraded)
+    assert "Traceback" not in log
+
+
+def test_aps_restart_mid_slew_degrades_the_point_and_the_pass_still_converges(graph: Graph, probe: Probe) -> None:
+    graph.start()
+    _wait_for_point(graph, probe, 3, 0.0)
+    graph.restart("aps_emulator")  # SIGKILL during point 3's slew, then a warm boot from its state file
+    probe.until(lambda: probe.final() is not None, 90.0, "the final estimate", graph.logs)
+    calibration_log = graph.procs["calibration"].log()
+    assert "APS restarted (telemetry sequence" in calibration_log, calibration_log[-3000:]
+    aps_log = graph.procs["aps_emulator"].log()
+    assert re.search(r"boot 2 at [\d.]+ s, warm: restored from .*aps_state\.json", aps_log), aps_log
+    probe.spin(1.5)
+    aps_diag = probe.values(probe.diagnostics["/aps_emulator"][-1])
+    assert aps_diag["boots"] == "2" and aps_diag["boot"].startswith("warm")
+    degraded = _degraded_logged(calibration_log)
+    assert 3 in degraded, degraded
+    diag = probe.values(probe.diagnostics["/calibration"][-1])
+    assert diag["actuator_restarts"] == "1" and int(diag["recoveries"]) >= 1
+    _assert_within_truth(probe.final(), _truth(graph.world, probe))
+    assert "Traceback" not in calibration_log + aps_log
+
+
+def _newest_input_saved(graph: Graph) -> float:
+    try:
+        saved = json.loads(graph.state_file.read_text())
+    except (OSError, ValueError):
+        return -1.0
+    buffers = [(saved.get("pass") or {}).get(kind) or [] for kind in ("attitude", "gimbal")]
+    return min((b[-1]["time_s"] for b in buffers if b), default=-1.0)
+
+
+def _wait_until_drained(graph: Graph, probe: Probe) -> None:
+    """With the clock held, wait until the node has processed its queue and saved it.
+
+    A node lags its inputs on a loaded machine (they queue in DDS); what it
+    had received but not processed dies with it and, the QoS being volatile,
+    is never delivered to the restarted process.  That loss is not a state
+    bug, so the test lets the queue drain (the node saves its input buffers
+    every 0.5 s of wall time) before the kill.
+    """
+    deadline = time.monotonic() + 60.0
+    newest, steady_since = _newest_input_saved(graph), time.monotonic()
+    while time.monotonic() < deadline:
+        probe.spin(0.25)
+        now = _newest_input_saved(graph)
+        if now != newest:
+            newest, steady_since = now, time.monotonic()
+        elif newest > 0 and time.monotonic() - steady_since >= 2.0:
+            return
+    raise AssertionError(f"the calibration node did not drain its inputs within 60 s\n{graph.logs()}")
+
+
+@pytest.mark.parametrize("graph", [True], indirect=True)
+def test_calibration_sigkill_resumes_without_losing_or_double_counting_samples(graph: Graph, probe: Probe) -> None:
+    graph.start()
+    _wait_for_point(graph, probe, 5, 50.0)
+    graph.signal("mission_clock", signal.SIGSTOP)  # hold sim time while the ground node is down
+    _wait_until_drained(graph, probe)
+    graph.procs["calibration"].kill()
+    saved = json.loads(graph.state_file.read_text())
+    saved_times = [s["observation"]["time_s"] for s in saved["pass"]["samples"]]
+    assert len(saved_times) > 10, "expected the samples of point 1 and some of point 5 in the saved state"
+    graph.retired.append(graph.procs.pop("calibration"))
+    known = {tuple(i.endpoint_gid) for i in probe.node.get_subscriptions_info_by_topic(topics.AGC_X.name)}
+    graph.start("calibration")
+    probe.until(lambda: "resumed from" in graph.procs["calibration"].log(), 30.0, "the resumed node", graph.logs)
+    resumed = re.search(r"resumed from .*: calibration index 0, (\d+) accepted samples in the open pass",
+                        graph.procs["calibration"].log())
+    assert resumed and int(resumed.group(1)) == len(saved_times)
+
+    def new_subscription() -> bool:
+        return any(i.node_name == "calibration" and tuple(i.endpoint_gid) not in known
+                   for i in probe.node.get_subscriptions_info_by_topic(topics.AGC_X.name))
+
+    probe.until(new_subscription, 30.0, "the restarted node's subscriptions", graph.logs)
+    probe.spin(1.5)
+    graph.signal("mission_clock", signal.SIGCONT)
+    latest: dict[str, Any] = {}
+
+    def finished() -> bool:
+        try:
+            state = json.loads(graph.state_file.read_text())
+        except (OSError, ValueError):
+            return False
+        if state.get("pass"):
+            latest.update(state)
+        return probe.final() is not None
+
+    probe.until(finished, 60.0, "the final estimate of the restarted node", graph.logs)
+    later_times = [s["observation"]["time_s"] for s in latest["pass"]["samples"]]
+    assert len(later_times) == len(set(later_times)), "a sample counted twice"
+    assert set(saved_times) <= set(later_times), "a sample accepted before the kill was lost"
+    assert len(later_times) > len(saved_times), "no sample accepted after the restart"
+    live = probe.final()
+    codes = graph.stop()
+    assert codes.get("recorder") == 0
+    # The uninterrupted reduction of the same data: hga-reduce on the recorded campaign.
+    reduced_json = graph.out / "reduced.json"
+    assert reduce_main([str(graph.campaign), "--json", str(reduced_json)]) == 0
+    bag = next(c for c in json.loads(reduced_json.read_text())["calibrations"] if c["number"] == 1)
+    assert bag["recorded_samples_used"] == live.samples_used  # the bag holds the restarted node's final
+    assert abs(bag["samples_used"] - live.samples_used) <= RE_DECIDED_MAX, (bag["samples_used"], live.samples_used)
+    assert bag["max_difference_sigma"] <= SAME_DATA_SIGMAS, bag["max_difference_sigma"]
