@@ -9,6 +9,8 @@ bag reduction and the offline campaign run the same code on the same data.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -76,6 +78,22 @@ class NavRecord:
     @property
     def earth_unit_a_array(self) -> NDArray[np.float64]:
         return np.asarray(self.earth_unit_a, dtype=float)
+
+    def problem(self) -> str:
+        """Why this navigation product cannot be used ('' if it can): non-finite
+        fields, an Earth vector that is not a unit vector, a non-positive range."""
+        for name in ("time_s", "days_from_launch", "beta_s_rad", "earth_range_m", "sun_distance_m",
+                     "earth_cone_rad", "earth_clock_rad", "predicted_x_level_dbm"):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                return f"navigation at t={self.time_s!r} s: {name} is not finite ({value!r})"
+        earth = np.asarray(self.earth_unit_a, dtype=float)
+        if earth.shape != (3,) or not np.all(np.isfinite(earth)) or abs(float(np.linalg.norm(earth)) - 1.0) > 1e-6:
+            return f"navigation at t={self.time_s} s: earth_unit_a {self.earth_unit_a!r} is not a unit vector"
+        if self.earth_range_m <= 0.0 or self.sun_distance_m <= 0.0:
+            return (f"navigation at t={self.time_s} s: ranges must be > 0 m (earth_range_m={self.earth_range_m}, "
+                    f"sun_distance_m={self.sun_distance_m})")
+        return ""
 
 
 @dataclass(frozen=True)

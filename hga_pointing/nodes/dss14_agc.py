@@ -18,6 +18,7 @@ import math
 
 from hga_msgs.msg import AgcMeasurement, AttitudeTruth, ErrorParameters, GimbalTruth, Navigation, TruthParameters
 from hga_pointing import topics
+from hga_pointing.errors import HgaError, MeasurementError
 from hga_pointing.model.error_model import Z10
 from hga_pointing.nodes.common import SUBSCRIBER_DEPTH, HgaNode, qos_profile, run_node
 from hga_pointing.nodes.convert import BAND_CODES, fill_header, nav_record, stamp_s
@@ -57,7 +58,14 @@ class Dss14AgcNode(HgaNode):
         self.get_logger().info("waiting for /truth/attitude, /truth/aps and /ground/navigation")
 
     def _on_nav(self, msg: Navigation) -> None:
-        self._nav = nav_record(msg)
+        record = nav_record(msg)
+        problem = record.problem()
+        if problem:
+            # Keep the last good product; the message stays in the bag.
+            self.health.reject(problem)
+            self.get_logger().warning(f"ignored: {problem}")
+            return
+        self._nav = record
 
     def _on_attitude(self, msg: AttitudeTruth) -> None:
         self._pending.setdefault(stamp_s(msg.header), {})["attitude"] = (msg.pitch_rad, msg.yaw_rad, msg.roll_rad)
@@ -90,7 +98,17 @@ class Dss14AgcNode(HgaNode):
             self._z11_number = number
             self._z11_offset = true_z11_offset_dbm(self.world, number) if number is not None else 0.0
             self._publish_truth(t, number)
-        levels = self.truth.levels_dbm(self._nav, self._z11_offset, attitude, antenna[0], antenna[1])
+        try:
+            levels = self.truth.levels_dbm(self._nav, self._z11_offset, attitude, antenna[0], antenna[1])
+            for level in levels.values():
+                if math.isnan(level) or level == math.inf:
+                    raise MeasurementError(f"true level {level!r} dBm")
+        except HgaError as exc:
+            # A truth sample the model cannot evaluate (NaN angle): no level
+            # this step; the receivers restart after the gap.
+            self.health.reject(f"truth at t={t:.3f} s skipped: {exc}")
+            self._last_t = None
+            return
         for band, receiver in self.receivers.items():
             sample = receiver.step(levels[band])
             if sample is None:

@@ -11,7 +11,7 @@ import os
 import signal
 import subprocess
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -27,14 +27,23 @@ def exe_path(name: str) -> Path:
 
 
 class NodeProcess:
-    """One node executable running as its own OS process."""
+    """One node executable running as its own OS process.
 
-    def __init__(self, name: str, args: Sequence[str] = (), log_dir: Path | None = None) -> None:
+    ``prefix`` goes before the executable (e.g. ``ip netns exec NAME``, which
+    execs it, so the pid is still the node's), ``env`` replaces the
+    environment, and ``executable`` runs another program (a test peer) in
+    place of the installed ``name``.
+    """
+
+    def __init__(self, name: str, args: Sequence[str] = (), log_dir: Path | None = None, *,
+                 prefix: Sequence[str] = (), env: Mapping[str, str] | None = None,
+                 executable: str | Path | None = None) -> None:
         self.name = name
         self.log_path = (log_dir or Path("/tmp")) / f"{name}-{os.getpid()}-{time.monotonic_ns()}.log"
         self._log = open(self.log_path, "w")  # noqa: SIM115 - closed in stop()
-        self.proc = subprocess.Popen([str(exe_path(name)), *args], stdout=self._log, stderr=subprocess.STDOUT,
-                                     env=dict(os.environ), start_new_session=True)
+        program = str(executable) if executable is not None else str(exe_path(name))
+        self.proc = subprocess.Popen([*prefix, program, *args], stdout=self._log, stderr=subprocess.STDOUT,
+                                     env=dict(os.environ if env is None else env), start_new_session=True)
 
     def log(self) -> str:
         if not self._log.closed:
