@@ -65,11 +65,14 @@ class SegmentKind(enum.Enum):
 def in_pass_phases() -> frozenset[int]:
     """The CalibrationStatus phases that belong to a calibration pass.
 
-    Taken from the message constants (hga_msgs/msg/CalibrationStatus.msg), so
+    WAITING is not one: the sequencer waits for the next calibration's window
+    (and shows that calibration's number) through the cruise before it, so
+    a pass bag named ``calNN_dayDDD`` begins with the set-up slews, on the
+    day the pass was flown.  Taken from the message constants (hga_msgs/msg/CalibrationStatus.msg), so
     that a renumbering of the phases cannot desynchronise the split policy.
     """
     status = graph_typestore().types[STATUS_TYPE]
-    return frozenset({status.PHASE_WAITING, status.PHASE_SETUP, status.PHASE_PATTERN,
+    return frozenset({status.PHASE_SETUP, status.PHASE_PATTERN,
                       status.PHASE_REDUCING, status.PHASE_PAUSED, status.PHASE_DEGRADED})
 
 

@@ -19,7 +19,7 @@ STATUS = graph_typestore().types["hga_msgs/msg/CalibrationStatus"]
 
 def test_phases_come_from_the_message_definition() -> None:
     assert known_phases() == frozenset(range(8))
-    assert in_pass_phases() == {STATUS.PHASE_WAITING, STATUS.PHASE_SETUP, STATUS.PHASE_PATTERN,
+    assert in_pass_phases() == {STATUS.PHASE_SETUP, STATUS.PHASE_PATTERN,
                                 STATUS.PHASE_REDUCING, STATUS.PHASE_PAUSED, STATUS.PHASE_DEGRADED}
     assert STATUS.PHASE_IDLE not in in_pass_phases() and STATUS.PHASE_DONE not in in_pass_phases()
 
@@ -38,6 +38,8 @@ def test_directory_names_say_pass_and_day(segment: Segment, name: str) -> None:
 def test_status_places_the_recording() -> None:
     assert segment_for_status(STATUS.PHASE_PATTERN, 5, 40.5, 4) == Segment(SegmentKind.PASS, 5, 40.5)
     assert segment_for_status(STATUS.PHASE_IDLE, 5, 41.0, 5) == Segment(SegmentKind.CRUISE, 5, 41.0)
+    # waiting for calibration 6's window is still the cruise after calibration 5
+    assert segment_for_status(STATUS.PHASE_WAITING, 6, 42.0, 5) == Segment(SegmentKind.CRUISE, 5, 42.0)
     assert segment_for_status(STATUS.PHASE_DONE, 0, 160.0, 12).key == (SegmentKind.CRUISE, 12)
 
 
@@ -57,7 +59,8 @@ def test_policy_moves_only_when_the_key_changes() -> None:
     assert policy.current == Segment(SegmentKind.PASS, 1, 19.1)
     assert policy.on_status(STATUS.PHASE_PAUSED, 1, 19.3) is None
     assert policy.on_status(STATUS.PHASE_IDLE, 1, 19.4) == Segment(SegmentKind.CRUISE, 1, 19.4)
-    assert policy.on_status(STATUS.PHASE_WAITING, 2, 24.0) == Segment(SegmentKind.PASS, 2, 24.0)
+    assert policy.on_status(STATUS.PHASE_WAITING, 2, 24.0) is None  # the window of 2 not yet open: cruise
+    assert policy.on_status(STATUS.PHASE_SETUP, 2, 35.0) == Segment(SegmentKind.PASS, 2, 35.0)
 
 
 @given(st.lists(st.tuples(st.sampled_from(sorted(known_phases())), st.integers(1, 40)), min_size=1, max_size=60))
