@@ -1,6 +1,6 @@
 recorder:
   ros__parameters:
-    output_dir: /work/main/bags
+    output_dir: /tmp/exbag
     campaign: example
 mission_clock:
   ros__parameters:
@@ -26,5 +26,5 @@ calibration:
     short_points: 6
     short_dwell_s: 150.0
     max_calibrations: 2
-    state_file: /work/main/bags/example/calibration_state.json
+    state_file: /tmp/exbag/example/calibration_state.json
     resume: false

@@ -102,6 +102,10 @@ def launch_file_text(processes: list[Process], params_path: Path) -> str:
     return "\n".join(lines)
 
 
+STARTUP_TIMEOUT_S = 120.0
+"""Wall seconds the nodes get to come up and match each other before the clock starts."""
+
+
 class GraphWatcher:
     """An rclpy node that follows the campaign through the public topics."""
 
@@ -168,6 +172,50 @@ class GraphWatcher:
         lines, self.lines = self.lines, []
         return lines
 
+    def missing_matches(self, required: dict[str, tuple[str, ...]]) -> list[str]:
+        """``node -> topics`` it must subscribe to: the pairs not matched yet in the ROS graph."""
+        missing = []
+        for node, names in required.items():
+            for topic in names:
+                subscribers = {info.node_name for info in self.node.get_subscriptions_info_by_topic(topic)}
+                if node not in subscribers:
+                    missing.append(f"{node} <- {topic}")
+        return missing
+
+    def wait_for_matches(self, required: dict[str, tuple[str, ...]], timeout_s: float,
+                         alive: Any = None) -> None:
+        """Spin until every node in ``required`` subscribes to its topics (the
+        recorder finds topics by periodic discovery), so that nothing stamped
+        after the clock starts is missed; RuntimeError naming the rest on timeout."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            missing = self.missing_matches(required)
+            if not missing:
+                return
+            if alive is not None:
+                alive()
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the graph did not come up within {timeout_s:.0f} s: not yet subscribed: "
+                                   + ", ".join(missing))
+            self.spin(0.2)
+
+
+def required_subscriptions(processes: list[Process]) -> dict[str, tuple[str, ...]]:
+    """Who must have matched which topic before the clock starts (every topic
+    a node of this campaign publishes at start-up, /clock aside)."""
+    from hga_pointing import topics
+
+    started = {p.executable for p in processes}
+    required: dict[str, tuple[str, ...]] = {
+        "calibration": (topics.NAVIGATION.name, topics.ATTITUDE_TELEMETRY.name, topics.GIMBAL_TELEMETRY.name,
+                        topics.AGC_X.name),
+        "dss14_agc": (topics.ATTITUDE_TRUTH.name, topics.GIMBAL_TRUTH.name, topics.NAVIGATION.name),
+    }
+    if "recorder" in started:
+        required["recorder"] = tuple(t.name for t in topics.TOPICS
+                                     if t is not topics.CLOCK and t.publisher in started | {"every node"})
+    return {node: names for node, names in required.items() if node in started}
+
 
 def _vector(params: Any) -> np.ndarray:
     return np.array([*params.z1_to_z9_rad, params.z10_per_rad, params.z11_dbm], dtype=float)
@@ -217,14 +265,30 @@ def run_graph_campaign(args: Any) -> int:
     watcher = GraphWatcher()
     wall0 = time.perf_counter()
     interrupted = False
+    def start(p: Process) -> None:
+        log = open(out_dir / f"{p.executable}.log", "w")  # noqa: SIM115 - closed below
+        logs.append(log)
+        procs[p.executable] = subprocess.Popen(
+            [str(exe_dir() / p.executable), "--executor", getattr(args, "executor", "single"),
+             "--ros-args", "--params-file", str(params_path)],
+            stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+
+    def alive() -> None:
+        dead = [n for n, p in procs.items() if p.poll() is not None]
+        if dead:
+            raise RuntimeError(f"node(s) exited early: {', '.join(dead)} (see {out_dir}/<node>.log)")
+
     try:
+        # Every node but the clock first; the clock once the recorder and the
+        # ground have matched every publisher, so that the bag and the live
+        # node get every message stamped from the first tick.
         for p in processes:
-            log = open(out_dir / f"{p.executable}.log", "w")  # noqa: SIM115 - closed below
-            logs.append(log)
-            procs[p.executable] = subprocess.Popen(
-                [str(exe_dir() / p.executable), "--executor", getattr(args, "executor", "single"),
-                 "--ros-args", "--params-file", str(params_path)],
-                stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+            if p.executable != "mission_clock":
+                start(p)
+        watcher.wait_for_matches(required_subscriptions(processes), STARTUP_TIMEOUT_S, alive)
+        for p in processes:
+            if p.executable == "mission_clock":
+                start(p)
         timeout_s = float(getattr(args, "timeout_s", 0) or 3600.0)
         while len(watcher.finals) < expected:
             watcher.spin(0.5)

@@ -77,7 +77,7 @@ def test_reduce_the_shipped_example_campaign(tmp_path: Path) -> None:
 def test_reduce_one_pass_bag_of_the_example(tmp_path: Path) -> None:
     """A pass bag alone (hga-reduce reads the segments beside it too) gives the same."""
     whole, whole_payload = hga_reduce(EXAMPLE, tmp_path / "whole.json")
-    proc, payload = hga_reduce(EXAMPLE / "cal02_day019", tmp_path / "cal02.json")
+    proc, payload = hga_reduce(EXAMPLE / "cal02_day035", tmp_path / "cal02.json")
     assert proc.returncode == 0 and whole.returncode == 0, proc.stdout + proc.stderr
     [calibration] = payload["calibrations"]
     assert calibration["number"] == 2
