@@ -228,14 +228,19 @@ def result_from_message(world: WorldConfig, msg: Any, start_s: float) -> PassRes
                            total=len(world.schedule.calibrations), day_from_launch=cal.day_from_launch,
                            solution=cal.solution, pattern=cal.pattern.value, start_time_s=start_s,
                            expected_boom_rad=math.nan, expected_dish_rad=math.nan, compensated=True)
+    gap = (float(msg.external_backlash_boom_rad), float(msg.external_backlash_dish_rad))
+    gap_sigma = (float(msg.external_backlash_boom_sigma_rad), float(msg.external_backlash_dish_sigma_rad))
     backlash = {}
     if cal.pattern.value == "revised_backlash":
-        backlash = {"boom": BacklashEstimate("boom", msg.external_backlash_boom_rad, math.nan, 0),
-                    "dish": BacklashEstimate("dish", msg.external_backlash_dish_rad, math.nan, 0)}
+        backlash = {"boom": BacklashEstimate("boom", gap[0], gap_sigma[0], 0),
+                    "dish": BacklashEstimate("dish", gap[1], gap_sigma[1], 0)}
+    # The gap the ground compensates with from now on (the scoring commands
+    # the antenna with it, as the sequencer does).
     return PassResult(plan=plan, mean=_vector(msg.value), cov=np.array(msg.covariance, dtype=float).reshape(11, 11),
                       samples_used=int(msg.samples_used), samples_rejected=int(msg.samples_rejected), rejections={},
                       mean_nis=float(msg.mean_nis), last_innovation_db=float(msg.last_innovation_db),
-                      backlash=backlash, degraded_points=(), converged=True, samples_per_point={})
+                      backlash=backlash, degraded_points=(), converged=True, samples_per_point={},
+                      gap_rad=gap, gap_sigma_rad=gap_sigma)
 
 
 def run_graph_campaign(args: Any) -> int:
