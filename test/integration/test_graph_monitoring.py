@@ -190,6 +190,11 @@ def test_bridge_relays_the_real_graph(tmp_path: Path) -> None:
             while not port_file.is_file():
                 assert time.monotonic() < deadline, "bridge did not start serving"
                 time.sleep(0.05)
+            # The rclpy side first: on a quiet machine the bridge can relay its 20 samples
+            # before this subscriber has matched, and the two sides then share no sequence.
+            while not seen:
+                assert time.monotonic() < deadline, "the rclpy subscriber never received GimbalTelemetry"
+                time.sleep(0.05)
             relayed = asyncio.run(session(f"ws://127.0.0.1:{int(port_file.read_text())}"))
             time.sleep(0.5)  # let the rclpy side catch up with the last relayed sequences
         finally:

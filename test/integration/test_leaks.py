@@ -48,8 +48,11 @@ SHM = Path("/dev/shm")
 PORT_FILE = re.compile(r"^(?:sem\.)?fastdds_port(\d+)(?:_mutex)?$")
 FAST_DDS_FILE = re.compile(r"^(?:sem\.)?fast(?:dds|rtps|_datasharing)")
 PARTICIPANT_SEGMENT = re.compile(r"^fastdds_[0-9a-f]{16}$")
-MAX_PORTS_LEFT_PER_RUN = 2
-"""Measured: a clean run leaves 0 or 1 ownerless port queue of its domain (with its semaphore); 2 allowed."""
+MAX_PORTS_LEFT_PER_PARTICIPANT = 1
+"""Fast DDS may leave the shared-memory port queue of a participant behind (ownerless, no _el lock:
+the next participant that opens that port reclaims it).  Measured: 0-1 per run on a loaded
+development machine, 6 of a run's 9 participants on a quiet CI machine; what must not happen
+is a pile-up from run to run."""
 PORT_BASE, DOMAIN_GAIN = 7400, 250
 """RTPS well-known ports: domain d uses [7400 + 250 d, 7400 + 250 (d + 1)).  Ports outside (the
 unique-flow ports from 7000) are shared by every Fast DDS process on the machine, whatever its domain."""
@@ -224,11 +227,14 @@ def test_three_campaigns_leave_no_processes_sockets_or_shm(tmp_path: Path) -> No
         # Normal: at most a couple of ownerless port queues per run (no _el lock: the next participant
         # that opens the port reclaims it), and they do not pile up from run to run.
         # The shared unique-flow ports are anybody's: only this domain's are counted.
+        participants = len(nodes) + 1  # the nodes and the orchestrator
         left_ports = {port for name in remaining if (port := int(PORT_FILE.match(name).group(1))) in ports}
-        assert len(left_ports) <= MAX_PORTS_LEFT_PER_RUN, sorted(remaining)
+        assert len(left_ports) <= MAX_PORTS_LEFT_PER_PARTICIPANT * participants, sorted(remaining)
         left_by_runs |= {name for name in remaining if int(PORT_FILE.match(name).group(1)) in ports}
         left_by_runs = {name for name in left_by_runs if (SHM / name).exists()} - _shm_in_use()
-        assert len({PORT_FILE.match(n).group(1) for n in left_by_runs}) <= MAX_PORTS_LEFT_PER_RUN * run
+        # No pile-up: the next run's participants reclaim the ports, so the ownerless ones of all
+        # the runs together stay within what one run can leave.
+        assert len({PORT_FILE.match(n).group(1) for n in left_by_runs}) <= MAX_PORTS_LEFT_PER_PARTICIPANT * participants
         print(f"run {run}: {wall_s:.1f} s wall, {len(trace.procs)} processes, {len(trace.socket_inodes)} sockets, "
               f"{len([n for n in trace.shm_names if FAST_DDS_FILE.match(n)])} Fast DDS shm files used, "
               f"left ownerless: {sorted(remaining)}")
