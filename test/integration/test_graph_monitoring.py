@@ -128,8 +128,13 @@ def test_a_refused_slew_shows_its_reason_on_diagnostics(tmp_path: Path) -> None:
         arrays = diagnostics_subscriber(node)
         client = ActionClient(node, Slew, topics.SLEW_ACTION)
         assert client.wait_for_server(timeout_sec=TIMEOUT_S), f"no action server on {topics.SLEW_ACTION}"
-        sent = client.send_goal_async(goal)
-        assert spin_until(executor, sent.done, TIMEOUT_S)
+        # wait_for_server can answer before the goal-request reader has matched (rclpy), and a
+        # request sent then is lost: send again (the goal is refused, so a duplicate does nothing).
+        for _ in range(3):
+            sent = client.send_goal_async(goal)
+            if spin_until(executor, sent.done, TIMEOUT_S / 3):
+                break
+        assert sent.done(), "the APS never answered the goal request"
         handle = sent.result()
         assert handle.accepted, "the APS must accept, then abort with a reason (a rejected goal has none)"
         result_future = handle.get_result_async()
