@@ -74,9 +74,11 @@ LINK_TIMEOUT_S = 30.0
 PHASE_PAUSED = CalibrationStatus.PHASE_PAUSED
 TRUTH_SIGMAS = 3.0
 """A final estimate within 3 sigma of the truth on every parameter (z1..z11)."""
-SAME_DATA_SIGMAS = 0.3
+SAME_DATA_SIGMAS = 0.5
 """Live (restarted) estimate vs. hga-reduce of the same bag: at most RE_DECIDED_MAX of ~35
-samples differ, each worth about 1/sqrt(35) ~ 0.17 sigma on the parameters the data determine."""
+samples differ (the transient rejector's state is not saved, so samples undecided at the kill
+are decided again), each worth about 1/sqrt(35) ~ 0.17 sigma on the parameters the data
+determine: two of them up to ~0.35 sigma (0.305 seen in CI)."""
 RE_DECIDED_MAX = 2
 """Samples undecided at the kill (waiting for the transient decision) are decided again after
 the restore by a transient rejector that starts without the history before the save
