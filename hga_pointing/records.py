@@ -16,6 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+UNIT_NORM_TOLERANCE = 1.0e-6
+"""How far from 1 the norm of a unit vector (the Earth direction) may be."""
+
 
 @dataclass(frozen=True)
 class AttitudeRecord:
@@ -88,7 +91,8 @@ class NavRecord:
             if not math.isfinite(value):
                 return f"navigation at t={self.time_s!r} s: {name} is not finite ({value!r})"
         earth = np.asarray(self.earth_unit_a, dtype=float)
-        if earth.shape != (3,) or not np.all(np.isfinite(earth)) or abs(float(np.linalg.norm(earth)) - 1.0) > 1e-6:
+        if (earth.shape != (3,) or not np.all(np.isfinite(earth))
+                or abs(float(np.linalg.norm(earth)) - 1.0) > UNIT_NORM_TOLERANCE):
             return f"navigation at t={self.time_s} s: earth_unit_a {self.earth_unit_a!r} is not a unit vector"
         if self.earth_range_m <= 0.0 or self.sun_distance_m <= 0.0:
             return (f"navigation at t={self.time_s} s: ranges must be > 0 m (earth_range_m={self.earth_range_m}, "

@@ -26,7 +26,6 @@ Pure numpy; no rclpy.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -104,11 +103,18 @@ class JointSolution:
         return np.sqrt(np.maximum(np.diag(self.gap_cov), 0.0))
 
 
+def side_offset_rad(side: float | FloatArray, gap_rad: float | FloatArray) -> float | FloatArray:
+    """Telemetry -> antenna correction: the antenna lags the shaft by half the gap
+    behind the direction of the last motion (side +1 after clockwise motion).
+    Scalars or arrays."""
+    return -0.5 * side * gap_rad
+
+
 def with_gap(samples: Sequence[SidedObservation], gap_rad: Sequence[float]) -> list[Observation]:
-    """The observations with the backlash correction ``-side x g / 2`` for the gap ``gap_rad``."""
+    """The observations with the backlash correction for the gap ``gap_rad``."""
     return [replace(s.observation,
-                    backlash_offset_boom_rad=-0.5 * s.boom_side * float(gap_rad[0]),
-                    backlash_offset_dish_rad=-0.5 * s.dish_side * float(gap_rad[1]))
+                    backlash_offset_boom_rad=side_offset_rad(s.boom_side, float(gap_rad[0])),
+                    backlash_offset_dish_rad=side_offset_rad(s.dish_side, float(gap_rad[1])))
             for s in samples]
 
 
@@ -137,7 +143,7 @@ def _model(theta: FloatArray, base: FloatArray, layout: _Layout, mounting: HgaMo
     z = theta[:N_PARAMS]
     columns = base.copy()
     for k in range(2):
-        columns[:, k] += -0.5 * layout.sides[:, k] * theta[N_PARAMS + k]
+        columns[:, k] += side_offset_rad(layout.sides[:, k], theta[N_PARAMS + k])
         if layout.counts[k]:
             columns[:, k] += theta[layout.offsets[k] + layout.groups[k]]
     batch = geometry_from_columns(columns, mounting)
@@ -156,7 +162,7 @@ def _model(theta: FloatArray, base: FloatArray, layout: _Layout, mounting: HgaMo
         down[:, k] -= FD_STEP_RAD
         d_angle = (np.asarray(signal_from_geometry(z, geometry_from_columns(up, mounting)))
                    - np.asarray(signal_from_geometry(z, geometry_from_columns(down, mounting)))) / (2.0 * FD_STEP_RAD)
-        jac[:, N_PARAMS + k] = -0.5 * layout.sides[:, k] * d_angle
+        jac[:, N_PARAMS + k] = side_offset_rad(layout.sides[:, k], 1.0) * d_angle
         if layout.counts[k]:
             jac[rows, layout.offsets[k] + layout.groups[k]] = d_angle
     return predicted, jac
@@ -330,9 +336,3 @@ def quantisation_covariance(positions_rad: Sequence[float], quantum_rad: float) 
     x = np.asarray(positions_rad, dtype=float) / quantum_rad
     fraction = np.mod(x[:, None] - x[None, :], 1.0)
     return quantum_rad**2 / 12.0 * (1.0 - 6.0 * fraction + 6.0 * fraction**2)
-
-
-def gap_information_ratio(solution: JointSolution, prior_sigma_rad: Sequence[float]) -> FloatArray:
-    """Posterior / prior sigma of each gap: near 1 when the pass did not inform it."""
-    prior = np.asarray(prior_sigma_rad, dtype=float)
-    return solution.gap_sigma_rad / np.where(prior > 0.0, prior, math.inf)

@@ -45,14 +45,12 @@ from hga_pointing.model.pattern import (
     gain_terms,
     relative_gain_db,
 )
+from hga_pointing.records import UNIT_NORM_TOLERANCE
 
 FloatArray = NDArray[np.float64]
 
 MEASUREMENT_NOISE_SIGMA_DB = math.hypot(ANTENNA_NOISE_DB, PATTERN_MODEL_RESIDUAL_DB)
 """1-sigma of n(t): sqrt(0.14^2 + 0.1^2) = 0.172 dB (Section III)."""
-
-UNIT_NORM_TOLERANCE = 1.0e-6
-"""How far |earth_unit_a| may be from 1 before an observation is refused."""
 
 
 @dataclass(frozen=True)

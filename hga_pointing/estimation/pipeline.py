@@ -49,7 +49,12 @@ from hga_pointing.constants import (
     ROLL_TELEMETRY_RESOLUTION_RAD,
 )
 from hga_pointing.errors import MeasurementError
-from hga_pointing.estimation.backlash import SidedObservation, quantisation_covariance, solve_joint
+from hga_pointing.estimation.backlash import (
+    SidedObservation,
+    quantisation_covariance,
+    side_offset_rad,
+    solve_joint,
+)
 from hga_pointing.estimation.filter import CalibrationFilter
 from hga_pointing.estimation.measurement import (
     Observation,
@@ -158,12 +163,6 @@ class PassResult:
     gap_rad: tuple[float, float] = (0.0, 0.0)
     gap_sigma_rad: tuple[float, float] = (0.0, 0.0)
     """The ground's gap knowledge (boom, dish) after the pass: the joint posterior."""
-
-
-def _side_offset(side: int, gap_rad: float) -> float:
-    """Telemetry -> antenna correction: the antenna lags the shaft by half the gap
-    behind the direction of the last motion (side +1 after clockwise motion)."""
-    return -0.5 * side * gap_rad
 
 
 def gap_prior(backlash_rad: tuple[float, float], backlash_sigma_rad: tuple[float, float] | None,
@@ -445,8 +444,8 @@ class CalibrationPass:
                 yaw_rad=float(np.mean([a.yaw_rad for a in att])),
                 roll_rad=float(np.mean([a.roll_rad for a in att])),
                 earth_unit_a=nav.earth_unit_a, beta_s_rad=nav.beta_s_rad,
-                backlash_offset_boom_rad=_side_offset(point.boom_side, self.backlash_rad["boom"]),
-                backlash_offset_dish_rad=_side_offset(point.dish_side, self.backlash_rad["dish"]),
+                backlash_offset_boom_rad=side_offset_rad(point.boom_side, self.backlash_rad["boom"]),
+                backlash_offset_dish_rad=side_offset_rad(point.dish_side, self.backlash_rad["dish"]),
             )
         except MeasurementError as exc:
             self.rejections[f"bad observation: {exc}"] += 1
@@ -488,8 +487,8 @@ class CalibrationPass:
         ``reference``.
         """
         observations = [replace(s.observation,
-                                backlash_offset_boom_rad=_side_offset(s.boom_side, self.backlash_rad["boom"]),
-                                backlash_offset_dish_rad=_side_offset(s.dish_side, self.backlash_rad["dish"]))
+                                backlash_offset_boom_rad=side_offset_rad(s.boom_side, self.backlash_rad["boom"]),
+                                backlash_offset_dish_rad=side_offset_rad(s.dish_side, self.backlash_rad["dish"]))
                         for s in samples]
         if not observations:
             return observations
@@ -575,11 +574,7 @@ class CalibrationPass:
         return solve_joint(sided, variances, self.prior_mean, self.prior_cov, self.gap_prior_rad,
                            self.gap_prior_sigma_rad, self.settings.mounting, start_mean=reference,
                            gate_sigma=self.settings.gate_sigma,
-                           telemetry_bias_sigma_rad=self._telemetry_bias_sigma_rad(), telemetry_bias_cov=bias_cov)
-
-    def _telemetry_bias_sigma_rad(self) -> tuple[float, float]:
-        """1-sigma of the fine-pot resolution error of one pot group (boom, dish)."""
-        return (POT_SIGMA_RAD, POT_SIGMA_RAD)
+                           telemetry_bias_sigma_rad=(POT_SIGMA_RAD, POT_SIGMA_RAD), telemetry_bias_cov=bias_cov)
 
     def _pot_groups(self, observations: list[Observation]
                     ) -> tuple[tuple[list[int], list[int]], tuple[NDArray[np.float64], NDArray[np.float64]]]:
@@ -601,10 +596,9 @@ class CalibrationPass:
         calibrations the targets move, so the errors are drawn anew while
         the nulls z7, z9 stay constant.
         """
-        sigma = self._telemetry_bias_sigma_rad()
         if self.plan.pattern != "revised_backlash":
-            ones = np.full((1, 1), sigma[0] ** 2), np.full((1, 1), sigma[1] ** 2)
-            return ([0] * len(observations), [0] * len(observations)), ones
+            one = np.full((1, 1), POT_SIGMA_RAD**2)
+            return ([0] * len(observations), [0] * len(observations)), (one, one.copy())
         groups: list[list[int]] = []
         covariances: list[NDArray[np.float64]] = []
         for attribute in ("boom_rad", "dish_rad"):
@@ -623,9 +617,8 @@ class CalibrationPass:
         errors are in the sample variances instead, :meth:`_corrected`)."""
         cov = self.prior_cov.copy()
         if self.plan.pattern != "revised_backlash":
-            bias = self._telemetry_bias_sigma_rad()
-            cov[6, 6] += bias[0] ** 2
-            cov[8, 8] += bias[1] ** 2
+            cov[6, 6] += POT_SIGMA_RAD**2
+            cov[8, 8] += POT_SIGMA_RAD**2
         return cov
 
     def _measured_axes(self) -> list[str]:

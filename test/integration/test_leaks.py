@@ -119,40 +119,38 @@ def _sample(root: int, trace: RunTrace) -> None:
             except OSError:
                 continue
             trace.procs[pid] = Proc(pid, stat[2], stat[1], cmdline)
-        try:
-            for line in Path(f"/proc/{pid}/maps").read_text().splitlines():
-                if "/dev/shm/" in line:
-                    trace.shm_names.add(line.split("/dev/shm/", 1)[1].split(" ")[0])
-            for fd in os.listdir(f"/proc/{pid}/fd"):
-                try:
-                    target = os.readlink(f"/proc/{pid}/fd/{fd}")
-                except OSError:
-                    continue
-                if target.startswith("/dev/shm/"):
-                    trace.shm_names.add(target[len("/dev/shm/"):])
-                elif target.startswith("socket:["):
-                    trace.socket_inodes.add(target[len("socket:["):-1])
-        except OSError:
-            continue
+        shm, sockets = _held(pid)
+        trace.shm_names |= shm
+        trace.socket_inodes |= sockets
+
+
+def _held(pid: int) -> tuple[set[str], set[str]]:
+    """The /dev/shm names a process maps or holds open, and its socket inodes (empty if it is gone)."""
+    shm: set[str] = set()
+    sockets: set[str] = set()
+    try:
+        for line in Path(f"/proc/{pid}/maps").read_text().splitlines():
+            if "/dev/shm/" in line:
+                shm.add(line.split("/dev/shm/", 1)[1].split(" ")[0])
+        for fd in os.listdir(f"/proc/{pid}/fd"):
+            try:
+                target = os.readlink(f"/proc/{pid}/fd/{fd}")
+            except OSError:
+                continue
+            if target.startswith("/dev/shm/"):
+                shm.add(target[len("/dev/shm/"):])
+            elif target.startswith("socket:["):
+                sockets.add(target[len("socket:["):-1])
+    except OSError:
+        pass
+    return shm, sockets
 
 
 def _shm_in_use() -> set[str]:
     """/dev/shm names some live process maps or holds open now (other tests' participants)."""
     names: set[str] = set()
     for pid in _all_pids():
-        try:
-            for line in Path(f"/proc/{pid}/maps").read_text().splitlines():
-                if "/dev/shm/" in line:
-                    names.add(line.split("/dev/shm/", 1)[1].split(" ")[0])
-            for fd in os.listdir(f"/proc/{pid}/fd"):
-                try:
-                    target = os.readlink(f"/proc/{pid}/fd/{fd}")
-                except OSError:
-                    continue
-                if target.startswith("/dev/shm/"):
-                    names.add(target[len("/dev/shm/"):])
-        except OSError:
-            continue
+        names |= _held(pid)[0]
     return names
 
 
