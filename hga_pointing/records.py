@@ -11,13 +11,30 @@ from __future__ import annotations
 
 import math
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 UNIT_NORM_TOLERANCE = 1.0e-6
 """How far from 1 the norm of a unit vector (the Earth direction) may be."""
+
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
+def flat_dict(record: Any) -> dict[str, Any]:
+    """The fields of a flat record dataclass (scalars and tuples of scalars) as a dict.
+
+    What :func:`dataclasses.asdict` gives for these records, without its
+    recursive deep copy (the calibration node saves its input buffers with
+    this, several times a second at a high speed-up).
+    """
+    cls = type(record)
+    names = _FIELD_NAMES.get(cls)
+    if names is None:
+        names = _FIELD_NAMES.setdefault(cls, tuple(f.name for f in fields(record)))
+    return {name: getattr(record, name) for name in names}
 
 
 @dataclass(frozen=True)

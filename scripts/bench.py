@@ -65,6 +65,9 @@ class BenchConfig:
     mc_runs: tuple[int, ...]
     mc_workers: tuple[int, ...]
     mc_max_calibrations: int
+    mc_repeats: int
+    mc_repeat_max_runs: int
+    graph_repeats: int
     graph_short: int | None
     graph_max_calibrations: int | None
     graph_timeout_s: float
@@ -81,16 +84,16 @@ class BenchConfig:
 
 QUICK = BenchConfig(
     mode="quick", filter_repeats=3, offline_repeats=2, offline_short=True, offline_max_calibrations=2,
-    mc_runs=(2, 6), mc_workers=(1, 2), mc_max_calibrations=1,
-    graph_short=6, graph_max_calibrations=2, graph_timeout_s=300.0, events_timeout_s=20.0,
+    mc_runs=(2, 6), mc_workers=(1, 2), mc_max_calibrations=1, mc_repeats=2, mc_repeat_max_runs=2,
+    graph_repeats=1, graph_short=6, graph_max_calibrations=2, graph_timeout_s=300.0, events_timeout_s=20.0,
     executor_ticks=1500, executor_repeats=1,
     recorder_rates_hz=(100.0, 250.0, 500.0, 1000.0), recorder_seconds=2.0, recorder_repeats=1,
     replay_repeats=2, raw_repeats=3, reduction_repeats=1,
 )
 FULL = BenchConfig(
     mode="full", filter_repeats=7, offline_repeats=3, offline_short=False, offline_max_calibrations=None,
-    mc_runs=(10, 100), mc_workers=(1, 2), mc_max_calibrations=2,
-    graph_short=None, graph_max_calibrations=None, graph_timeout_s=900.0, events_timeout_s=60.0,
+    mc_runs=(10, 100), mc_workers=(1, 2), mc_max_calibrations=2, mc_repeats=3, mc_repeat_max_runs=10,
+    graph_repeats=3, graph_short=None, graph_max_calibrations=None, graph_timeout_s=900.0, events_timeout_s=60.0,
     executor_ticks=5000, executor_repeats=3,
     recorder_rates_hz=(100.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0), recorder_seconds=5.0, recorder_repeats=3,
     replay_repeats=3, raw_repeats=5, reduction_repeats=3,
@@ -270,12 +273,18 @@ def bench_monte_carlo(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     seq = SequencerConfig(shortened_points=SHORT_POINTS, shortened_dwell_s=SHORT_DWELL_S)
     points = []
     for runs in cfg.mc_runs:
+        repeats = cfg.mc_repeats if runs <= cfg.mc_repeat_max_runs else 1
         for workers in cfg.mc_workers:
-            mc = run_monte_carlo(world, runs, seq, draw_from_prior=True, workers=workers)
-            points.append({"runs": runs, "workers": workers, "wall_time_s": mc["wall_time_s"],
-                           "campaigns_per_s": runs / mc["wall_time_s"],
-                           "wall_s_per_campaign": mc["wall_time_s"] / runs})
-    by = {(p["runs"], p["workers"]): p["campaigns_per_s"] for p in points}
+            walls, per_campaign = [], []
+            for _ in range(repeats):
+                mc = run_monte_carlo(world, runs, seq, draw_from_prior=True, workers=workers)
+                walls.append(mc["wall_time_s"])
+                per_campaign += mc["campaign_wall_time_s"]
+            points.append({"runs": runs, "workers": workers, "wall_time_s": spread(walls),
+                           "campaigns_per_s": spread([runs / w for w in walls]),
+                           "wall_s_per_campaign": statistics.median(walls) / runs,
+                           "one_campaign_cpu_wall_s": spread(per_campaign)})
+    by = {(p["runs"], p["workers"]): p["campaigns_per_s"]["median"] for p in points}
     lo, hi = min(cfg.mc_runs), max(cfg.mc_runs)
     w1, wn = min(cfg.mc_workers), max(cfg.mc_workers)
     scaling = {
@@ -293,7 +302,10 @@ def bench_monte_carlo(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
                           "sequencer": f"SequencerConfig(shortened_points={SHORT_POINTS}, "
                                        f"shortened_dwell_s={SHORT_DWELL_S})",
                           "runs": list(cfg.mc_runs), "workers": list(cfg.mc_workers)},
-        "repeats": 1, "points": points, "scaling": scaling,
+        "repeats": {"runs_up_to": cfg.mc_repeat_max_runs, "repeats": cfg.mc_repeats, "larger_run_counts": 1,
+                    "note": "one_campaign_cpu_wall_s: the wall time of each campaign inside its worker (every "
+                            "campaign of every repeat), the spread of the larger run counts"},
+        "points": points, "scaling": scaling,
     }
 
 
@@ -358,7 +370,8 @@ def run_graph_campaign(cfg: BenchConfig, work: Path, name: str, executor: str, t
                               "process_wall_time_s": wall, "nodes": nodes, "bag": str(work / name)}
     if out_json.is_file():
         payload = json.loads(out_json.read_text())
-        result.update({k: payload.get(k) for k in ("wall_time_s", "sim_time_s", "real_time_factor")})
+        result.update({k: payload.get(k) for k in ("wall_time_s", "sim_time_s", "real_time_factor",
+                                                    "wall_breakdown_s", "clock_running_real_time_factor")})
         result["calibrations"] = len(payload.get("calibrations", []))
     else:
         result["log_tail"] = log_path.read_text()[-1500:]
@@ -368,22 +381,44 @@ def run_graph_campaign(cfg: BenchConfig, work: Path, name: str, executor: str, t
 
 
 def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
-    """The campaign through the live graph: real-time factor, per-node CPU and peak RSS."""
-    run = run_graph_campaign(cfg, ctx["work"], f"bench_{cfg.mode}", "single", cfg.graph_timeout_s)
-    if run.get("real_time_factor") is None:
-        raise RuntimeError(f"graph campaign failed (rc {run['returncode']}): {run.get('log_tail', '')}")
-    ctx["campaign_bag"] = Path(run["bag"])
+    """The campaign through the live graph: real-time factor, per-node CPU and peak RSS, ``graph_repeats`` times."""
+    runs = []
+    for k in range(cfg.graph_repeats):
+        run = run_graph_campaign(cfg, ctx["work"], f"bench_{cfg.mode}_{k}", "single", cfg.graph_timeout_s)
+        if run.get("real_time_factor") is None:
+            raise RuntimeError(f"graph campaign {k} failed (rc {run['returncode']}): {run.get('log_tail', '')}")
+        runs.append(run)
+    ctx["campaign_bag"] = Path(runs[0]["bag"])
+    node_names = sorted({name for run in runs for name in run["nodes"]})
+    nodes = {name: {"cpu_s": spread([r["nodes"][name]["cpu_s"] for r in runs if name in r["nodes"]]),
+                    "peak_rss_mib": spread([r["nodes"][name]["peak_rss_mib"] for r in runs if name in r["nodes"]]),
+                    "cpu_fraction_of_wall": spread([r["nodes"][name]["cpu_fraction_of_wall"]
+                                                    for r in runs if name in r["nodes"]])}
+             for name in node_names}
+    breakdown = [r.get("wall_breakdown_s") or {} for r in runs]
+    wall = spread([r["wall_time_s"] for r in runs])
+    rtf = spread([r["real_time_factor"] for r in runs])
     out = {"configuration": {"executor": "single", "short_points": cfg.graph_short,
                              "max_calibrations": cfg.graph_max_calibrations, "speedup_requested": 360.0,
                              "seed": 0, "recorder": True},
-           "repeats": 1, **run,
-           "wall_time": spread([run["wall_time_s"]]), "real_time_factor_spread": spread([run["real_time_factor"]]),
+           "repeats": len(runs), "calibrations": runs[0].get("calibrations"), "sim_time_s": runs[0]["sim_time_s"],
+           "wall_time": wall, "real_time_factor_spread": rtf,
+           "startup_wall_s": spread([b["startup"] for b in breakdown if "startup" in b]),
+           "clock_running_wall_s": spread([b["clock_running"] for b in breakdown if "clock_running" in b]),
+           "stopping_wall_s": spread([b["stopping"] for b in breakdown if "stopping" in b]),
+           "clock_running_real_time_factor": spread([r["clock_running_real_time_factor"] for r in runs
+                                                     if r.get("clock_running_real_time_factor")]),
+           "nodes": nodes, "graph_cpu_s": spread([sum(n["cpu_s"] for n in r["nodes"].values()) for r in runs]),
+           "runs": runs,
+           "what": "hga-campaign (every node its own process, recorder on) as a child process; real-time factor = "
+                   "calibration sim time / process wall time (start-up and stop included); clock_running = from "
+                   "starting mission_clock to the last final estimate",
            "targets": {"wall_time_s": TARGETS["graph_campaign_wall_s"],
                        "real_time_factor": TARGETS["graph_real_time_factor"],
                        "applies_to": "the full nine-calibration campaign"}}
     out["target_met"] = (None if cfg.graph_short or cfg.graph_max_calibrations else
-                         run["wall_time_s"] < TARGETS["graph_campaign_wall_s"]
-                         and run["real_time_factor"] >= TARGETS["graph_real_time_factor"])
+                         wall["median"] < TARGETS["graph_campaign_wall_s"]
+                         and rtf["median"] >= TARGETS["graph_real_time_factor"])
     return out
 
 
@@ -668,8 +703,7 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, A
     if "result" in sec.get("monte_carlo", {}):
         m = sec["monte_carlo"]["result"]
         for p in m["points"]:
-            rows.append(("monte carlo", f"{p['runs']} runs, {p['workers']} worker(s): campaigns/s",
-                         p["campaigns_per_s"], None, None, 1, ""))
+            add("monte carlo", f"{p['runs']} runs, {p['workers']} worker(s): campaigns/s", p["campaigns_per_s"])
         rows.append(("monte carlo", "core efficiency (1 = linear)", m["scaling"]["core_efficiency"], None, None, 1,
                      "close to 1"))
     if "result" in sec.get("graph_campaign", {}):
@@ -677,8 +711,12 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, A
         target = "< 60 s, >= 360x " + met(g)
         add("graph", f"campaign wall s ({g.get('calibrations')} cal)", g["wall_time"], target)
         add("graph", "real-time factor", g["real_time_factor_spread"])
+        add("graph", "start-up wall s (nodes up and matched)", g["startup_wall_s"])
+        add("graph", "real-time factor while the clock runs", g["clock_running_real_time_factor"])
+        add("graph", "CPU s, all graph processes", g["graph_cpu_s"])
         for node, n in sorted(g["nodes"].items()):
-            rows.append(("graph node", f"{node}: CPU s / peak RSS MiB", n["cpu_s"], None, n["peak_rss_mib"], 1, ""))
+            add("graph node", f"{node}: CPU s", n["cpu_s"])
+            add("graph node", f"{node}: peak RSS MiB", n["peak_rss_mib"])
     if "result" in sec.get("executors", {}):
         e = sec["executors"]["result"]
         for name, per in e["per_executor"].items():
@@ -720,7 +758,6 @@ def print_table(results: dict[str, Any]) -> None:
                         for i, (c, w) in enumerate(zip(row, widths, strict=True))))
         if k == 0:
             print("  ".join("-" * w for w in widths))
-    print("(graph node rows: CPU s in 'median', peak RSS MiB in 'max')")
 
 
 def main(argv: list[str] | None = None) -> int:

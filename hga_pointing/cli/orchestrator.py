@@ -122,6 +122,8 @@ class GraphWatcher:
         self.finals: dict[int, Any] = {}
         self.starts: dict[int, float] = {}
         self.corrections: dict[int, Any] = {}
+        self.final_wall_s: dict[int, float] = {}
+        """time.perf_counter() at which each calibration's final estimate arrived."""
         self.lines: list[str] = []
         self._last_key: tuple | None = None
         self._last_stamp: float | None = None
@@ -154,6 +156,7 @@ class GraphWatcher:
             self.starts.setdefault(msg.calibration_number, stamp)
         if msg.final:
             self.finals[msg.calibration_number] = msg
+            self.final_wall_s.setdefault(msg.calibration_number, time.perf_counter())
         elif msg.samples_used:
             z = msg.value
             self.lines.append(f"  live estimate: {msg.samples_used} samples, z7 {z.z1_to_z9_rad[6] * 1e3:+.2f} "
@@ -269,6 +272,7 @@ def run_graph_campaign(args: Any) -> int:
     rclpy.init()
     watcher = GraphWatcher()
     wall0 = time.perf_counter()
+    clock_started = finished = math.nan
     interrupted = False
     def start(p: Process) -> None:
         log = open(out_dir / f"{p.executable}.log", "w")  # noqa: SIM115 - closed below
@@ -294,6 +298,7 @@ def run_graph_campaign(args: Any) -> int:
         for p in processes:
             if p.executable == "mission_clock":
                 start(p)
+        clock_started = time.perf_counter()
         timeout_s = float(getattr(args, "timeout_s", 0) or 3600.0)
         while len(watcher.finals) < expected:
             watcher.spin(0.5)
@@ -305,6 +310,7 @@ def run_graph_campaign(args: Any) -> int:
                 raise RuntimeError(f"node(s) exited early: {', '.join(dead)} (see {out_dir}/<node>.log)")
             if time.perf_counter() - wall0 > timeout_s:
                 raise RuntimeError(f"campaign did not finish within {timeout_s:.0f} s wall time")
+        finished = time.perf_counter()
         watcher.spin(1.0)
     except KeyboardInterrupt:
         interrupted = True
@@ -332,13 +338,23 @@ def run_graph_campaign(args: Any) -> int:
         reports.append(calibration_report(world, truth_signal, result, navigation.record(start)))
     summary = finish_reports(world, truth_signal, navigation, reports, results)
     sim_s = watcher.sim_elapsed_s
+    running_s = finished - clock_started
     payload = {"mode": "graph", "seed": world.seed, "calibrations": reports, "summary": summary,
                "wall_time_s": wall, "sim_time_s": sim_s, "real_time_factor": sim_s / wall if wall > 0 else math.nan,
+               "wall_breakdown_s": {
+                   "startup": clock_started - wall0, "clock_running": running_s,
+                   "stopping": wall - (finished - wall0) if math.isfinite(finished) else math.nan,
+                   "final_estimate_after_clock_start": {
+                       str(n): t - clock_started for n, t in sorted(watcher.final_wall_s.items())}},
+               "clock_running_real_time_factor": sim_s / running_s if running_s > 0 else math.nan,
+               "speedup_requested": float(args.speedup),
                "sources": world.sources, "bag": str(out_dir), "node_exit_codes": codes}
     for line in summary_lines(payload):
         print(line)
     print(f"graph campaign: {sim_s:.0f} s of calibration sim time in {wall:.1f} s wall "
-          f"(real-time factor {payload['real_time_factor']:.0f})")
+          f"(real-time factor {payload['real_time_factor']:.0f}; start-up {clock_started - wall0:.1f} s, "
+          f"{running_s:.1f} s with the clock running at x{payload['clock_running_real_time_factor']:.0f} "
+          f"of x{args.speedup:g} requested)")
     if args.json:
         write_json(args.json, payload)
         print(f"wrote {args.json}")

@@ -395,5 +395,6 @@ def run_monte_carlo(world: WorldConfig, runs: int, sequencer_config: SequencerCo
                         "in_band": bool(lo <= mean_nees <= hi)})
     return {"runs": runs, "workers": workers, "draw_from_prior": draw_from_prior, "calibrations": per_cal,
             "wall_time_s": time.perf_counter() - wall0,
+            "campaign_wall_time_s": [o["wall_time_s"] for o in outcomes],
             "final_boresight_error_deg": [o["final_boresight_error_deg"] for o in outcomes],
             "nees_per_run": [{"run": o["run"], "nees": o["nees"]} for o in outcomes]}

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter, deque
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -65,7 +65,7 @@ from hga_pointing.estimation.measurement import (
 from hga_pointing.model.agc import AgcSample, validate_sample
 from hga_pointing.model.error_model import Z11
 from hga_pointing.model.frames import HgaMounting
-from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord, flat_dict
 from hga_pointing.sequencing.patterns import PatternPoint
 from hga_pointing.sequencing.sequencer import CalibrationPlan, Phase, SequencerConfig, pattern_points
 from hga_pointing.sequencing.streams import USABLE, StreamMonitor
@@ -245,6 +245,8 @@ class CalibrationPass:
                 history.insert(at, rec)
             return
         if self.monitors["nav"].check(rec.sequence, rec.time_s) in USABLE:
+            if self._covered_past_end(history):
+                return
             self._nav = rec
             self._nav_history.append(rec)
             # Pruned by the AGC frontier like the telemetry (a fixed length
@@ -256,6 +258,8 @@ class CalibrationPass:
         if rec.time_s < self.start_s:
             return
         if self.monitors["attitude"].check(rec.sequence, rec.time_s) in USABLE:
+            if self._covered_past_end(self._attitude):
+                return
             self._attitude.append(rec)
             self._prune(self._attitude, rec.time_s)
             self._drain()
@@ -270,6 +274,8 @@ class CalibrationPass:
             # after the last one: stale, never used (the slew windows only
             # move forward in time).
             self.rejections["stale gimbal telemetry"] += 1
+            return
+        if self._covered_past_end(self._gimbal):
             return
         self._slew_edges(rec)
         self._gimbal.append(rec)
@@ -294,6 +300,8 @@ class CalibrationPass:
         if rec.calibration_number != self.plan.number or rec.time_s < self.start_s:
             return
         if self.monitors["status"].check(rec.sequence, rec.time_s) in USABLE:
+            if self._covered_past_end(self._status):
+                return
             self._status.append(rec)
             self._prune(self._status, rec.time_s, keep=HISTORY_S * 4)
             self._drain()
@@ -313,6 +321,14 @@ class CalibrationPass:
             return
         self._agc_pending.append(rec)
         self._drain()
+
+    def _covered_past_end(self, buffer: deque) -> bool:
+        """True once the pass has ended and ``buffer`` holds a record :data:`HISTORY_S`
+        past the end: later records of that stream cannot change a decision (no AGC
+        sample after the end is used), so they are not kept.  Without this, the
+        buffers, which are pruned by the AGC frontier, would grow for as long as
+        the ended pass waits for its last samples, and so would every state save."""
+        return self.end_s is not None and bool(buffer) and buffer[-1].time_s >= self.end_s + HISTORY_S
 
     # --- processing ---------------------------------------------------------------
     def _prune(self, buffer: deque, now_s: float, keep: float = HISTORY_S) -> None:
@@ -682,14 +698,14 @@ class CalibrationPass:
         decided_until = min((r.time_s for r in undecided), default=self.last_agc_time_s + 1.0) - 1.0e-6
         return {
             "samples": [{"point_index": s.point_index, "boom_side": s.boom_side, "dish_side": s.dish_side,
-                         "observation": asdict(s.observation)} for s in self.samples],
+                         "observation": flat_dict(s.observation)} for s in self.samples],
             "rejections": dict(self.rejections),
             "last_agc_time_s": decided_until if math.isfinite(decided_until) else None,
-            "undecided_agc": [asdict(r) for r in undecided],
-            "attitude": [asdict(r) for r in self._attitude],
-            "gimbal": [asdict(r) for r in self._gimbal],
-            "status": [asdict(r) for r in self._status],
-            "nav": [{**asdict(r), "earth_unit_a": list(r.earth_unit_a)} for r in self._nav_history],
+            "undecided_agc": [flat_dict(r) for r in undecided],
+            "attitude": [flat_dict(r) for r in self._attitude],
+            "gimbal": [flat_dict(r) for r in self._gimbal],
+            "status": [flat_dict(r) for r in self._status],
+            "nav": [{**flat_dict(r), "earth_unit_a": list(r.earth_unit_a)} for r in self._nav_history],
             "backlash_rad": dict(self.backlash_rad),
             "gap_prior_rad": list(self.gap_prior_rad), "gap_prior_sigma_rad": list(self.gap_prior_sigma_rad),
         }

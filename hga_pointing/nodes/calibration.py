@@ -79,6 +79,7 @@ from hga_pointing.nodes.convert import (
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.sequencing.link import LINK_STREAMS, LinkLost, LinkRestored
 from hga_pointing.sequencing.streams import USABLE, StreamMonitor
+from hga_pointing.sequencing.save_policy import SAVE_PERIOD_WALL_S, SavePolicy
 from hga_pointing.sequencing.sequencer import (
     CalibrationFinished,
     CalibrationStarted,
@@ -98,8 +99,6 @@ reduced anyway once they have made no progress for this many sim seconds and
 they lag (a loaded machine at a high speed-up)."""
 FINISH_STALL_WALL_S = 20.0
 """Wall seconds without progress of the inputs before a finished pass gives up on them."""
-SAVE_PERIOD_WALL_S = 0.5
-"""Wall seconds between two saves of the open pass's input buffers alone (see ``_save``)."""
 
 PARAMS = (
     *WORLD_PARAMS,
@@ -142,9 +141,7 @@ class CalibrationNode(HgaNode):
         self._estimate_seq = 0
         self._correction_seq = 0
         self._last_point = 0
-        self._saved_samples = -1
-        self._saved_inputs = 0
-        self._saved_wall_s = -math.inf
+        self._save_policy = SavePolicy()
         self._last_tick_s: float | None = None
         self._results: list[PassResult] = []
         self._goals_pending = 0
@@ -438,23 +435,19 @@ class CalibrationNode(HgaNode):
 
     # --- persistence ------------------------------------------------------------------
     def _save(self, now: float) -> None:
-        """Save the state when it changed: at once for the schedule, commands and
-        accepted samples; at most every :data:`SAVE_PERIOD_WALL_S` for the open
-        pass's input buffers (also between ticks, from a wall timer, so that a
-        node killed while the clock is held or while it catches up with its
-        queue loses as little telemetry as possible)."""
+        """Save the state when :class:`~hga_pointing.sequencing.save_policy.SavePolicy`
+        says so (also between ticks, from a wall timer, so that a node killed
+        while the clock is held or while it catches up with its queue loses as
+        little as possible; what it loses, ``hga-reduce`` recovers from the bag)."""
         if self._state_path is None:
             return
         samples = (len(self.current.samples) if self.current else 0) + 1000 * self.ground.calibrations_done
         processed = self.current.processed_agc if self.current else 0
-        marker = (samples, processed, self.sequencer.state_marker())
-        inputs = self._input_count() if self.current is not None else 0
+        markers = (self.sequencer.state_marker(), (samples, processed),
+                   self._input_count() if self.current is not None else 0)
         wall_s = time.monotonic()
-        if marker == self._saved_samples and (inputs == self._saved_inputs
-                                              or wall_s - self._saved_wall_s < SAVE_PERIOD_WALL_S):
+        if not self._save_policy.due(*markers, wall_s):
             return
-        self._saved_samples = marker  # type: ignore[assignment]
-        self._saved_inputs, self._saved_wall_s = inputs, wall_s
         state = {
             "time_s": now, "sequencer": self.sequencer.to_state_dict(), "ground": self.ground.to_state_dict(),
             "pass": None if self.current is None else {
@@ -466,6 +459,7 @@ class CalibrationNode(HgaNode):
         tmp = self._state_path.with_suffix(".tmp")
         tmp.write_text(json.dumps(state))
         os.replace(tmp, self._state_path)
+        self._save_policy.saved(*markers, wall_s, time.monotonic() - wall_s)
 
     def _input_count(self) -> int:
         """Telemetry and AGC samples received so far (the /diagnostics counts)."""

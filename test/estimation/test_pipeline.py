@@ -381,6 +381,47 @@ def test_state_round_trip_gives_the_same_result(synthetic: Synthetic, baseline: 
         assert result_b.backlash[axis].value_rad == pytest.approx(est.value_rad, rel=1e-12, abs=1e-15)
 
 
+def _telemetry_after(records: list[Any], from_s: float, until_s: float) -> list[Any]:
+    """Attitude, gimbal and status records continuing the last ones of ``records``,
+    1 s apart from ``from_s`` to ``until_s`` (what the streams keep sending while
+    an ended pass waits for its last samples)."""
+    last = {kind: next(r for r in reversed(records) if isinstance(r, kind))
+            for kind in (AttitudeRecord, GimbalRecord, StatusRecord)}
+    out: list[Any] = []
+    for k, t in enumerate(np.arange(from_s, until_s, 1.0), start=1):
+        for kind, rec in last.items():
+            out.append(replace(rec, time_s=float(t), sequence=rec.sequence + k))
+    return out
+
+
+def test_an_ended_pass_keeps_no_telemetry_beyond_its_history_past_the_end(synthetic: Synthetic,
+                                                                          baseline: CalibrationPass) -> None:
+    """While an ended pass waits for its last samples (a lagging node at a fast
+    clock) the streams go on; the buffers, and so every state save, must not
+    grow with them, and the result must not change."""
+    from hga_pointing.estimation.pipeline import HISTORY_S
+
+    end_s = synthetic.pattern_end_s
+    head = [r for r in synthetic.records if r.time_s <= end_s]
+    last_s = max(r.time_s for r in head)
+
+    def ended_pass(wait_s: float) -> CalibrationPass:
+        calibration = feed(synthetic.new_pass(), head)
+        calibration.end(end_s)
+        return feed(calibration, _telemetry_after(head, last_s + 1.0, end_s + wait_s))
+
+    short, long = ended_pass(HISTORY_S + 30.0), ended_pass(20.0 * HISTORY_S)
+    for buffer in ("_attitude", "_gimbal", "_status"):
+        newest = getattr(long, buffer)[-1].time_s
+        assert end_s + HISTORY_S <= newest <= end_s + HISTORY_S + 1.0, buffer
+    assert len(json.dumps(long.to_state_dict())) == len(json.dumps(short.to_state_dict()))
+    assert long.complete(last_s) and short.complete(last_s)
+    result_short, result_long = short.finish(), long.finish()
+    np.testing.assert_array_equal(result_long.mean, result_short.mean)
+    np.testing.assert_array_equal(result_long.cov, result_short.cov)
+    assert result_long.samples_used == result_short.samples_used > 0
+
+
 def test_mid_pass_restart_loses_no_sample(synthetic: Synthetic, baseline: CalibrationPass) -> None:
     saved_at = synthetic.still_agc_times(3)[6]
     head = [r for r in synthetic.records if r.time_s <= saved_at]
