@@ -44,6 +44,7 @@ import yaml
 
 from hga_pointing import topics
 from hga_pointing.bag.typestore import graph_typestore
+from hga_pointing.bag.yaml_text import load_yaml
 from hga_pointing.errors import BagError
 from hga_pointing.sim.clock import SECONDS_PER_DAY
 
@@ -337,7 +338,7 @@ def load_index(campaign_dir: Path) -> CampaignIndex:
     except FileNotFoundError:
         raise BagError(f"{path}: no campaign index here (is {campaign_dir} a campaign directory?)") from None
     try:
-        document = yaml.safe_load(text)
+        document = load_yaml(text)
     except yaml.YAMLError as exc:
         raise BagError(f"{path}: not valid YAML ({exc})") from None
     if not isinstance(document, dict) or INDEX_ROOT_KEY not in document:

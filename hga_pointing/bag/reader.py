@@ -46,6 +46,7 @@ from rosbags.typesys.store import Typestore
 
 from hga_pointing.bag import passes
 from hga_pointing.bag.typestore import graph_typestore
+from hga_pointing.bag.yaml_text import load_yaml
 from hga_pointing.errors import BagError
 
 METADATA_FILE = "metadata.yaml"
@@ -458,7 +459,7 @@ def load_metadata(directory: Path) -> BagMetadata:
     """
     path = Path(directory) / METADATA_FILE
     try:
-        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+        document = load_yaml(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
         raise BagError(f"{path}: not valid YAML ({exc})") from None
     if not isinstance(document, dict) or not isinstance(document.get(METADATA_ROOT_KEY), dict):
@@ -642,7 +643,7 @@ class BagReader:
         with path.open("rb") as stream:
             reader = make_reader(stream, validate_crcs=True)
             records = reader.iter_messages(topics=None if wanted is None else sorted(wanted),
-                                           start_time=start_ns, end_time=stop_ns, log_time_order=True)
+                                           starting_at=start_ns, ending_before=stop_ns, log_time_order=True)
             last_ns: int | None = None
             while True:
                 try:

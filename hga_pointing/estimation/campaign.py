@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from hga_pointing import constants as memo
 from hga_pointing.config import SECONDS_PER_DAY, Truth
@@ -368,6 +367,8 @@ def _mc_run(args: tuple[WorldConfig, int, SequencerConfig | None, bool]) -> dict
 
 def nees_band(runs: int, dof: int = N_PARAMS, confidence: float = 0.95) -> tuple[float, float]:
     """The two-sided chi-square band of the mean NEES over ``runs`` runs."""
+    from scipy import stats  # imported here: scipy.stats costs a third of hga-reduce's start-up
+
     lo = stats.chi2.ppf((1.0 - confidence) / 2.0, dof * runs) / runs
     hi = stats.chi2.ppf(1.0 - (1.0 - confidence) / 2.0, dof * runs) / runs
     return float(lo), float(hi)
