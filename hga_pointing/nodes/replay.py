@@ -101,6 +101,7 @@ class ReplayNode(HgaNode):
         self.published: dict[str, int] = {name: 0 for name in self._replay_pubs}
         self.loops = 0
         self.max_lateness_s = 0.0
+        self._first_publish_s = self._last_publish_s = 0.0
         self._lateness_sum_s = 0.0
         self.done = False
         self._stop = threading.Event()
@@ -126,6 +127,11 @@ class ReplayNode(HgaNode):
             if self._stop.wait(float(self.param("start_delay_s"))):
                 return
             self._play()
+            total = sum(self.published.values())
+            span_s = self._last_publish_s - self._first_publish_s
+            self.get_logger().info(
+                f"published {total} messages in {span_s:.3f} s of wall time"
+                + (f" ({total / span_s:.0f} messages/s)" if total > 1 and span_s > 0 else ""))
         except Exception as exc:  # noqa: BLE001 - a failed replay is reported, not a silent thread death
             self.health.level, self.health.message = DiagnosticStatus.ERROR, f"replay failed: {exc}"
             self.get_logger().error(f"replay failed: {exc}")
@@ -146,12 +152,17 @@ class ReplayNode(HgaNode):
     def _play(self) -> None:
         selected = sorted(self._replay_pubs)
         start = time.monotonic()
+        self._first_publish_s = self._last_publish_s = start
         previous: Scheduled[BagMessage] | None = None
         for item in schedule(lambda: self.bag.messages(topics=selected), lambda m: m.log_time_ns, self.options,
                              self.bag.info.start_ns):
             if not self._sleep_until(start, previous, item):
                 return
-            self._publish(item, time.monotonic() - start)
+            now = time.monotonic()
+            if previous is None:
+                self._first_publish_s = now
+            self._publish(item, now - start)
+            self._last_publish_s = time.monotonic()
             if previous is not None and item.loop_index != previous.loop_index:
                 self.loops += 1
             previous = item
