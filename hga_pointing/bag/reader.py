@@ -183,7 +183,7 @@ def parse_qos(value: Any, where: str) -> tuple[OfferedQos, ...]:
         return ()
     if isinstance(value, str):
         try:
-            value = yaml.safe_load(value)
+            value = load_yaml(value)
         except yaml.YAMLError as exc:
             raise BagError(f"{where}: offered_qos_profiles is not YAML ({exc})") from None
     if not isinstance(value, list):
