@@ -203,6 +203,8 @@ def bench_filter(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     mounting, prior_mean, prior_cov, observations = synthetic_observations(np.random.default_rng(7))
     rates: dict[str, list[float]] = {"filterpy": [], "numpy": []}
     finals: dict[str, tuple[np.ndarray, np.ndarray, int]] = {}
+    for backend in ("filterpy", "numpy"):  # one untimed pass each: first-call costs are not the steady rate
+        CalibrationFilter(mounting, prior_mean, prior_cov, backend=backend).process(observations)
     for _ in range(cfg.filter_repeats):
         for backend in ("filterpy", "numpy"):  # interleaved: both sides under the same load
             kf = CalibrationFilter(mounting, prior_mean, prior_cov, backend=backend)
@@ -217,7 +219,8 @@ def bench_filter(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     same = bool(n_f == n_n and max_dx < 1e-9 and max_dp < 1e-9)
     out = {
         "what": "CalibrationFilter.process() of one synthetic 9-point box calibration (as test/estimation/"
-                "test_filter.py), geometry batch included; updates = samples processed",
+                "test_filter.py), geometry batch included, after one untimed warm-up pass per backend; updates = "
+                "samples processed",
         "samples": len(observations),
         "filterpy_updates_per_s": spread(rates["filterpy"]),
         "numpy_updates_per_s": spread(rates["numpy"]),
