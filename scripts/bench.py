@@ -376,7 +376,12 @@ def run_graph_campaign(cfg: BenchConfig, work: Path, name: str, executor: str, t
         payload = json.loads(out_json.read_text())
         result.update({k: payload.get(k) for k in ("wall_time_s", "sim_time_s", "real_time_factor",
                                                     "wall_breakdown_s", "clock_running_real_time_factor")})
-        result["calibrations"] = len(payload.get("calibrations", []))
+        calibrations = payload.get("calibrations", [])
+        result["calibrations"] = len(calibrations)
+        # Fidelity beside speed: a fast graph that loses samples is not faster, it is wrong.
+        result["per_calibration"] = [{k: c.get(k) for k in ("number", "samples_used", "samples_rejected", "nees",
+                                                            "residual_calibration_error_deg")}
+                                     for c in calibrations]
     else:
         result["log_tail"] = log_path.read_text()[-1500:]
     for entry in nodes.values():

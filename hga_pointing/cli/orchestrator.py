@@ -32,6 +32,7 @@ from hga_pointing.estimation.summary import summary_lines
 from hga_pointing.model.pointing import Solution
 from hga_pointing.ros_env import ensure_loopback_dds
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
+from hga_pointing.sim.clock import ElapsedSimTime, jump_free_gap_s
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
 
 NODE_EXECUTABLES = ("mission_clock", "navigation", "attitude_control", "aps_emulator", "dss14_agc", "calibration")
@@ -126,8 +127,8 @@ class GraphWatcher:
         """time.perf_counter() at which each calibration's final estimate arrived."""
         self.lines: list[str] = []
         self._last_key: tuple | None = None
-        self._last_stamp: float | None = None
-        self.sim_elapsed_s = 0.0
+        seq = SequencerConfig()
+        self._elapsed = ElapsedSimTime(max_step_s=jump_free_gap_s(seq.jump_threshold_s, seq.lead_s))
         self.node.create_subscription(CalibrationStatus, topics.STATUS.name, self._on_status,
                                       qos_profile(topics.STATUS.qos))
         self.node.create_subscription(CalibrationEstimate, topics.ESTIMATE.name, self._on_estimate,
@@ -137,9 +138,7 @@ class GraphWatcher:
 
     def _on_status(self, msg: Any) -> None:
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        if self._last_stamp is not None and 0.0 < stamp - self._last_stamp <= 5.0:
-            self.sim_elapsed_s += stamp - self._last_stamp  # the jumps over the cruise do not count
-        self._last_stamp = stamp
+        self._elapsed.observe(stamp)  # the jumps over the cruise do not count
         self.status = msg
         key = (msg.calibration_number, msg.phase, msg.point_index)
         if key != self._last_key:
@@ -162,6 +161,11 @@ class GraphWatcher:
             self.lines.append(f"  live estimate: {msg.samples_used} samples, z7 {z.z1_to_z9_rad[6] * 1e3:+.2f} "
                               f"+/- {msg.sigma.z1_to_z9_rad[6] * 1e3:.2f} mrad, z9 {z.z1_to_z9_rad[8] * 1e3:+.2f}"
                               f" +/- {msg.sigma.z1_to_z9_rad[8] * 1e3:.2f} mrad, z11 {z.z11_dbm:.2f} dBm")
+
+    @property
+    def sim_elapsed_s(self) -> float:
+        """Stepped sim time seen on the status stream, the jumps over the cruise left out, s."""
+        return self._elapsed.elapsed_s
 
     def _on_correction(self, msg: Any) -> None:
         self.corrections[msg.calibration_number] = msg

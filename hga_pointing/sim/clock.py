@@ -71,3 +71,43 @@ class MissionClock:
                 f"({self.end_s / SECONDS_PER_DAY:.6f})")
         self.now_s = target_s
         return self.now_s
+
+
+@dataclass
+class ElapsedSimTime:
+    """Stepped sim time seen through a stream of stamps, the jumps left out.
+
+    A follower of the graph (the campaign orchestrator) sees sim time only
+    through messages it happens to receive; at a high speed-up it misses
+    many of them, so two stamps it does see may be far apart.  A gap is
+    counted as elapsed time unless it is longer than ``max_step_s``: the
+    sequencer only jumps when a window is more than ``jump_threshold_s``
+    ahead, and lands ``lead_s`` before it, so every jump is longer than
+    ``jump_threshold_s - lead_s`` (:func:`jump_free_gap_s`).  Stamps that
+    go backwards are ignored.
+
+    Attributes:
+        max_step_s: the longest gap between two stamps still counted, s.
+        elapsed_s: the sum of the counted gaps, s.
+    """
+
+    max_step_s: float
+    elapsed_s: float = 0.0
+    last_s: float | None = None
+
+    def observe(self, stamp_s: float) -> None:
+        """Take the next stamp, s since launch."""
+        if not math.isfinite(stamp_s):
+            return
+        if self.last_s is not None:
+            gap = stamp_s - self.last_s
+            if gap < 0.0:
+                return
+            if gap <= self.max_step_s:
+                self.elapsed_s += gap
+        self.last_s = stamp_s
+
+
+def jump_free_gap_s(jump_threshold_s: float, lead_s: float) -> float:
+    """The longest stretch of sim time that is certainly not a jump (see :class:`ElapsedSimTime`)."""
+    return jump_threshold_s - lead_s

@@ -110,3 +110,27 @@ def test_one_component_does_not_shift_another() -> None:
 def test_negative_seed_is_refused() -> None:
     with pytest.raises(ValueError, match=r"seed must be >= 0, got -1"):
         seeds.generator(-1, "truth")
+
+
+# --- sim time seen through a lossy stream of stamps ---------------------------------------------
+
+def test_elapsed_sim_time_counts_missed_stretches_but_not_jumps() -> None:
+    """Stamps 1 s apart with holes up to 300 s (messages missed) all count; the jump does not."""
+    from hga_pointing.sim.clock import ElapsedSimTime, jump_free_gap_s
+
+    seen = ElapsedSimTime(max_step_s=jump_free_gap_s(600.0, 120.0))
+    assert seen.max_step_s == 480.0
+    stamps = [1000.0, 1001.0, 1002.0, 1302.0, 1303.0]       # a 300 s hole: 303 s elapsed
+    stamps += [1303.0 + 5 * 86400.0, 1304.0 + 5 * 86400.0]  # a five-day jump, then 1 s
+    for stamp in stamps:
+        seen.observe(stamp)
+    assert seen.elapsed_s == pytest.approx(304.0, abs=1e-9)
+
+
+def test_elapsed_sim_time_ignores_stamps_going_backwards_and_non_finite() -> None:
+    from hga_pointing.sim.clock import ElapsedSimTime
+
+    seen = ElapsedSimTime(max_step_s=480.0)
+    for stamp in (10.0, 12.0, 11.0, math.nan, 13.0):
+        seen.observe(stamp)
+    assert seen.elapsed_s == pytest.approx(3.0, abs=1e-12)  # 10 -> 12 -> 13; 11 and NaN ignored
