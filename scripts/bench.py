@@ -258,13 +258,14 @@ def bench_offline(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
         walls.append(time.perf_counter() - t0)
         sims.append(run.sim_time_s)
         calibrations = len(run.calibrations)
-    ctx["offline_samples_used"] = [c["samples_used"] for c in run.calibrations]
+    samples_used = [c["samples_used"] for c in run.calibrations]
+    ctx["offline_samples_used"] = samples_used
     return {
         "configuration": {"seed": 0, "calibrations": calibrations,
                           "max_calibrations": cfg.offline_max_calibrations,
                           "sequencer": dataclasses.asdict(seq) if dataclasses.is_dataclass(seq) else str(seq)},
         "wall_time_s": spread(walls), "sim_time_s": sims[-1],
-        "samples_used": [c["samples_used"] for c in run.calibrations],
+        "samples_used": samples_used,
         "real_time_factor": spread([s / w for s, w in zip(sims, walls, strict=True)]),
     }
 
@@ -419,12 +420,11 @@ def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any
            "stopping_wall_s": spread([b["stopping"] for b in breakdown if "stopping" in b]),
            "clock_running_real_time_factor": spread([r["clock_running_real_time_factor"] for r in runs
                                                      if r.get("clock_running_real_time_factor")]),
-           "samples_used_total": spread([sum(c["samples_used"] or 0 for c in r.get("per_calibration", []))
-                                         for r in runs]),
+           "samples_used_total": spread([sum(c["samples_used"] or 0 for c in r["per_calibration"]) for r in runs]),
            "offline_samples_used_total": (sum(ctx["offline_samples_used"]) if ctx.get("offline_samples_used")
                                           and not cfg.graph_short else None),
-           "nees_max": spread([max((c["nees"] or 0.0) for c in r.get("per_calibration", [{"nees": 0.0}]))
-                               for r in runs]),
+           "nees_max": spread([max((c["nees"] for c in r["per_calibration"] if c["nees"] is not None),
+                                   default=math.nan) for r in runs]),
            "nodes": nodes, "graph_cpu_s": spread([sum(n["cpu_s"] for n in r["nodes"].values()) for r in runs]),
            "runs": runs,
            "what": "hga-campaign (every node its own process, recorder on) as a child process; real-time factor = "

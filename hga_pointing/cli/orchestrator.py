@@ -32,7 +32,7 @@ from hga_pointing.estimation.summary import summary_lines
 from hga_pointing.model.pointing import Solution
 from hga_pointing.ros_env import ensure_loopback_dds
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
-from hga_pointing.sim.clock import ElapsedSimTime, jump_free_gap_s
+from hga_pointing.sim.clock import ElapsedSimTime
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
 
 NODE_EXECUTABLES = ("mission_clock", "navigation", "attitude_control", "aps_emulator", "dss14_agc", "calibration")
@@ -127,8 +127,7 @@ class GraphWatcher:
         """time.perf_counter() at which each calibration's final estimate arrived."""
         self.lines: list[str] = []
         self._last_key: tuple | None = None
-        seq = SequencerConfig()
-        self._elapsed = ElapsedSimTime(max_step_s=jump_free_gap_s(seq.jump_threshold_s, seq.lead_s))
+        self._elapsed = ElapsedSimTime(max_step_s=SequencerConfig().shortest_jump_s)
         self.node.create_subscription(CalibrationStatus, topics.STATUS.name, self._on_status,
                                       qos_profile(topics.STATUS.qos))
         self.node.create_subscription(CalibrationEstimate, topics.ESTIMATE.name, self._on_estimate,

@@ -157,6 +157,12 @@ class SequencerConfig:
     link_timeout_s: float = DEFAULT_TIMEOUT_S
     link_min_wall_s: float = DEFAULT_MIN_WALL_S
 
+    @property
+    def shortest_jump_s(self) -> float:
+        """Every jump is longer than this, s: one is asked for only when the window is more than
+        ``jump_threshold_s`` ahead, and it lands ``lead_s`` before the window (:meth:`Sequencer.tick`)."""
+        return self.jump_threshold_s - self.lead_s
+
 
 @dataclass(frozen=True)
 class CalibrationPlan:

@@ -80,11 +80,10 @@ class ElapsedSimTime:
     A follower of the graph (the campaign orchestrator) sees sim time only
     through messages it happens to receive; at a high speed-up it misses
     many of them, so two stamps it does see may be far apart.  A gap is
-    counted as elapsed time unless it is longer than ``max_step_s``: the
-    sequencer only jumps when a window is more than ``jump_threshold_s``
-    ahead, and lands ``lead_s`` before it, so every jump is longer than
-    ``jump_threshold_s - lead_s`` (:func:`jump_free_gap_s`).  Stamps that
-    go backwards are ignored.
+    counted as elapsed time unless it is longer than ``max_step_s``; with
+    ``max_step_s`` the sequencer's shortest jump
+    (``SequencerConfig.shortest_jump_s``) the jumps over the cruise are
+    left out and nothing else.  Stamps that go backwards are ignored.
 
     Attributes:
         max_step_s: the longest gap between two stamps still counted, s.
@@ -106,8 +105,3 @@ class ElapsedSimTime:
             if gap <= self.max_step_s:
                 self.elapsed_s += gap
         self.last_s = stamp_s
-
-
-def jump_free_gap_s(jump_threshold_s: float, lead_s: float) -> float:
-    """The longest stretch of sim time that is certainly not a jump (see :class:`ElapsedSimTime`)."""
-    return jump_threshold_s - lead_s

@@ -116,9 +116,10 @@ def test_negative_seed_is_refused() -> None:
 
 def test_elapsed_sim_time_counts_missed_stretches_but_not_jumps() -> None:
     """Stamps 1 s apart with holes up to 300 s (messages missed) all count; the jump does not."""
-    from hga_pointing.sim.clock import ElapsedSimTime, jump_free_gap_s
+    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sim.clock import ElapsedSimTime
 
-    seen = ElapsedSimTime(max_step_s=jump_free_gap_s(600.0, 120.0))
+    seen = ElapsedSimTime(max_step_s=SequencerConfig(jump_threshold_s=600.0, lead_s=120.0).shortest_jump_s)
     assert seen.max_step_s == 480.0
     stamps = [1000.0, 1001.0, 1002.0, 1302.0, 1303.0]       # a 300 s hole: 303 s elapsed
     stamps += [1303.0 + 5 * 86400.0, 1304.0 + 5 * 86400.0]  # a five-day jump, then 1 s
