@@ -7,7 +7,12 @@ and ``.count`` to the node's status, and turns OK into WARN when a tracked
 input goes stale; ``watch_stream(monitor)`` adds a
 :class:`~hga_pointing.sequencing.streams.StreamMonitor`'s gap counters and
 last problem; ``health.reject(reason)`` counts a refused command or sample
-(``rejected``, ``last_rejection``).
+(``rejected``, ``last_rejection``).  Every publisher and subscription a node
+creates reports its matched endpoints (the rmw "matched" event):
+``<topic>.subscribers`` / ``.subscribers_matched_total`` for an output,
+``<topic>.publishers`` / ``.publishers_matched_total`` for an input.  The
+totals only grow, so a restarted peer shows as a new match even while DDS
+still counts the dead one (until its lease runs out).
 
 Nodes are thin shells: they declare parameters, wire topics and timers, and
 call into the pure core.  Nothing in this module computes physics.
@@ -28,6 +33,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -106,6 +112,23 @@ class Health:
         self.last_rejection = reason
 
 
+@dataclass
+class MatchCount:
+    """Matched endpoints of one publisher or subscription, from the rmw "matched" event.
+
+    ``current`` is the number matched now; ``total`` counts every match ever
+    made (it never decreases, so a reconnect shows even when the peer it
+    replaces has not yet been declared gone).
+    """
+
+    current: int = 0
+    total: int = 0
+
+    def update(self, info: Any) -> None:
+        """Take a ``QoSPublisherMatchedInfo`` / ``QoSSubscriptionMatchedInfo``."""
+        self.current, self.total = int(info.current_count), int(info.total_count)
+
+
 class HgaNode(Node):
     """Base of every node of the graph: sim time, parameters, diagnostics.
 
@@ -121,6 +144,7 @@ class HgaNode(Node):
                  use_sim_time: bool = True, **kwargs: Any) -> None:
         overrides = list(kwargs.pop("parameter_overrides", []))
         overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
+        self._matches: dict[str, list[MatchCount]] = {}  # before super(): rclpy may create endpoints
         super().__init__(name, parameter_overrides=overrides, **kwargs)
         self.segment = segment
         self.health = Health()
@@ -155,6 +179,28 @@ class HgaNode(Node):
                         successful=False,
                         reason=f"{p.name}: {value} outside [{spec.min_value}, {spec.max_value}]")
         return SetParametersResult(successful=True)
+
+    # -- endpoints --------------------------------------------------------------
+    def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, **kwargs: Any) -> Any:  # type: ignore[override]
+        """rclpy's ``create_publisher``; the matched subscriptions go on /diagnostics."""
+        callbacks = kwargs.pop("event_callbacks", None) or PublisherEventCallbacks()
+        self._count_matches(callbacks, topic, "subscribers")
+        return super().create_publisher(msg_type, topic, qos_profile, event_callbacks=callbacks, **kwargs)
+
+    def create_subscription(self, msg_type: Any, topic: str, callback: Any, qos_profile: Any,  # type: ignore[override]
+                            **kwargs: Any) -> Any:
+        """rclpy's ``create_subscription``; the matched publishers go on /diagnostics."""
+        callbacks = kwargs.pop("event_callbacks", None) or SubscriptionEventCallbacks()
+        self._count_matches(callbacks, topic, "publishers")
+        return super().create_subscription(msg_type, topic, callback, qos_profile, event_callbacks=callbacks,
+                                           **kwargs)
+
+    def _count_matches(self, callbacks: Any, topic: str, peers: str) -> None:
+        if topic in (topics.DIAGNOSTICS.name, "/parameter_events") or callbacks.matched is not None:
+            return  # not the node's data; a caller's own matched callback is left alone
+        match = MatchCount()
+        callbacks.matched = match.update
+        self._matches.setdefault(f"{topic}.{peers}", []).append(match)
 
     # -- diagnostics ------------------------------------------------------------
     def fill_diagnostics(self, health: Health) -> None:
@@ -202,6 +248,9 @@ class HgaNode(Node):
                 stale.append(reason)
         for key, monitor in self._diag_streams.items():
             values.update(stream_values(key, monitor))
+        for key, matches in self._matches.items():
+            values[key] = str(sum(m.current for m in matches))
+            values[f"{key}_matched_total"] = str(sum(m.total for m in matches))
         if stale and level == DiagnosticStatus.OK:
             level, message = DiagnosticStatus.WARN, "; ".join([message, *stale])
         status = DiagnosticStatus(

@@ -143,6 +143,51 @@ def test_calibration_node_never_subscribes_to_truth(ros, tmp_path: Path) -> None
         assert "calibration" not in truth_subscribers
 
 
+def test_diagnostics_count_matched_endpoints_and_a_reconnect_as_a_new_match(ros, tmp_path: Path) -> None:
+    """attitude_control reports its /clock publisher and its telemetry readers; a reader that
+    leaves and comes back counts as a second match (the total never goes down)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from hga_msgs.msg import AttitudeTelemetry
+
+    latest: dict[str, str] = {}
+
+    def on_diag(msg) -> None:
+        for status in msg.status:
+            if status.name == "/attitude_control":
+                latest.clear()
+                latest.update({kv.key: kv.value for kv in status.values})
+
+    telemetry = topics.ATTITUDE_TELEMETRY.name
+    diag = ros.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag, qos_profile(topics.DIAGNOSTICS.qos))
+
+    def wait_for(predicate, what: str) -> None:
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline:
+            rclpy.spin_once(ros, timeout_sec=0.05)
+            if latest and predicate():
+                return
+        raise AssertionError(f"attitude_control's diagnostics never showed {what}: {latest}")
+
+    with running([("mission_clock", CLOCK_ARGS), ("attitude_control", [])], tmp_path):
+        reader = ros.create_subscription(AttitudeTelemetry, telemetry, lambda _m: None,
+                                         qos_profile(topics.ATTITUDE_TELEMETRY.qos))
+        try:
+            wait_for(lambda: latest.get(f"{telemetry}.subscribers") == "1"
+                     and latest.get("/clock.publishers") == "1", "one telemetry reader and one /clock publisher")
+            assert latest[f"{telemetry}.subscribers_matched_total"] == "1"
+            assert latest["/clock.publishers_matched_total"] == "1"
+            assert not any(k.startswith(("/diagnostics.", "/parameter_events.")) for k in latest), latest
+            ros.destroy_subscription(reader)
+            wait_for(lambda: latest.get(f"{telemetry}.subscribers") == "0", "the reader gone")
+            reader = ros.create_subscription(AttitudeTelemetry, telemetry, lambda _m: None,
+                                             qos_profile(topics.ATTITUDE_TELEMETRY.qos))
+            wait_for(lambda: latest.get(f"{telemetry}.subscribers") == "1", "the reader back")
+            assert latest[f"{telemetry}.subscribers_matched_total"] == "2"
+        finally:
+            ros.destroy_subscription(reader)
+            ros.destroy_subscription(diag)
+
+
 @pytest.fixture(scope="module")
 def graph_campaign(tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("graph_campaign")
