@@ -692,16 +692,25 @@ class CalibrationPass:
 
     # --- persistence ---------------------------------------------------------------
     def to_state_dict(self) -> dict[str, Any]:
-        """The accepted samples, the samples not yet decided, and the counters
-        (JSON-able), for a restarted node."""
-        undecided = sorted([*self._awaiting.values(), *self._agc_pending], key=lambda r: r.time_s)
-        decided_until = min((r.time_s for r in undecided), default=self.last_agc_time_s + 1.0) - 1.0e-6
+        """The accepted samples, the samples not yet decided, the transient
+        rejector and the counters (JSON-able), for a restarted node.
+
+        A pass restored from it (:meth:`restore`) and fed the rest of the
+        stream decides every sample exactly as this pass would have: the
+        rejector's own state (the last usable level, a jump's rejection or
+        settling, the open slew) is saved, not rebuilt.
+        """
         return {
             "samples": [{"point_index": s.point_index, "boom_side": s.boom_side, "dish_side": s.dish_side,
                          "observation": flat_dict(s.observation)} for s in self.samples],
             "rejections": dict(self.rejections),
-            "last_agc_time_s": decided_until if math.isfinite(decided_until) else None,
-            "undecided_agc": [flat_dict(r) for r in undecided],
+            "processed_agc": self.processed_agc,
+            "last_processed_agc_s": self.last_agc_time_s if math.isfinite(self.last_agc_time_s) else None,
+            "awaiting_agc": [flat_dict(self._awaiting[t]) for t in sorted(self._awaiting)],
+            "pending_agc": [flat_dict(r) for r in self._agc_pending],
+            "rejector": self.rejector.to_state_dict(),
+            "was_moving": self._was_moving, "last_still_s": self._last_still_s,
+            "monitors": {name: monitor.to_state_dict() for name, monitor in self.monitors.items()},
             "attitude": [flat_dict(r) for r in self._attitude],
             "gimbal": [flat_dict(r) for r in self._gimbal],
             "status": [flat_dict(r) for r in self._status],
@@ -718,7 +727,20 @@ class CalibrationPass:
             for s in state["samples"]
         ]
         self.rejections = Counter({k: int(v) for k, v in state["rejections"].items()})
-        last = state.get("last_agc_time_s")
+        exact = "rejector" in state
+        if exact:
+            last = state["last_processed_agc_s"]
+            self.processed_agc = int(state["processed_agc"])
+            self.rejector = TransientRejector.from_state_dict(state["rejector"], self.settings.transient)
+            self._awaiting = {float(r["time_s"]): AgcRecord(**r) for r in state["awaiting_agc"]}
+            self._agc_pending = deque(AgcRecord(**r) for r in state["pending_agc"])
+            self._was_moving, self._last_still_s = state["was_moving"], state["last_still_s"]
+        else:
+            # A state saved before the rejector was (``undecided_agc``, ``last_agc_time_s``):
+            # the undecided samples are decided again by a fresh rejector, which can
+            # decide one or two near the restart differently.
+            last = state.get("last_agc_time_s")
+            self._agc_pending = deque(AgcRecord(**r) for r in state.get("undecided_agc", []))
         self.last_agc_time_s = -math.inf if last is None else float(last)
         self.backlash_rad = {k: float(v) for k, v in state["backlash_rad"].items()}
         if "gap_prior_rad" in state:
@@ -734,12 +756,15 @@ class CalibrationPass:
         self._nav = self._nav_history[-1] if self._nav_history else self._nav
         for raw in state.get("gimbal", []):
             rec = GimbalRecord(**raw)
-            self._slew_edges(rec)
+            if not exact:
+                self._slew_edges(rec)  # the saved rejector already holds these slews
             self._gimbal.append(rec)
+        if exact:
+            self.monitors = {name: StreamMonitor.from_state_dict(m) for name, m in state["monitors"].items()}
+            return
         for name, stream in (("attitude", self._attitude), ("gimbal", self._gimbal), ("status", self._status),
                              ("nav", self._nav_history)):
             if stream:
                 self.monitors[name].last_sequence = stream[-1].sequence
                 self.monitors[name].last_time_s = stream[-1].time_s
-        # Samples received but not decided at the save are decided again after the restart.
-        self._agc_pending = deque(AgcRecord(**r) for r in state.get("undecided_agc", []))
+

@@ -57,6 +57,7 @@ from hga_msgs.msg import (
 )
 from hga_msgs.srv import JumpTo
 from hga_pointing import topics
+from hga_pointing.errors import HgaError
 from hga_pointing.estimation.accuracy import earth_pointed_chain
 from hga_pointing.estimation.budget import BudgetGeometry, worst_case_budget
 from hga_pointing.estimation.campaign import make_ground, make_sequencer
@@ -169,7 +170,12 @@ class CalibrationNode(HgaNode):
         self._slew = ActionClient(self, Slew, topics.SLEW_ACTION)
         self._jump = self.create_client(JumpTo, topics.JUMP_SERVICE)
         if self._state_path is not None and self.param("resume") and self._state_path.is_file():
-            self._restore(json.loads(self._state_path.read_text()))
+            try:
+                self._restore(json.loads(self._state_path.read_text()))
+            except (KeyError, TypeError, ValueError, HgaError) as exc:
+                # The file is left as it is: nothing of the campaign is lost by refusing it.
+                raise HgaError(f"state file {self._state_path}: cannot resume from it ({type(exc).__name__}: {exc}); "
+                               "move it aside to start afresh") from exc
         self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
         self.create_timer(SAVE_PERIOD_WALL_S, self._save_between_ticks, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info("waiting for /clock, /ground/navigation and /spacecraft/aps/telemetry")

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 
 class Verdict(enum.Enum):
@@ -103,6 +103,18 @@ class StreamMonitor:
         self.last_problem = reason
         self._history.append(reason)
         del self._history[:-50]
+
+    def to_state_dict(self) -> dict[str, object]:
+        """The counters, the last sequence and stamp and the problems (JSON-able)."""
+        return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "_history"},
+                "problems": list(self._history)}
+
+    @classmethod
+    def from_state_dict(cls, state: dict[str, object]) -> StreamMonitor:
+        """The monitor :meth:`to_state_dict` saved; it goes on checking where that one stopped."""
+        known = {f.name for f in fields(cls)} - {"_history"}
+        return cls(**{k: v for k, v in state.items() if k in known},  # type: ignore[arg-type]
+                   _history=[str(p) for p in state.get("problems", [])])  # type: ignore[union-attr]
 
     @property
     def problems(self) -> list[str]:

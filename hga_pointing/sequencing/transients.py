@@ -51,6 +51,9 @@ provided the streaming caller reports each slew start before feeding any sample
 stamped after the start, and each slew stop before feeding any sample stamped
 after the stop (true for a node that forwards command events as they happen),
 and ``pre_margin_s <= pre_samples * averaging_s`` (checked).
+
+A restarted node rebuilds the rejector from :meth:`TransientRejector.to_state_dict`
+(:meth:`TransientRejector.from_state_dict`) and goes on deciding as if never stopped.
 """
 
 from __future__ import annotations
@@ -59,6 +62,7 @@ import math
 from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -262,6 +266,49 @@ class TransientRejector:
             reason = "slew"
         reason = reason or pending.data_reason
         return TransientDecision(pending.index, pending.time_s, not reason, reason)
+
+    def to_state_dict(self) -> dict[str, Any]:
+        """Everything the next decisions depend on (JSON-able), for a restarted node.
+
+        The samples fed but not yet decided, the last usable value, the jump's
+        rejection and settling state and the slew windows: a rejector rebuilt
+        with :meth:`from_state_dict` decides the rest of the stream exactly as
+        this one would.
+        """
+        return {
+            "windows": [list(w) for w in self._windows],
+            "open_starts": list(self._open_starts),
+            "pending": [[p.index, p.time_s, p.input_reason, p.data_reason] for p in self._pending],
+            "count": self._count,
+            "last_usable": self._last_usable,
+            "reject_until": self._reject_until,
+            "settling": self._settling,
+        }
+
+    @classmethod
+    def from_state_dict(cls, state: dict[str, Any], config: TransientConfig | None = None) -> TransientRejector:
+        """The rejector :meth:`to_state_dict` saved, with ``config`` (thresholds are not saved).
+
+        Raises:
+            HgaError: a state that is not one :meth:`to_state_dict` wrote (the key named).
+        """
+        rejector = cls(config)
+        try:
+            for start, stop in state["windows"]:
+                rejector.add_slew(float(start), float(stop))
+            for start in state["open_starts"]:
+                _check_window(float(start), math.inf)
+                rejector._open_starts.append(float(start))
+            rejector._pending = deque(_Pending(int(i), float(t), str(own), str(data))
+                                      for i, t, own, data in state["pending"])
+            rejector._count = int(state["count"])
+            last = state["last_usable"]
+            rejector._last_usable = None if last is None else float(last)
+            rejector._reject_until = int(state["reject_until"])
+            rejector._settling = bool(state["settling"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise HgaError(f"transients: saved rejector state is malformed ({type(exc).__name__}: {exc})") from exc
+        return rejector
 
     def flush(self) -> list[TransientDecision]:
         """Decide every sample still pending (end of stream)."""

@@ -365,10 +365,14 @@ def test_state_round_trip_gives_the_same_result(synthetic: Synthetic, baseline: 
     restored.restore(state)
     assert sample_table(restored) == sample_table(original)
     assert dict(restored.rejections) == dict(original.rejections)
-    # a sample processed before the restart is not counted twice
+    # a sample processed before the restart is not counted twice; it is refused as it
+    # would have been without the restart (the stream monitor's state is saved too)
     last_agc = [r for r in synthetic.records if isinstance(r, AgcRecord)][-1]
+    sequence_refusals = original.rejections["sequence"]
     restored.on_agc(last_agc)
-    assert restored.rejections["already processed"] == 1
+    original.on_agc(last_agc)
+    assert restored.rejections["sequence"] == sequence_refusals + 1
+    assert dict(restored.rejections) == dict(original.rejections)
     assert len(restored.samples) == len(original.samples)
     result_a = original.finish()
     result_b = restored.finish()
@@ -422,12 +426,71 @@ def test_an_ended_pass_keeps_no_telemetry_beyond_its_history_past_the_end(synthe
     assert result_long.samples_used == result_short.samples_used > 0
 
 
-def test_mid_pass_restart_loses_no_sample(synthetic: Synthetic, baseline: CalibrationPass) -> None:
+def _legacy_state(state: dict[str, Any]) -> dict[str, Any]:
+    """``state`` in the format saved before the rejector and monitors were (up to 2026-12-17):
+    the undecided samples and the time up to which samples were decided, nothing more."""
+    new_keys = ("rejector", "awaiting_agc", "pending_agc", "processed_agc", "last_processed_agc_s", "was_moving",
+                "last_still_s", "monitors")
+    old = {k: v for k, v in state.items() if k not in new_keys}
+    undecided = sorted(state["awaiting_agc"] + state["pending_agc"], key=lambda r: r["time_s"])
+    last = state["last_processed_agc_s"]
+    old["undecided_agc"] = undecided
+    old["last_agc_time_s"] = (undecided[0]["time_s"] if undecided else last + 1.0) - 1.0e-6
+    return old
+
+
+@pytest.mark.parametrize("legacy", [False, True], ids=["current", "legacy-state"])
+def test_mid_pass_restart_loses_no_sample(synthetic: Synthetic, baseline: CalibrationPass, legacy: bool) -> None:
     saved_at = synthetic.still_agc_times(3)[6]
     head = [r for r in synthetic.records if r.time_s <= saved_at]
     tail = [r for r in synthetic.records if r.time_s > saved_at]
     before = feed(synthetic.new_pass(), head)
     restarted = synthetic.new_pass()
-    restarted.restore(json.loads(json.dumps(before.to_state_dict())))
+    state = json.loads(json.dumps(before.to_state_dict()))
+    restarted.restore(_legacy_state(state) if legacy else state)
     feed(restarted, tail)
     assert _accepted_times(restarted) == _accepted_times(baseline)
+
+
+def _restart_every(synthetic: Synthetic, records: list[Any], cut_every: int) -> CalibrationPass:
+    """Feed ``records``, saving (through JSON) and restoring into a fresh pass every ``cut_every`` records."""
+    calibration = synthetic.new_pass()
+    for k in range(0, len(records), cut_every):
+        feed(calibration, records[k:k + cut_every])
+        restarted = synthetic.new_pass()
+        restarted.restore(json.loads(json.dumps(calibration.to_state_dict())))
+        calibration = restarted
+    return calibration
+
+
+@pytest.mark.parametrize("cut_every", [7, 23, 101])
+def test_restarts_anywhere_decide_every_sample_as_the_uninterrupted_pass(synthetic: Synthetic, cut_every: int) -> None:
+    """A restart may fall while samples wait for the transient decision, while a slew
+    is open, during a jump's rejection or its settling: the restored pass carries on
+    exactly (same samples, same rejections with the same reasons), as if never stopped.
+    Two points get an injected disturbance outside any slew (a 40-s dip of 4 dB, then
+    a level alternating by +/-0.5 dB, between the 0.73-dB settle and the 1.22-dB jump
+    thresholds) so that cuts cross the data-driven rule's jump, post-samples and
+    settling states."""
+
+    def disturbance_db(time_s: float) -> float:
+        for start in (synthetic.still_agc_times(2)[0], synthetic.still_agc_times(5)[0]):
+            k = round((time_s - start) / 5.0)
+            if 0 <= k < 8:
+                return -4.0
+            if 12 <= k < 20:
+                return 0.5 if k % 2 else -0.5
+        return 0.0
+
+    stepped = [replace(r, signal_dbm=r.signal_dbm + disturbance_db(r.time_s)) if isinstance(r, AgcRecord) else r
+               for r in synthetic.records]
+    uninterrupted = feed(synthetic.new_pass(), stepped)
+    assert uninterrupted.rejections["transient"] >= 6 and uninterrupted.rejections["settling"] >= 1, \
+        uninterrupted.rejections
+    restarted = _restart_every(synthetic, stepped, cut_every)
+    assert sample_table(restarted) == sample_table(uninterrupted)
+    assert dict(restarted.rejections) == dict(uninterrupted.rejections)
+    assert restarted.processed_agc == uninterrupted.processed_agc
+    a, b = uninterrupted.finish(), restarted.finish()
+    np.testing.assert_array_equal(b.mean, a.mean)
+    np.testing.assert_array_equal(b.cov, a.cov)

@@ -117,6 +117,18 @@ def test_bad_config_file_is_refused_naming_file_and_key(tmp_path: Path) -> None:
     assert str(broken) in out.stderr + out.stdout
 
 
+@pytest.mark.parametrize("content", ['{"time_s": 1.0, "sequencer": {', '{"time_s": 1.0}'],
+                         ids=["truncated", "not-a-state"])
+def test_a_state_file_it_cannot_resume_from_is_refused_naming_it_and_kept(tmp_path: Path, content: str) -> None:
+    state = tmp_path / "calibration_state.json"
+    state.write_text(content)
+    out = subprocess.run([str(EXE_DIR / "calibration"), "--ros-args", "-p", f"state_file:={state}",
+                          "-p", "resume:=true"], capture_output=True, text=True, timeout=30, env=dict(os.environ))
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert f"state file {state}: cannot resume" in out.stderr + out.stdout
+    assert state.read_text() == content
+
+
 def test_calibration_node_never_subscribes_to_truth(ros, tmp_path: Path) -> None:
     nodes = [("mission_clock", CLOCK_ARGS), *[(n, []) for n in SIM_NODES]]
     with running(nodes, tmp_path):

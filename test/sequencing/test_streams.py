@@ -83,3 +83,19 @@ def test_reorder_going_back_in_sequence_and_time_is_still_dropped() -> None:
     assert mon.check(4, 10.0) is Verdict.TIME_BACKWARDS  # same stamp is not "later"
     assert mon.check(6, 11.0) is Verdict.TIME_BACKWARDS  # later, but back by a few only
     assert (mon.last_sequence, mon.restarts, mon.dropped) == (10, 0, 3)
+
+
+@given(st.lists(st.tuples(st.integers(0, 1000), st.floats(allow_nan=True, allow_infinity=True)), max_size=40),
+       st.lists(st.tuples(st.integers(0, 1000), st.floats(allow_nan=True, allow_infinity=True)), max_size=20))
+def test_a_saved_monitor_goes_on_as_the_uninterrupted_one(head: list[tuple[int, float]],
+                                                          tail: list[tuple[int, float]]) -> None:
+    import json
+
+    mon = StreamMonitor("/x")
+    for sequence, time_s in head:
+        mon.check(sequence, time_s)
+    # NaN/inf stamps never become last_time_s (they are dropped), so the state is plain JSON
+    restored = StreamMonitor.from_state_dict(json.loads(json.dumps(mon.to_state_dict(), allow_nan=False)))
+    assert restored == mon and restored.problems == mon.problems
+    assert [restored.check(*s) for s in tail] == [mon.check(*s) for s in tail]
+    assert restored == mon and restored.problems == mon.problems

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -14,6 +15,7 @@ from hga_pointing.errors import ConfigError, HgaError
 from hga_pointing.model.agc import AgcConfig, AgcReceiver, AgcSample
 from hga_pointing.sequencing.transients import (
     TransientConfig,
+    TransientDecision,
     TransientRejector,
     reject_agc_samples,
     reject_transients,
@@ -77,8 +79,12 @@ def test_rejected_windows_cover_lag_and_overshoot() -> None:
         assert not np.any(alone.valid & big)
 
 
-def _stream(times, values, windows, config=None, valid=None, reasons=None, open_windows=False):
-    """Feed a stream to TransientRejector honouring the reporting contract; return decisions and delays."""
+def _stream(times, values, windows, config=None, valid=None, reasons=None, open_windows=False, save_after=None):
+    """Feed a stream to TransientRejector honouring the reporting contract; return decisions and delays.
+
+    ``save_after``: after that many samples, replace the rejector by one rebuilt
+    from its saved state (through JSON), as a restarted node does.
+    """
     rejector = TransientRejector(config)
     events = []
     for start, stop in windows:
@@ -99,6 +105,8 @@ def _stream(times, values, windows, config=None, valid=None, reasons=None, open_
         for decision in rejector.feed(float(t), float(v), ok, why):
             decisions.append(decision)
             delays.append(i - decision.index)
+        if i + 1 == save_after:
+            rejector = TransientRejector.from_state_dict(json.loads(json.dumps(rejector.to_state_dict())), config)
     decisions += rejector.flush()
     return decisions, delays, rejector.delay_samples
 
@@ -114,6 +122,19 @@ def test_streaming_agrees_with_batch_on_synthetic_agc(open_windows: bool) -> Non
     assert max(delays) <= bound == 2
 
 
+def _random_stream(seed: int, n: int = 120):
+    """A random walk with outliers, NaNs, invalid samples and four random slews."""
+    rng = np.random.default_rng(seed)
+    times = AGC_AVERAGING_S * np.arange(1, n + 1)
+    values = -150.0 + np.cumsum(rng.normal(0.0, 0.4, n)) + np.where(rng.random(n) < 0.05, rng.normal(0, 4, n), 0.0)
+    values[rng.random(n) < 0.05] = np.nan
+    valid = rng.random(n) > 0.05
+    reasons = ["" if ok else "out of lock" for ok in valid]
+    starts = np.sort(rng.uniform(0.0, times[-1], 4))
+    windows = [(float(s), float(s + rng.uniform(0.0, 30.0))) for s in starts]
+    return times, values, valid, reasons, windows
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     st.integers(min_value=0, max_value=10_000),
@@ -122,15 +143,7 @@ def test_streaming_agrees_with_batch_on_synthetic_agc(open_windows: bool) -> Non
     st.floats(min_value=0.0, max_value=5.0),
 )
 def test_streaming_agrees_with_batch_on_random_streams(seed: int, pre: int, post: int, pre_margin: float) -> None:
-    rng = np.random.default_rng(seed)
-    n = 120
-    times = AGC_AVERAGING_S * np.arange(1, n + 1)
-    values = -150.0 + np.cumsum(rng.normal(0.0, 0.4, n)) + np.where(rng.random(n) < 0.05, rng.normal(0, 4, n), 0.0)
-    values[rng.random(n) < 0.05] = np.nan
-    valid = rng.random(n) > 0.05
-    reasons = ["" if ok else "out of lock" for ok in valid]
-    starts = np.sort(rng.uniform(0.0, times[-1], 4))
-    windows = [(float(s), float(s + rng.uniform(0.0, 30.0))) for s in starts]
+    times, values, valid, reasons, windows = _random_stream(seed)
     config = TransientConfig(pre_samples=pre, post_samples=post, pre_margin_s=min(pre_margin, pre * AGC_AVERAGING_S))
     batch = reject_transients(times, values, windows, config, valid, reasons)
     decisions, delays, bound = _stream(times, values, windows, config, valid, reasons)
@@ -191,3 +204,27 @@ def test_config_and_window_errors() -> None:
     with pytest.raises(HgaError, match="times but"):
         reject_transients([5.0, 10.0], [-150.0])
     assert TransientConfig().jump_threshold_db == pytest.approx(5.0 * math.sqrt(2.0) * 0.1720465, rel=1e-6)
+
+
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(min_value=0, max_value=10_000), st.integers(min_value=1, max_value=119), st.booleans())
+def test_a_rejector_saved_and_restored_anywhere_decides_as_the_uninterrupted_one(seed: int, cut: int,
+                                                                                  open_windows: bool) -> None:
+    """A rejector saved through JSON after ``cut`` samples and rebuilt goes on with the
+    same decisions, reasons included, as one never stopped: pending samples, the last
+    usable level, a jump's rejection and settling, and open slews all survive."""
+    times, values, valid, reasons, windows = _random_stream(seed)
+    uninterrupted, _, _ = _stream(times, values, windows, None, valid, reasons, open_windows)
+    assert [d.index for d in uninterrupted] == list(range(len(times)))
+    restarted, _, _ = _stream(times, values, windows, None, valid, reasons, open_windows, save_after=cut)
+    assert restarted == uninterrupted
+
+def test_a_malformed_rejector_state_is_refused_naming_what_is_wrong() -> None:
+    state = TransientRejector().to_state_dict()
+    del state["pending"]
+    with pytest.raises(HgaError, match="saved rejector state is malformed.*pending"):
+        TransientRejector.from_state_dict(state)
+    with pytest.raises(HgaError, match="slew window"):
+        TransientRejector.from_state_dict({**TransientRejector().to_state_dict(), "windows": [[5.0, 1.0]]})
