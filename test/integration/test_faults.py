@@ -28,7 +28,8 @@ the pass ends normally:
   what this test is about).  Every sample accepted before the kill is in the
   restarted node's pass, none twice; the reference "uninterrupted run" is
   hga-reduce of the recorded bag, i.e. the same data reduced without a
-  restart: same samples within 2, same estimate within 0.3 sigma.
+  restart: the same samples and the same estimate (to hga-reduce --check's
+  1e-9), and the restarted node counted no lost message.
   No truth check here: in one run out of four the z11 estimate of this
   short calibration 1 sat 3.4 of its 0.34-dB sigma from the truth, a
   property of that run's data (hga-reduce of the bag agreed), not of the
@@ -56,9 +57,11 @@ pytest.importorskip("rclpy", reason="needs the colcon-built environment (make te
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 
-from hga_msgs.msg import CalibrationEstimate, CalibrationStatus  # noqa: E402
+from hga_msgs.msg import (AgcMeasurement, AttitudeTelemetry, CalibrationEstimate, CalibrationStatus,  # noqa: E402
+                          GimbalTelemetry)
 from hga_pointing import topics  # noqa: E402
 from hga_pointing.cli.orchestrator import graph_processes, write_params  # noqa: E402
+from hga_pointing.cli.reduce import CHECK_RELATIVE  # noqa: E402
 from hga_pointing.cli.reduce import main as reduce_main  # noqa: E402
 from hga_pointing.estimation.scoring import truth_vector  # noqa: E402
 from hga_pointing.nodes.common import qos_profile  # noqa: E402
@@ -74,16 +77,11 @@ LINK_TIMEOUT_S = 30.0
 PHASE_PAUSED = CalibrationStatus.PHASE_PAUSED
 TRUTH_SIGMAS = 3.0
 """A final estimate within 3 sigma of the truth on every parameter (z1..z11)."""
-SAME_DATA_SIGMAS = 0.5
-"""Live (restarted) estimate vs. hga-reduce of the same bag: at most RE_DECIDED_MAX of ~35
-samples differ (the transient rejector's state is not saved, so samples undecided at the kill
-are decided again), each worth about 1/sqrt(35) ~ 0.17 sigma on the parameters the data
-determine: two of them up to ~0.35 sigma (0.305 seen in CI)."""
-RE_DECIDED_MAX = 2
-"""Samples undecided at the kill (waiting for the transient decision) are decided again after
-the restore by a transient rejector that starts without the history before the save
-(CalibrationPass does not save it), so one or two decisions near the restart may differ."""
-
+SAME_DATA_RELATIVE = CHECK_RELATIVE
+"""Live (restarted) estimate vs. hga-reduce of the same bag: the same samples, and the same
+mean and covariance to hga-reduce --check's tolerance.  The saved state holds the transient
+rejector and the stream monitors, so a restart decides every sample as an uninterrupted
+node would (test/estimation/test_pipeline.py checks that offline at cuts anywhere)."""
 
 class Probe:
     """The test's own node: collects statuses, estimates and the calibration node's diagnostics."""
@@ -99,6 +97,19 @@ class Probe:
                                       qos_profile(topics.ESTIMATE.qos, 1000))
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
                                       qos_profile(topics.DIAGNOSTICS.qos))
+        # The newest telemetry published (sequence) and X-band AGC (time), to tell when the
+        # calibration node has taken every sample of its queue.
+        self.published: dict[str, float] = {}
+        self.published_wall_s = time.monotonic()
+        for topic, msg_type in ((topics.ATTITUDE_TELEMETRY, AttitudeTelemetry), (topics.GIMBAL_TELEMETRY, GimbalTelemetry),
+                                (topics.AGC_X, AgcMeasurement)):
+            self.node.create_subscription(msg_type, topic.name, lambda m, name=topic.name: self._on_published(name, m),
+                                          qos_profile(topic.qos))
+
+    def _on_published(self, topic: str, msg: Any) -> None:
+        value = _stamp(msg) if topic == topics.AGC_X.name else float(msg.sequence)
+        self.published[topic] = max(value, self.published.get(topic, -1.0))
+        self.published_wall_s = time.monotonic()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
@@ -320,34 +331,82 @@ def test_aps_restart_mid_slew_degrades_the_point_and_the_pass_still_converges(gr
     assert "Traceback" not in calibration_log + aps_log
 
 
-def _newest_input_saved(graph: Graph) -> float:
+def _saved_frontier(graph: Graph) -> dict[str, float]:
+    """What the saved state has taken of each input: the last telemetry sequence, the last AGC time
+    (its stream monitors, which see every message the node takes)."""
     try:
-        saved = json.loads(graph.state_file.read_text())
+        monitors = ((json.loads(graph.state_file.read_text()).get("pass")) or {}).get("monitors") or {}
     except (OSError, ValueError):
-        return -1.0
-    buffers = [(saved.get("pass") or {}).get(kind) or [] for kind in ("attitude", "gimbal")]
-    return min((b[-1]["time_s"] for b in buffers if b), default=-1.0)
+        return {}
+    frontier = {}
+    for topic, name, key in ((topics.ATTITUDE_TELEMETRY.name, "attitude", "last_sequence"),
+                             (topics.GIMBAL_TELEMETRY.name, "gimbal", "last_sequence"),
+                             (topics.AGC_X.name, "agc_x", "last_time_s")):
+        value = (monitors.get(name) or {}).get(key)
+        frontier[topic] = -1.0 if value is None else float(value)
+    return frontier
 
 
 def _wait_until_drained(graph: Graph, probe: Probe) -> None:
-    """With the clock held, wait until the node has processed its queue and saved it.
+    """With the clock held, wait until the node has processed its whole queue and saved it.
 
     A node lags its inputs on a loaded machine (they queue in DDS); what it
     had received but not processed dies with it and, the QoS being volatile,
     is never delivered to the restarted process.  That loss is not a state
-    bug, so the test lets the queue drain (the node saves its input buffers
-    every 0.5 s of wall time) before the kill.
+    bug, so the test lets the queue drain before the kill: until the saved
+    state holds the newest attitude and gimbal sequence and X-band AGC time
+    that were published (the probe's own subscriptions, quiet for 1 s: the
+    held clock stops the emulators).  Not a quiet period of the saved state
+    alone: a node busy for seconds on one callback looks drained to that.
     """
     deadline = time.monotonic() + 60.0
-    newest, steady_since = _newest_input_saved(graph), time.monotonic()
+    saved: dict[str, float] = {}
     while time.monotonic() < deadline:
         probe.spin(0.25)
-        now = _newest_input_saved(graph)
-        if now != newest:
-            newest, steady_since = now, time.monotonic()
-        elif newest > 0 and time.monotonic() - steady_since >= 2.0:
+        saved = _saved_frontier(graph)
+        if (time.monotonic() - probe.published_wall_s >= 1.0 and len(probe.published) == 3
+                and all(saved.get(t, -1.0) >= v - 1.0e-6 for t, v in probe.published.items())):
             return
-    raise AssertionError(f"the calibration node did not drain its inputs within 60 s\n{graph.logs()}")
+    raise AssertionError(f"the calibration node did not drain its inputs within 60 s: saved {saved}, "
+                         f"published {probe.published}\n{graph.logs()}")
+
+
+CALIBRATION_INPUTS = {"attitude_control": topics.ATTITUDE_TELEMETRY.name, "aps_emulator": topics.GIMBAL_TELEMETRY.name,
+                      "dss14_agc": topics.AGC_X.name, "navigation": topics.NAVIGATION.name}
+"""The calibration node's inputs, by the node that publishes each."""
+
+
+def _readers_matched(probe: Probe) -> dict[str, int]:
+    """Readers each input's publisher has matched so far (its /diagnostics ``.subscribers_matched_total``)."""
+    totals = {}
+    for node, topic in CALIBRATION_INPUTS.items():
+        history = probe.diagnostics.get(f"/{node}") or []
+        values = probe.values(history[-1]) if history else {}
+        totals[node] = int(values.get(f"{topic}.subscribers_matched_total", -1))
+    return totals
+
+
+def _wait_until_rematched(graph: Graph, probe: Probe, before: dict[str, int]) -> None:
+    """Wait until every input's publisher has matched the restarted node's reader, and it theirs.
+
+    A reliable volatile writer sends only to the readers it has matched, so
+    telemetry published before that is never delivered to the new process.
+    Discovery is per endpoint: seeing one of the new node's readers (the
+    probe's graph) says nothing about when each writer matches it, which on
+    a loaded machine can take over a second (30 attitude samples at 30x).
+    The writers' match totals only grow, so a new match shows even while DDS
+    still counts the killed reader.
+    """
+
+    def matched() -> bool:
+        now = _readers_matched(probe)
+        history = probe.diagnostics.get("/calibration") or []
+        mine = probe.values(history[-1]) if history else {}
+        return (all(now[n] > before[n] for n in before)
+                and all(int(mine.get(f"{t}.publishers", 0)) >= 1 for t in CALIBRATION_INPUTS.values()))
+
+    probe.until(matched, 30.0, f"the inputs' writers to match the restarted node (before: {before}, "
+                f"now: {_readers_matched(probe)})", graph.logs)
 
 
 @pytest.mark.parametrize("graph", [True], indirect=True)
@@ -361,19 +420,15 @@ def test_calibration_sigkill_resumes_without_losing_or_double_counting_samples(g
     saved_times = [s["observation"]["time_s"] for s in saved["pass"]["samples"]]
     assert len(saved_times) > 10, "expected the samples of point 1 and some of point 5 in the saved state"
     graph.retired.append(graph.procs.pop("calibration"))
-    known = {tuple(i.endpoint_gid) for i in probe.node.get_subscriptions_info_by_topic(topics.AGC_X.name)}
+    probe.spin(1.5)  # a /diagnostics round from every node after the kill
+    matched_before = _readers_matched(probe)
+    assert min(matched_before.values()) >= 1, matched_before
     graph.start("calibration")
     probe.until(lambda: "resumed from" in graph.procs["calibration"].log(), 30.0, "the resumed node", graph.logs)
     resumed = re.search(r"resumed from .*: calibration index 0, (\d+) accepted samples in the open pass",
                         graph.procs["calibration"].log())
     assert resumed and int(resumed.group(1)) == len(saved_times)
-
-    def new_subscription() -> bool:
-        return any(i.node_name == "calibration" and tuple(i.endpoint_gid) not in known
-                   for i in probe.node.get_subscriptions_info_by_topic(topics.AGC_X.name))
-
-    probe.until(new_subscription, 30.0, "the restarted node's subscriptions", graph.logs)
-    probe.spin(1.5)
+    _wait_until_rematched(graph, probe, matched_before)
     graph.signal("mission_clock", signal.SIGCONT)
     latest: dict[str, Any] = {}
 
@@ -399,5 +454,6 @@ def test_calibration_sigkill_resumes_without_losing_or_double_counting_samples(g
     assert reduce_main([str(graph.campaign), "--json", str(reduced_json)]) == 0
     bag = next(c for c in json.loads(reduced_json.read_text())["calibrations"] if c["number"] == 1)
     assert bag["recorded_samples_used"] == live.samples_used  # the bag holds the restarted node's final
-    assert abs(bag["samples_used"] - live.samples_used) <= RE_DECIDED_MAX, (bag["samples_used"], live.samples_used)
-    assert bag["max_difference_sigma"] <= SAME_DATA_SIGMAS, bag["max_difference_sigma"]
+    assert bag["samples_used"] == live.samples_used, (bag["samples_used"], live.samples_used)
+    assert bag["max_relative_difference"] <= SAME_DATA_RELATIVE, bag["max_relative_difference"]
+    assert not bag["live_lost"], bag["live_lost"]  # the restarted node lost no message (and says so)
