@@ -11,7 +11,7 @@ prior.yaml        :func:`load_prior`          Table 3 a priori (mean, 1-sigma,
 truth.yaml        :func:`load_truth`          simulated hidden truth
 schedule.yaml     :func:`load_schedule`       Table A1 calibrations, events
 models.yaml       :func:`load_models`         noise, AGC, limit cycle, ...
-mission.yaml      :func:`load_mission`        HGA clock/cone (owned by
+mission.yaml      :func:`load_mission`        HGA clock/cone (keys named in
                                               :mod:`hga_pointing.model.mission`)
 ================  ==========================  ===============================
 
@@ -53,6 +53,7 @@ from hga_pointing.errors import ConfigError
 from hga_pointing.estimation.filter import ResetPolicy  # the one definition of the policies
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, PARAMETERS, Z11
 from hga_pointing.model.frames import HgaMounting
+from hga_pointing.model.mission import CLOCK_KEY, CONE_KEY, HGA_SECTION, MISSION_YAML_NAME
 from hga_pointing.model.pointing import Solution
 
 PACKAGE_NAME = "hga_pointing"
@@ -62,7 +63,7 @@ PRIOR_FILE = "prior.yaml"
 TRUTH_FILE = "truth.yaml"
 SCHEDULE_FILE = "schedule.yaml"
 MODELS_FILE = "models.yaml"
-MISSION_FILE = "mission.yaml"
+MISSION_FILE = MISSION_YAML_NAME
 
 _UNIT_SUFFIX = {"mrad": "mrad", "rad^-1": "per_rad", "dBm": "dbm"}
 """Table 3 unit -> key suffix."""
@@ -973,8 +974,8 @@ def load_models(path: Path | str | None = None) -> Models:
 def load_mission(path: Path | str | None = None) -> HgaMounting:
     """Read the HGA mounting (``hga.clock_alpha_deg``, ``hga.cone_beta_deg``) of ``mission.yaml``.
 
-    The file belongs to :mod:`hga_pointing.model.mission`, which may add other
-    sections; this loader checks only the ``hga`` section (both keys required,
+    The one reader of the file (:mod:`hga_pointing.model.mission` names its
+    keys; other sections may be added); it checks only the ``hga`` section (both keys required,
     numbers, clock in [-360, 360] deg, cone in [0, 180] deg), and refuses
     malformed YAML and duplicated keys.
 
@@ -983,13 +984,13 @@ def load_mission(path: Path | str | None = None) -> HgaMounting:
     """
     mission_path = Path(path) if path is not None else default_path(MISSION_FILE)
     doc, where = _top_level(mission_path)
-    if "hga" not in doc:
-        raise where.child("hga").error("missing required key")
-    hga_where = where.child("hga")
-    hga = _mapping(doc["hga"], hga_where)
-    for key in ("clock_alpha_deg", "cone_beta_deg"):
+    if HGA_SECTION not in doc:
+        raise where.child(HGA_SECTION).error("missing required key")
+    hga_where = where.child(HGA_SECTION)
+    hga = _mapping(doc[HGA_SECTION], hga_where)
+    for key in (CLOCK_KEY, CONE_KEY):
         if key not in hga:
             raise hga_where.child(key).error("missing required key")
-    clock_deg = _number(hga["clock_alpha_deg"], hga_where.child("clock_alpha_deg"), minimum=-360.0, maximum=360.0)
-    cone_deg = _number(hga["cone_beta_deg"], hga_where.child("cone_beta_deg"), minimum=0.0, maximum=180.0)
+    clock_deg = _number(hga[CLOCK_KEY], hga_where.child(CLOCK_KEY), minimum=-360.0, maximum=360.0)
+    cone_deg = _number(hga[CONE_KEY], hga_where.child(CONE_KEY), minimum=0.0, maximum=180.0)
     return HgaMounting(clock_alpha_rad=clock_deg * DEG, cone_beta_rad=cone_deg * DEG)

@@ -393,6 +393,10 @@ def test_models_refusals(tmp_path: Path, mutate, key: str, detail: str) -> None:
         ({"hga": {"clock_alpha_deg": 30.0}}, "hga.cone_beta_deg", "missing required key"),
         ({"hga": {"clock_alpha_deg": "30", "cone_beta_deg": 100.0}}, "hga.clock_alpha_deg", "must be a number"),
         ({"hga": {"clock_alpha_deg": 30.0, "cone_beta_deg": 200.0}}, "hga.cone_beta_deg", "must be <= 180"),
+        ({"hga": {"clock_alpha_deg": True, "cone_beta_deg": 100.0}}, "hga.clock_alpha_deg", "must be a number"),
+        ({"hga": {"clock_alpha_deg": 30.0, "cone_beta_deg": float("inf")}}, "hga.cone_beta_deg", "must be finite"),
+        ({"hga": {"clock_alpha_deg": 400.0, "cone_beta_deg": 100.0}}, "hga.clock_alpha_deg", "must be <= 360"),
+        ({"hga": [1, 2]}, "hga", "must be a mapping"),
     ],
 )
 def test_mission_refusals(tmp_path: Path, document: dict, key: str, detail: str) -> None:

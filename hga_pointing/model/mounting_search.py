@@ -57,13 +57,7 @@ from hga_pointing.constants import (
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.earth_track import nominal_angles, range_margin_rad
 from hga_pointing.model.frames import HgaMounting
-from hga_pointing.model.mission import (
-    CLOCK_KEY,
-    CONE_KEY,
-    DEFAULT_MISSION_YAML,
-    HGA_SECTION,
-    load_mounting,
-)
+from hga_pointing.model.mission import CLOCK_KEY, CONE_KEY, HGA_SECTION, MISSION_YAML_NAME
 from hga_pointing.model.pointing import a_to_n
 from hga_pointing.model.trajectory import Trajectory
 
@@ -341,16 +335,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     """CLI: run the search, print it, optionally write ``config/mission.yaml``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--write", action="store_true", help="store the result in the mission file")
-    parser.add_argument("--path", type=Path, default=DEFAULT_MISSION_YAML, help="mission YAML file")
+    parser.add_argument("--path", type=Path, default=None,
+                        help=f"mission YAML file (default: the shipped config/{MISSION_YAML_NAME})")
     parser.add_argument("--weight", type=float, default=SHORTFALL_WEIGHT_DEG_PER_DAY,
                         help="deg of margin traded per day of window shortfall")
     args = parser.parse_args(argv)
     result = search_mounting(shortfall_weight_deg_per_day=args.weight)
     print(_describe(result))
     if args.write:
-        write_mission_yaml(result, args.path)
-        stored = load_mounting(args.path)
-        print(f"wrote {args.path}: {stored}")
+        from hga_pointing.config import default_path, load_mission
+
+        path = args.path if args.path is not None else default_path(MISSION_YAML_NAME)
+        write_mission_yaml(result, path)
+        print(f"wrote {path}: {load_mission(path)}")
     return 0
 
 

@@ -17,7 +17,7 @@ from hga_pointing.model.earth_track import (
     range_margin_rad,
 )
 from hga_pointing.model.frames import HgaMounting
-from hga_pointing.model.mission import load_mounting
+from hga_pointing.config import load_mission
 from hga_pointing.model.pointing import (
     Solution,
     boresight_in_n,
@@ -37,7 +37,7 @@ def trajectory() -> Trajectory:
 
 @pytest.fixture(scope="module")
 def mounting() -> HgaMounting:
-    return load_mounting()
+    return load_mission()
 
 
 @settings(max_examples=200, deadline=None)

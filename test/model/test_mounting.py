@@ -11,12 +11,7 @@ import yaml
 from hga_pointing.constants import DEG
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.frames import HgaMounting
-from hga_pointing.model.mission import (
-    DEFAULT_MISSION_YAML,
-    SOURCE_MISSION_YAML,
-    load_mounting,
-    mounting_from_mapping,
-)
+from hga_pointing.config import default_path, load_mission
 from hga_pointing.model.mounting_search import (
     PRIMARY_CALIBRATION_DAYS,
     SECONDARY_CALIBRATION_DAYS,
@@ -29,17 +24,18 @@ from hga_pointing.model.mounting_search import (
 from hga_pointing.model.pointing import direction_in_n, nominal_solutions
 from hga_pointing.model.trajectory import Trajectory
 
+SOURCE_MISSION_YAML = Path(__file__).resolve().parents[2] / "config" / "mission.yaml"
 SCHEDULE_YAML = SOURCE_MISSION_YAML.parent / "schedule.yaml"
 
 
 @pytest.fixture(scope="module")
 def mounting() -> HgaMounting:
-    return load_mounting()
+    return load_mission()
 
 
 def test_default_file_is_the_source_tree_one() -> None:
-    assert DEFAULT_MISSION_YAML == SOURCE_MISSION_YAML
-    assert DEFAULT_MISSION_YAML.is_file()
+    assert default_path("mission.yaml") == SOURCE_MISSION_YAML
+    assert SOURCE_MISSION_YAML.is_file()
 
 
 def test_stored_mounting_values(mounting: HgaMounting) -> None:
@@ -129,46 +125,5 @@ def test_write_keeps_other_sections_and_round_trips(tmp_path: Path, mounting: Hg
     parsed = yaml.safe_load(text)
     assert parsed["other"] == {"keep": 3}
     assert parsed["hga"] == {"clock_alpha_deg": 13.9, "cone_beta_deg": 91.0}
-    assert load_mounting(path) == HgaMounting(13.9 * DEG, 91.0 * DEG)
+    assert load_mission(path) == HgaMounting(13.9 * DEG, 91.0 * DEG)
     assert mission_yaml_text(result).startswith("# Mission configuration")
-
-
-def test_mapping_section_or_whole_file() -> None:
-    whole = mounting_from_mapping({"hga": {"clock_alpha_deg": 10, "cone_beta_deg": 90.5}})
-    section = mounting_from_mapping({"clock_alpha_deg": 10, "cone_beta_deg": 90.5})
-    assert whole == section == HgaMounting(10.0 * DEG, 90.5 * DEG)
-
-
-@pytest.mark.parametrize(
-    ("mapping", "message"),
-    [
-        ({"hga": {"cone_beta_deg": 90.0}}, "missing key 'hga.clock_alpha_deg'"),
-        ({"hga": {"clock_alpha_deg": 10.0}}, "missing key 'hga.cone_beta_deg'"),
-        ({"hga": {"clock_alpha_deg": "ten", "cone_beta_deg": 90.0}},
-         "'hga.clock_alpha_deg' must be a number"),
-        ({"hga": {"clock_alpha_deg": True, "cone_beta_deg": 90.0}},
-         "'hga.clock_alpha_deg' must be a number"),
-        ({"hga": {"clock_alpha_deg": 1.0, "cone_beta_deg": float("inf")}},
-         "'hga.cone_beta_deg' must be finite"),
-        ({"hga": {"clock_alpha_deg": 1.0, "cone_beta_deg": 190.0}},
-         r"'hga.cone_beta_deg' must be in \[0, 180\]"),
-        ({"hga": [1, 2]}, "'hga' must be a mapping"),
-    ],
-)
-def test_mapping_errors_name_the_key(mapping: dict, message: str) -> None:
-    with pytest.raises(ConfigError, match=message):
-        mounting_from_mapping(mapping, source="mission.yaml")
-
-
-def test_load_errors_name_the_file(tmp_path: Path) -> None:
-    missing = tmp_path / "absent.yaml"
-    with pytest.raises(ConfigError, match="absent.yaml: cannot read"):
-        load_mounting(missing)
-    broken = tmp_path / "broken.yaml"
-    broken.write_text("hga: [unclosed\n", encoding="utf-8")
-    with pytest.raises(ConfigError, match="broken.yaml: not valid YAML"):
-        load_mounting(broken)
-    empty = tmp_path / "empty.yaml"
-    empty.write_text("other: 1\n", encoding="utf-8")
-    with pytest.raises(ConfigError, match="empty.yaml: missing section 'hga'"):
-        load_mounting(empty)

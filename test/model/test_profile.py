@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from hga_pointing.constants import DEG, POSITION_MODE_RESOLUTION_RAD
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.earth_track import EarthTrack, earth_track
-from hga_pointing.model.mission import load_mounting
+from hga_pointing.config import load_mission
 from hga_pointing.model.pointing import boresight_in_n
 from hga_pointing.model.profile import (
     CRUISE_S_BAND,
@@ -44,7 +44,7 @@ def trajectory() -> Trajectory:
 @pytest.fixture(scope="module")
 def dense_track(trajectory: Trajectory) -> EarthTrack:
     """Commanded track sampled every 15 minutes over days 0..150."""
-    return earth_track(trajectory, load_mounting(), np.arange(0.0, 150.0 + 1e-9, 1.0 / 96.0))
+    return earth_track(trajectory, load_mission(), np.arange(0.0, 150.0 + 1e-9, 1.0 / 96.0))
 
 
 def ramp(
