@@ -91,20 +91,37 @@ class Probe:
         self.statuses: list[Any] = []
         self.estimates: list[Any] = []
         self.diagnostics: dict[str, list[DiagnosticStatus]] = {}
-        self.node.create_subscription(CalibrationStatus, topics.STATUS.name, self.statuses.append,
-                                      qos_profile(topics.STATUS.qos, 1000))
-        self.node.create_subscription(CalibrationEstimate, topics.ESTIMATE.name, self.estimates.append,
-                                      qos_profile(topics.ESTIMATE.qos, 1000))
-        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
-                                      qos_profile(topics.DIAGNOSTICS.qos))
         # The newest telemetry published (sequence) and X-band AGC (time), to tell when the
         # calibration node has taken every sample of its queue.
         self.published: dict[str, float] = {}
         self.published_wall_s = time.monotonic()
-        for topic, msg_type in ((topics.ATTITUDE_TELEMETRY, AttitudeTelemetry), (topics.GIMBAL_TELEMETRY, GimbalTelemetry),
-                                (topics.AGC_X, AgcMeasurement)):
-            self.node.create_subscription(msg_type, topic.name, lambda m, name=topic.name: self._on_published(name, m),
-                                          qos_profile(topic.qos))
+        self._subscriptions: list[Any] = []
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything collected, and make the readers anew (a new graph starts).
+
+        The probe lives for the whole module; its old readers may still hold,
+        not yet taken, messages of the previous test's graph (whose writers are
+        gone: new readers get nothing of theirs).
+        """
+        for sub in self._subscriptions:
+            self.node.destroy_subscription(sub)
+        self.statuses.clear()
+        self.estimates.clear()
+        self.diagnostics.clear()
+        self.published.clear()
+        self.published_wall_s = time.monotonic()
+        create = self.node.create_subscription
+        self._subscriptions = [
+            create(CalibrationStatus, topics.STATUS.name, self.statuses.append, qos_profile(topics.STATUS.qos, 1000)),
+            create(CalibrationEstimate, topics.ESTIMATE.name, self.estimates.append,
+                   qos_profile(topics.ESTIMATE.qos, 1000)),
+            create(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics, qos_profile(topics.DIAGNOSTICS.qos)),
+            *(create(msg_type, topic.name, lambda m, name=topic.name: self._on_published(name, m), qos_profile(topic.qos))
+              for topic, msg_type in ((topics.ATTITUDE_TELEMETRY, AttitudeTelemetry),
+                                      (topics.GIMBAL_TELEMETRY, GimbalTelemetry), (topics.AGC_X, AgcMeasurement))),
+        ]
 
     def _on_published(self, topic: str, msg: Any) -> None:
         value = _stamp(msg) if topic == topics.AGC_X.name else float(msg.sequence)
@@ -230,9 +247,7 @@ def probe():
 
 @pytest.fixture
 def graph(tmp_path: Path, probe: Probe, request):
-    probe.statuses.clear()
-    probe.estimates.clear()
-    probe.diagnostics.clear()
+    probe.reset()  # module-scoped: nothing of the previous test's graph may count in this one
     g = Graph(tmp_path, record=getattr(request, "param", False))
     wall0 = time.monotonic()
     try:
@@ -367,8 +382,9 @@ def _wait_until_drained(graph: Graph, probe: Probe) -> None:
         if (time.monotonic() - probe.published_wall_s >= 1.0 and len(probe.published) == 3
                 and all(saved.get(t, -1.0) >= v - 1.0e-6 for t, v in probe.published.items())):
             return
+    writers = {t: sorted(i.node_name for i in probe.node.get_publishers_info_by_topic(t)) for t in probe.published}
     raise AssertionError(f"the calibration node did not drain its inputs within 60 s: saved {saved}, "
-                         f"published {probe.published}\n{graph.logs()}")
+                         f"published {probe.published} by {writers}\n{graph.logs()}")
 
 
 CALIBRATION_INPUTS = {"attitude_control": topics.ATTITUDE_TELEMETRY.name, "aps_emulator": topics.GIMBAL_TELEMETRY.name,

@@ -42,6 +42,9 @@ OUTPUTS = {
     "mission_clock": (topics.CLOCK, "rosgraph_msgs.msg", "Clock"),
 }
 CLOCK_ARGS = ["--ros-args", "-p", "start_days_from_launch:=18.99", "-p", "speedup:=20.0"]
+DISCOVERY_TIMEOUT_S = 60.0
+"""Longest wait for the graph to be seen (a wait, not a speed check: left as soon as it holds;
+CI once took over 20 s to show the calibration node with six processes starting at once)."""
 
 
 @pytest.fixture(scope="module")
@@ -131,8 +134,8 @@ def test_a_state_file_it_cannot_resume_from_is_refused_naming_it_and_kept(tmp_pa
 
 def test_calibration_node_never_subscribes_to_truth(ros, tmp_path: Path) -> None:
     nodes = [("mission_clock", CLOCK_ARGS), *[(n, []) for n in SIM_NODES]]
-    with running(nodes, tmp_path):
-        deadline = time.monotonic() + 20.0
+    with running(nodes, tmp_path) as procs:
+        deadline = time.monotonic() + DISCOVERY_TIMEOUT_S  # left as soon as the graph is seen
         subscribed: list[str] = []
         truth_publishers: set[str] = set()
         while time.monotonic() < deadline:
@@ -147,7 +150,10 @@ def test_calibration_node_never_subscribes_to_truth(ros, tmp_path: Path) -> None
                         topics.NAVIGATION.name}
             if expected <= set(subscribed) and truth_publishers >= {"attitude_control", "aps_emulator"}:
                 break
-        assert topics.AGC_X.name in subscribed and topics.GIMBAL_TELEMETRY.name in subscribed
+        assert topics.AGC_X.name in subscribed and topics.GIMBAL_TELEMETRY.name in subscribed, (
+            f"the calibration node's subscriptions were not seen within {DISCOVERY_TIMEOUT_S:.0f} s; nodes seen: "
+            f"{sorted(ros.get_node_names())}; exit codes so far: {[p.proc.poll() for p in procs]}\n"
+            + "\n".join(f"--- {p.name}\n{p.log()[-1500:]}" for p in procs))
         assert [t for t in subscribed if t.startswith("/truth")] == []
         assert truth_publishers >= {"attitude_control", "aps_emulator"}
         truth_subscribers = {i.node_name for t in topics.TOPICS if t.truth
@@ -173,7 +179,7 @@ def test_diagnostics_count_matched_endpoints_and_a_reconnect_as_a_new_match(ros,
     diag = ros.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag, qos_profile(topics.DIAGNOSTICS.qos))
 
     def wait_for(predicate, what: str) -> None:
-        deadline = time.monotonic() + 20.0
+        deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
         while time.monotonic() < deadline:
             rclpy.spin_once(ros, timeout_sec=0.05)
             if latest and predicate():
