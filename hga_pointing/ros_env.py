@@ -8,10 +8,21 @@ packet off the machine, even without ``scripts/env.sh``.
 
 from __future__ import annotations
 
+import ctypes
 import os
+import signal
+import sys
 from pathlib import Path
 
+from hga_pointing.errors import ConfigError
+
 LOOPBACK_PROFILE_NAME = "fastdds_loopback.xml"
+
+PARENT_PID_VAR = "HGA_PARENT_PID"
+"""Set by a launcher (``hga-campaign``) in its nodes' environment: its own pid.
+A node that sees it ends when that process ends, however it ends."""
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def loopback_profile_path() -> Path | None:
@@ -46,3 +57,39 @@ def ensure_loopback_dds(environ: dict[str, str] | None = None) -> dict[str, str]
         if profile is not None:
             env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(profile)
     return env  # type: ignore[return-value]
+
+
+def exit_with_parent(environ: dict[str, str] | None = None) -> bool:
+    """Make this process get SIGTERM when the launcher named by ``HGA_PARENT_PID`` dies.
+
+    ``hga-campaign`` starts each node in its own session (so that a Ctrl-C
+    reaches the orchestrator, which stops the nodes in order), so nothing
+    would stop the nodes if the orchestrator itself were killed (SIGKILL,
+    OOM): they would run on, holding the DDS domain and an open bag.  On
+    Linux the kernel's parent-death signal (``prctl(PR_SET_PDEATHSIG)``)
+    closes that hole; SIGTERM is a clean stop for every node (the recorder
+    closes its bag).  Elsewhere it is a no-op.
+
+    Returns:
+        False if the parent had already gone before the signal was armed
+        (the caller should not start), else True (also when the variable is
+        unset: nothing to watch).
+
+    Raises:
+        ConfigError: ``HGA_PARENT_PID`` is set but not a process id.
+    """
+    env = os.environ if environ is None else environ
+    raw = env.get(PARENT_PID_VAR, "")
+    if not raw:
+        return True
+    try:
+        parent = int(raw)
+    except ValueError:
+        raise ConfigError(f"{PARENT_PID_VAR}={raw!r}: not a process id") from None
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0) != 0:
+            err = ctypes.get_errno()
+            raise OSError(err, f"prctl(PR_SET_PDEATHSIG): {os.strerror(err)}")
+    # Armed only now: a parent that died before this has already reparented us.
+    return os.getppid() == parent

@@ -30,7 +30,7 @@ from hga_pointing.estimation.campaign import calibration_report, finish_reports
 from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
 from hga_pointing.estimation.summary import summary_lines
 from hga_pointing.model.pointing import Solution
-from hga_pointing.ros_env import ensure_loopback_dds
+from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
 from hga_pointing.sim.clock import ElapsedSimTime
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
@@ -270,6 +270,7 @@ def run_graph_campaign(args: Any) -> int:
     print(f"campaign {name}: {expected} calibration(s), seed {args.seed}, x{args.speedup:g}; "
           f"bags and logs in {out_dir}", flush=True)
     env = dict(os.environ)
+    env[PARENT_PID_VAR] = str(os.getpid())  # every node ends with us, even if we are SIGKILLed
     procs: dict[str, subprocess.Popen] = {}
     logs = []
     rclpy.init()
@@ -290,6 +291,10 @@ def run_graph_campaign(args: Any) -> int:
         if dead:
             raise RuntimeError(f"node(s) exited early: {', '.join(dead)} (see {out_dir}/<node>.log)")
 
+    def _stop_signal(*_: object) -> None:
+        raise KeyboardInterrupt  # SIGTERM / SIGHUP: the same clean stop as Ctrl-C
+
+    previous = {sig: signal.signal(sig, _stop_signal) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
         # Every node but the clock first; the clock once the recorder and the
         # ground have matched every publisher, so that the bag and the live
@@ -321,6 +326,8 @@ def run_graph_campaign(args: Any) -> int:
     finally:
         wall = time.perf_counter() - wall0
         codes = _stop_all(procs)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         for log in logs:
             log.close()
         watcher.node.destroy_node()

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import signal
 import sys
 import time
@@ -41,7 +42,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from hga_pointing import topics
 from hga_pointing.monitoring.health import SampleRate, stream_values
-from hga_pointing.ros_env import ensure_loopback_dds
+from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, exit_with_parent
 from hga_pointing.sequencing.streams import StreamMonitor
 
 
@@ -357,17 +358,30 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     parser.add_argument("--executor", default="single", choices=("single", "multi", "events"))
     known, rest = parser.parse_known_args(args[1:])
     rclpy.init(args=[args[0], *rest])
+    terms = []
+
     def _on_sigterm(*_: object) -> None:
-        # Like Ctrl-C: unwind out of spin() into the clean shutdown below.
-        raise KeyboardInterrupt
+        # Like Ctrl-C: unwind out of spin() into the clean shutdown below, once.  A
+        # second SIGTERM must not break that shutdown: the parent-death signal
+        # (exit_with_parent) comes once per thread of a SIGKILLed launcher.
+        terms.append(time.monotonic())
+        if len(terms) == 1:
+            raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _on_sigterm)
+    name = getattr(factory, "__name__", "node")
     node = None
     try:
         try:
+            if not exit_with_parent():
+                print(f"[{name}] its launcher (pid {os.environ[PARENT_PID_VAR]}) has exited; not starting",
+                      file=sys.stderr, flush=True)
+                return 0
             node = factory()
+        except KeyboardInterrupt:
+            return 0  # SIGINT/SIGTERM while starting: nothing to stop yet
         except Exception as exc:  # noqa: BLE001 - any refusal at start is reported, not a traceback
-            print(f"[{getattr(factory, '__name__', 'node')}] refused to start: {exc}", file=sys.stderr, flush=True)
+            print(f"[{name}] refused to start: {exc}", file=sys.stderr, flush=True)
             return 2
         executor = make_executor(known.executor)
         executor.add_node(node)

@@ -1,0 +1,129 @@
+"""hga-campaign as a process: the nodes it starts never outlive it.
+
+The orchestrator starts every node in its own session (so that a terminal's
+Ctrl-C reaches the orchestrator alone, which then stops the nodes in order),
+so without a watchdog nothing would stop the nodes if the orchestrator were
+killed.  Each node arms the kernel's parent-death signal
+(``HGA_PARENT_PID``, :func:`hga_pointing.ros_env.exit_with_parent`):
+
+- SIGKILL of hga-campaign mid-pass: every node gets SIGTERM from the kernel
+  and stops cleanly (no traceback in its log), and the recorder closes its
+  bag (every segment of the campaign index closed, readable without repair);
+- SIGTERM of hga-campaign: the same clean stop as Ctrl-C (exit 130), nodes
+  stopped by the orchestrator, bag closed.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy", reason="needs the colcon-built environment (make test)")
+
+from hga_pointing.bag import passes  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+from graph import EXE_DIR  # noqa: E402
+
+pytestmark = pytest.mark.integration
+
+NODES = {"recorder", "mission_clock", "navigation", "attitude_control", "aps_emulator", "dss14_agc", "calibration"}
+STOP_TIMEOUT_S = 30.0
+"""Every node gone this long after the orchestrator (the nodes' own clean stop takes a few s)."""
+
+
+def _children(pid: int) -> dict[str, int]:
+    """The processes whose parent is ``pid``, by executable name."""
+    found: dict[str, int] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmdline = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        ppid = int(stat.rsplit(")", 1)[1].split()[1])
+        if ppid == pid and len(cmdline) > 1:
+            found[Path(cmdline[1].decode()).name] = int(entry.name)
+    return found
+
+
+def _running(pid: int) -> bool:
+    """True while ``pid`` exists and is not a zombie (an orphan's reaper may be slow)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
+def test_the_nodes_stop_cleanly_when_the_orchestrator_is_killed_or_terminated(tmp_path: Path, sig: int) -> None:
+    name = "watchdog"
+    campaign = subprocess.Popen(
+        [str(EXE_DIR / "hga-campaign"), "--short", "6", "--short-dwell", "100", "--max-calibrations", "1",
+         "--speedup", "30", "--seed", "3", "--bags", str(tmp_path), "--name", name, "--quiet", "--timeout-s", "300"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ))
+    out_dir = tmp_path / name
+    nodes: dict[str, int] = {}
+    try:
+        deadline = time.monotonic() + 90.0
+        while time.monotonic() < deadline and not NODES <= set(nodes):
+            assert campaign.poll() is None, campaign.communicate()[0]
+            nodes = _children(campaign.pid)
+            time.sleep(0.2)
+        assert NODES <= set(nodes), f"not every node started within 90 s: {sorted(nodes)}"
+        time.sleep(3.0)  # the clock is running: the bag has data, the pass is open
+        campaign.send_signal(sig)
+        output = campaign.communicate(timeout=60.0)[0]
+        if sig == signal.SIGTERM:
+            assert campaign.returncode == 130, output
+            assert "interrupted, stopping every node" in output
+        else:
+            assert campaign.returncode == -signal.SIGKILL
+        deadline = time.monotonic() + STOP_TIMEOUT_S
+        while time.monotonic() < deadline and any(_running(p) for p in nodes.values()):
+            time.sleep(0.2)
+        alive = sorted(n for n, p in nodes.items() if _running(p))
+        assert not alive, f"still running {STOP_TIMEOUT_S:.0f} s after the orchestrator: {alive}"
+    finally:
+        if campaign.poll() is None:
+            campaign.kill()
+            campaign.wait()
+        for pid in nodes.values():
+            if _running(pid):
+                os.kill(pid, signal.SIGKILL)
+    for node in NODES:
+        log = (out_dir / f"{node}.log").read_text()
+        assert "Traceback" not in log, f"{node}:\n{log[-3000:]}"
+    index = passes.load_index(out_dir)
+    assert index.segments and all(e.closed for e in index.segments), [(e.name, e.closed) for e in index.segments]
+
+
+def test_exit_with_parent_reports_a_parent_already_gone_and_refuses_a_bad_pid() -> None:
+    """In a child interpreter: arming the parent-death signal is process-wide state."""
+    script = f"""
+import os
+from hga_pointing.errors import ConfigError
+from hga_pointing.ros_env import PARENT_PID_VAR, exit_with_parent
+assert exit_with_parent({{}}) is True  # nothing to watch
+assert exit_with_parent({{PARENT_PID_VAR: str(os.getppid())}}) is True
+assert exit_with_parent({{PARENT_PID_VAR: str(os.getpid())}}) is False  # not our parent: it is gone
+try:
+    exit_with_parent({{PARENT_PID_VAR: "x1"}})
+except ConfigError as exc:
+    assert str(exc) == f"{{PARENT_PID_VAR}}='x1': not a process id", exc
+else:
+    raise AssertionError("a bad pid was accepted")
+print("ok")
+"""
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60,
+                         env=dict(os.environ))
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stdout + out.stderr
