@@ -132,7 +132,6 @@ class Phase(enum.IntEnum):
     REDUCING = 4
     DONE = 5
     PAUSED = 6
-    DEGRADED = 7
 
 
 @dataclass(frozen=True)
