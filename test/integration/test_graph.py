@@ -132,27 +132,35 @@ def test_a_state_file_it_cannot_resume_from_is_refused_naming_it_and_kept(tmp_pa
     assert state.read_text() == content
 
 
+def _subscribed_topics(node, node_name: str) -> set[str]:
+    """Every topic with a subscription endpoint of a node called ``node_name``.
+
+    By endpoint, not ``get_subscriber_names_and_types_by_node``: nodes made
+    and destroyed in this pytest process by earlier modules (rclpy keeps
+    their names in the graph after the context shuts down) share the name,
+    and that lookup returns the first one, with no endpoints left.
+    """
+    return {topic for topic, _ in node.get_topic_names_and_types()
+            if any(i.node_name == node_name for i in node.get_subscriptions_info_by_topic(topic))}
+
+
 def test_calibration_node_never_subscribes_to_truth(ros, tmp_path: Path) -> None:
     nodes = [("mission_clock", CLOCK_ARGS), *[(n, []) for n in SIM_NODES]]
+    expected = {topics.AGC_X.name, topics.GIMBAL_TELEMETRY.name, topics.ATTITUDE_TELEMETRY.name, topics.NAVIGATION.name}
     with running(nodes, tmp_path) as procs:
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S  # left as soon as the graph is seen
-        subscribed: list[str] = []
+        subscribed: set[str] = set()
         truth_publishers: set[str] = set()
         while time.monotonic() < deadline:
             rclpy.spin_once(ros, timeout_sec=0.1)
-            try:
-                subscribed = [t for t, _ in ros.get_subscriber_names_and_types_by_node("calibration", "/")]
-            except Exception:  # noqa: BLE001 - not discovered yet
-                continue
+            subscribed = _subscribed_topics(ros, "calibration")
             truth_publishers = {i.node_name for t in (topics.ATTITUDE_TRUTH, topics.GIMBAL_TRUTH)
                                 for i in ros.get_publishers_info_by_topic(t.name)}
-            expected = {topics.AGC_X.name, topics.GIMBAL_TELEMETRY.name, topics.ATTITUDE_TELEMETRY.name,
-                        topics.NAVIGATION.name}
-            if expected <= set(subscribed) and truth_publishers >= {"attitude_control", "aps_emulator"}:
+            if expected <= subscribed and truth_publishers >= {"attitude_control", "aps_emulator"}:
                 break
-        assert topics.AGC_X.name in subscribed and topics.GIMBAL_TELEMETRY.name in subscribed, (
-            f"the calibration node's subscriptions were not seen within {DISCOVERY_TIMEOUT_S:.0f} s; nodes seen: "
-            f"{sorted(ros.get_node_names())}; exit codes so far: {[p.proc.poll() for p in procs]}\n"
+        assert expected <= subscribed, (
+            f"the calibration node's subscriptions were not seen within {DISCOVERY_TIMEOUT_S:.0f} s: {subscribed}; "
+            f"nodes seen: {sorted(ros.get_node_names())}; exit codes so far: {[p.proc.poll() for p in procs]}\n"
             + "\n".join(f"--- {p.name}\n{p.log()[-1500:]}" for p in procs))
         assert [t for t in subscribed if t.startswith("/truth")] == []
         assert truth_publishers >= {"attitude_control", "aps_emulator"}
