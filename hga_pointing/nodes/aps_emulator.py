@@ -136,6 +136,7 @@ class ApsEmulatorNode(HgaNode):
         truth = GimbalTruth(boom=_axis_truth(self.aps.boom), dish=_axis_truth(self.aps.dish))
         self._truth_pub.publish(fill_header(truth, now, "hga", self._sequence))
         self.note_sample(topics.GIMBAL_TELEMETRY.name)
+        self.mark_running(f"telemetry from {now:.1f} s")
 
     async def _execute(self, goal_handle):  # type: ignore[no-untyped-def]
         goal = goal_handle.request

@@ -45,6 +45,7 @@ class AttitudeControlNode(HgaNode):
             # Created at launch and propagated exactly, so the limit cycle at
             # any sim time is the same whenever the node starts.
             self.attitude = make_attitude(self.world, 0.0)
+            self.mark_running(f"limit cycle and telemetry from {now:.1f} s")
         if self._nav is None or abs(now - self._nav.time_s) >= NAV_REFRESH_S:
             self._nav = self.navigation.record(now)
         self.attitude.advance_to(now)

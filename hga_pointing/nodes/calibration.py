@@ -220,6 +220,7 @@ class CalibrationNode(HgaNode):
     # --- the sequencer tick --------------------------------------------------------------
     def _on_tick(self, now: float) -> None:
         self._last_tick_s = now
+        self.mark_running(f"sequencer ticking from {now:.1f} s")
         self._note_link_arrivals(now)
         if self.max_calibrations is not None and self.ground.calibrations_done >= self.max_calibrations:
             self.sequencer.phase = Phase.DONE

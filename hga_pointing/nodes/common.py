@@ -12,7 +12,11 @@ creates reports its matched endpoints (the rmw "matched" event):
 ``<topic>.subscribers`` / ``.subscribers_matched_total`` for an output,
 ``<topic>.publishers`` / ``.publishers_matched_total`` for an input.  The
 totals only grow, so a restarted peer shows as a new match even while DDS
-still counts the dead one (until its lease runs out).
+still counts the dead one (until its lease runs out).  Every output also
+reports ``<topic>.published`` (messages published so far), and every node
+``running`` ("true" once it has done its job for the first time, see
+:meth:`HgaNode.mark_running`): a launcher tells from these alone a node that
+came up but never ran, or never published an output.
 
 Nodes are thin shells: they declare parameters, wire topics and timers, and
 call into the pure core.  Nothing in this module computes physics.
@@ -21,6 +25,7 @@ call into the pure core.  Nothing in this module computes physics.
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import math
 import os
 import signal
@@ -146,6 +151,7 @@ class HgaNode(Node):
         overrides = list(kwargs.pop("parameter_overrides", []))
         overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
         self._matches: dict[str, list[MatchCount]] = {}  # before super(): rclpy may create endpoints
+        self._published: dict[str, list[int]] = {}
         super().__init__(name, parameter_overrides=overrides, **kwargs)
         self.segment = segment
         self.health = Health()
@@ -155,6 +161,8 @@ class HgaNode(Node):
         self.add_on_set_parameters_callback(self._check_runtime_set)
         self._diag_inputs: dict[str, SampleRate] = {}
         self._diag_streams: dict[str, StreamMonitor] = {}
+        self.running = False
+        """True once the node has done its job for the first time (:meth:`mark_running`)."""
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name,
                                                qos_profile(topics.DIAGNOSTICS.qos))
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -181,12 +189,30 @@ class HgaNode(Node):
                         reason=f"{p.name}: {value} outside [{spec.min_value}, {spec.max_value}]")
         return SetParametersResult(successful=True)
 
+    # -- running state ----------------------------------------------------------
+    def mark_running(self, what: str) -> None:
+        """The node has done its job for the first time: log it once, report ``running`` = "true"."""
+        if not self.running:
+            self.running = True
+            self.get_logger().info(f"running: {what}")
+
     # -- endpoints --------------------------------------------------------------
     def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any, **kwargs: Any) -> Any:  # type: ignore[override]
-        """rclpy's ``create_publisher``; the matched subscriptions go on /diagnostics."""
+        """rclpy's ``create_publisher``; the matched subscriptions and the messages
+        published go on /diagnostics."""
         callbacks = kwargs.pop("event_callbacks", None) or PublisherEventCallbacks()
         self._count_matches(callbacks, topic, "subscribers")
-        return super().create_publisher(msg_type, topic, qos_profile, event_callbacks=callbacks, **kwargs)
+        publisher = super().create_publisher(msg_type, topic, qos_profile, event_callbacks=callbacks, **kwargs)
+        if topic not in (topics.DIAGNOSTICS.name, "/parameter_events"):
+            count = self._published.setdefault(topic, [0])
+            publish = publisher.publish
+
+            def counted_publish(msg: Any) -> None:
+                publish(msg)
+                count[0] += 1
+
+            publisher.publish = counted_publish  # the instance's own publish, counted
+        return publisher
 
     def create_subscription(self, msg_type: Any, topic: str, callback: Any, qos_profile: Any,  # type: ignore[override]
                             **kwargs: Any) -> Any:
@@ -252,6 +278,9 @@ class HgaNode(Node):
         for key, matches in self._matches.items():
             values[key] = str(sum(m.current for m in matches))
             values[f"{key}_matched_total"] = str(sum(m.total for m in matches))
+        for topic, count in self._published.items():
+            values[f"{topic}.published"] = str(count[0])
+        values["running"] = "true" if self.running else "false"
         if stale and level == DiagnosticStatus.OK:
             level, message = DiagnosticStatus.WARN, "; ".join([message, *stale])
         status = DiagnosticStatus(
@@ -346,12 +375,19 @@ def make_executor(kind: str) -> Any:
     raise ValueError(f"--executor must be single, multi or events, got {kind!r}")
 
 
+STACKS_SIGNAL = signal.SIGUSR1
+"""Every node writes the stack of each of its threads to its log on this signal: a launcher
+sends it to a node that does not stop in time, before it kills it, so the log says where it hung."""
+
+
 def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     """``main`` of every executable: init, spin, and stop cleanly on SIGINT/SIGTERM.
 
     Returns 0 on a clean stop, 2 when the node refused its configuration
-    (the reason is logged, naming the parameter or file).
+    (the reason is logged, naming the parameter or file).  :data:`STACKS_SIGNAL`
+    writes every thread's stack to stderr (the node's log) at any time.
     """
+    faulthandler.register(STACKS_SIGNAL, all_threads=True, chain=False)
     ensure_loopback_dds()
     args = sys.argv if argv is None else argv
     parser = argparse.ArgumentParser(add_help=False)

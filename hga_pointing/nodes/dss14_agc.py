@@ -122,6 +122,7 @@ class Dss14AgcNode(HgaNode):
                 self._invalid += 1
             self._pubs[band].publish(fill_header(msg, sample.time_s, "dss14", self._sequence[band]))
             self.note_sample(topics.AGC_X.name if band == "X" else topics.AGC_S.name)
+            self.mark_running(f"5-s averages from {sample.time_s:.1f} s")
 
     def _publish_truth(self, t: float, number: int | None) -> None:
         z = self.world.truth.z_si

@@ -180,6 +180,7 @@ class FoxgloveBridge(HgaNode):
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
             self.get_logger().info(f"serving the live graph on {self.url}")
         self.health.message = "serving"
+        self.mark_running(f"serving on {self.url}")
 
     def _write_port_file(self) -> None:
         port_file = self.param("port_file")

@@ -40,6 +40,7 @@ class MissionClockNode(HgaNode):
         period = self.param("step_s") / self.param("speedup")
         self.create_timer(period, self._on_tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._publish()
+        self.mark_running(f"/clock from {self.clock.now_s:.1f} s")
         self.get_logger().info(
             f"sim time from day {self.clock.days_from_launch:.3f} to day "
             f"{self.clock.end_s / SECONDS_PER_DAY:.3f}, step {self.clock.step_s} s, x{self.param('speedup')}")

@@ -34,6 +34,7 @@ class NavigationNode(HgaNode):
     def _on_tick(self, now: float) -> None:
         self._last = self.navigation.record(now)
         self._pub.publish(nav_message(self._last))
+        self.mark_running(f"navigation product from {now:.1f} s")
         self.note_sample(topics.NAVIGATION.name)
 
     def fill_diagnostics(self, health) -> None:  # type: ignore[no-untyped-def]

@@ -221,6 +221,7 @@ class RecorderNode(HgaNode):
         receiver.subscription = self.create_subscription(
             msg_type, topic, receiver, subscription_qos(spec.offered_qos, self._depth), raw=True)
         self._recorded_subs[topic] = receiver
+        self.mark_running("recording the graph")
         self.get_logger().info(f"recording {topic} [{type_name}]"
                                f"{' (latched)' if spec.latched else ''}")
 

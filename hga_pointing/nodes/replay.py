@@ -126,6 +126,7 @@ class ReplayNode(HgaNode):
             self._wait_for_subscribers()
             if self._stop.wait(float(self.param("start_delay_s"))):
                 return
+            self.mark_running("publishing the bag")
             self._play()
             total = sum(self.published.values())
             span_s = self._last_publish_s - self._first_publish_s
