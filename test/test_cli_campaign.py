@@ -63,3 +63,66 @@ def test_bad_value_in_truth_names_the_key(tmp_path: Path, capsys: pytest.Capture
     bad.write_text("z4_mrad: 1000.0\n")
     assert main(["--offline", "--quiet", "--truth", str(bad)]) == 2
     assert f"{bad}: z4_mrad: must be <= 100" in capsys.readouterr().err
+
+
+def test_a_calibration_that_used_no_samples_is_not_a_result(tmp_path: Path,
+                                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """A 20-s point loses all its samples to the slew and transient rejection: the
+    campaign still writes what it did, but exits 3 naming the calibration and why."""
+    from hga_pointing.cli.campaign import EXIT_NOT_MEASURED
+
+    out = tmp_path / "empty.json"
+    code = main(["--offline", "--quiet", "--max-calibrations", "1", "--short", "1", "--short-dwell", "20",
+                 "--seed", "3", "--json", str(out)])
+    assert code == EXIT_NOT_MEASURED == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["hga-campaign: not a result: calibration 1: used no samples (15 rejected: slew 12, transient 3)"]
+    payload = json.loads(out.read_text())
+    assert payload["calibrations"][0]["samples_used"] == 0
+
+
+def test_node_problems_name_the_node_and_what_it_missed() -> None:
+    from hga_pointing.cli.orchestrator import NodeHealth, node_problems, required_outputs
+    from hga_pointing.estimation.summary import unmeasured_calibrations
+
+    assert required_outputs("attitude_control") == ("/spacecraft/attitude/telemetry", "/truth/attitude")
+    assert required_outputs("recorder") == ()
+    assert set(required_outputs("calibration")) == {"/ground/calibration/estimate", "/ground/calibration/status",
+                                                     "/ground/calibration/correction"}
+    healthy = {"running": "true", "/spacecraft/attitude/telemetry.published": "60", "/truth/attitude.published": "60"}
+    health = {
+        "attitude_control": NodeHealth("limit cycling", healthy, 1.0),
+        "navigation": NodeHealth("waiting for /clock", {"running": "false"}, 1.0),
+        "aps_emulator": NodeHealth("idle", {"running": "true", "/spacecraft/aps/telemetry.published": "3",
+                                            "/truth/aps.published": "0"}, 1.0),
+    }
+    assert node_problems(["attitude_control"], health) == []
+    assert node_problems(["attitude_control", "navigation", "aps_emulator", "dss14_agc"], health) == [
+        "navigation: never reached its running state (last status: 'waiting for /clock')",
+        "aps_emulator: published nothing on /truth/aps",
+        "dss14_agc: no /diagnostics received: the node never came up",
+    ]
+    assert unmeasured_calibrations([{"number": 1, "samples_used": 30, "samples_rejected": 2},
+                                    {"number": 2, "samples_used": 0, "samples_rejected": 4,
+                                     "rejections": {"transient": 1, "slew": 3}}]) == [
+        "calibration 2: used no samples (4 rejected: slew 3, transient 1)"]
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("attitude_control:period_s:=2.0", ("attitude_control", "period_s", 2.0)),
+    ("calibration:resume:=true", ("calibration", "resume", True)),
+    ("dss14_agc:models_file:=/x/y.yaml", ("dss14_agc", "models_file", "/x/y.yaml")),
+])
+def test_node_param_parses_like_ros_args(text: str, expected: tuple) -> None:
+    from hga_pointing.cli.orchestrator import parse_node_param
+
+    assert parse_node_param(text) == expected
+
+
+@pytest.mark.parametrize("text", ["period_s:=2.0", "attitude_control:period_s=2.0", ":x:=1", "a:b:=[1,"])
+def test_node_param_refuses_a_malformed_setting_naming_it(text: str) -> None:
+    from hga_pointing.cli.orchestrator import parse_node_param
+    from hga_pointing.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"--node-param"):
+        parse_node_param(text)

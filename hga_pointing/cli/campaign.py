@@ -16,9 +16,13 @@ from pathlib import Path
 from typing import Any
 
 from hga_pointing.errors import HgaError
-from hga_pointing.estimation.summary import summary_lines
+from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.sequencing.sequencer import SequencerConfig
 from hga_pointing.sim.world import WorldConfig
+
+EXIT_NOT_MEASURED = 3
+"""Exit status of a campaign that ran to its end but is not a result: a calibration used no
+samples, or (graph) a node never ran or never published one of its outputs."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -50,6 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--executor", choices=("single", "multi", "events"), default="single",
                         help="graph: rclpy executor of every node (the benchmark measures the choice)")
     parser.add_argument("--no-record", action="store_true", help="graph: do not start the recorder")
+    parser.add_argument("--node-param", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                        help="graph: set one ROS parameter of one node (VALUE in YAML; repeatable), "
+                             "e.g. attitude_control:period_s:=2.0")
     parser.add_argument("--timeout-s", type=float, default=3600.0, help="graph: give up after this wall time")
     return parser
 
@@ -97,7 +104,10 @@ def run_offline_cli(args: argparse.Namespace) -> int:
     if args.json:
         write_json(args.json, payload)
         print(f"wrote {args.json}")
-    return 0
+    problems = unmeasured_calibrations(payload["calibrations"])
+    for problem in problems:
+        print(f"hga-campaign: not a result: {problem}", file=sys.stderr)
+    return EXIT_NOT_MEASURED if problems else 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,12 +1,19 @@
 """The node-graph campaign: every node its own OS process, as a launch file would.
 
 :func:`graph_processes` is the single description of the processes and
-their parameters (the orchestrator starts it; ``hga-campaign
---print-launch`` prints it as a ROS 2 Python launch file for normal installs).
-The orchestrator watches the graph like any monitor would (status, estimate
-and correction topics), prints progress, and at the end scores the final
-estimates against the truth it configured, printing the same summary and
-writing the same JSON as ``hga-campaign --offline``.
+their parameters (the orchestrator starts it, and writes it beside the bags
+as ``launch.py``, a ROS 2 Python launch file for normal installs).
+The orchestrator watches the graph like any monitor would (status, estimate,
+correction and diagnostics topics), prints progress, and at the end scores
+the final estimates against the truth it configured, printing the same
+summary and writing the same JSON as ``hga-campaign --offline``.
+
+A campaign is only called done when it measured something: every node it
+started reached its running state and published each of its outputs
+(:func:`node_problems`), and every calibration used samples
+(:func:`~hga_pointing.estimation.summary.unmeasured_calibrations`).
+Otherwise it exits with :data:`~hga_pointing.cli.campaign.EXIT_NOT_MEASURED`,
+one line per problem.
 """
 
 from __future__ import annotations
@@ -25,10 +32,12 @@ from typing import Any
 import numpy as np
 import yaml
 
+from hga_pointing import topics
 from hga_pointing.config import SECONDS_PER_DAY
 from hga_pointing.estimation.campaign import calibration_report, finish_reports
 from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
-from hga_pointing.estimation.summary import summary_lines
+from hga_pointing.errors import ConfigError, HgaError
+from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.model.pointing import Solution
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
@@ -83,7 +92,25 @@ def graph_processes(args: Any, world: WorldConfig, out_dir: Path, record: bool =
     if record:
         processes.insert(0, Process("recorder", {"output_dir": str(Path(args.bags).resolve()),
                                                  "campaign": out_dir.name}))
+    by_name = {p.executable: p for p in processes}
+    for node, name, value in (parse_node_param(text) for text in getattr(args, "node_param", None) or ()):
+        if node not in by_name:
+            raise ConfigError(f"--node-param {node}:{name}: no node {node!r} in this campaign "
+                              f"(nodes: {', '.join(by_name)})")
+        by_name[node].parameters[name] = value
     return processes
+
+
+def parse_node_param(text: str) -> tuple[str, str, Any]:
+    """``NODE:NAME:=VALUE`` -> (node, parameter, value parsed as YAML, as ``ros2 run -p`` does)."""
+    target, sep, raw = text.partition(":=")
+    node, colon, name = target.partition(":")
+    if not (sep and colon and node and name):
+        raise ConfigError(f"--node-param {text!r}: expected NODE:NAME:=VALUE, e.g. attitude_control:period_s:=2.0")
+    try:
+        return node, name, yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--node-param {text!r}: VALUE is not YAML: {exc}") from None
 
 
 def write_params(processes: list[Process], path: Path) -> None:
@@ -105,6 +132,66 @@ def launch_file_text(processes: list[Process], params_path: Path) -> str:
 
 STARTUP_TIMEOUT_S = 120.0
 """Wall seconds the nodes get to come up and match each other before the clock starts."""
+RUNNING_TIMEOUT_S = 60.0
+"""Wall seconds after the clock starts within which every node must report that it runs."""
+FINAL_DIAGNOSTICS_WAIT_S = 5.0
+"""Wall seconds the orchestrator waits, after the last final estimate, for every node's
+diagnostics (1 Hz wall) to report the counts of the whole campaign."""
+
+
+class GraphError(HgaError):
+    """The graph did not run as a campaign needs (a node exited, never ran, or timed out)."""
+
+
+def required_outputs(node: str) -> tuple[str, ...]:
+    """The topics ``node`` publishes in every campaign that finishes a calibration (topics.py)."""
+    return tuple(t.name for t in topics.TOPICS if t.publisher == node)
+
+
+@dataclass
+class NodeHealth:
+    """The latest /diagnostics status of one node, as the orchestrator saw it."""
+
+    message: str
+    values: dict[str, str]
+    received_wall_s: float
+
+    @property
+    def running(self) -> bool:
+        return self.values.get("running") == "true"
+
+    def published(self, topic: str) -> int:
+        return int(self.values.get(f"{topic}.published", "0"))
+
+
+def node_problems(started: list[str], health: dict[str, NodeHealth]) -> list[str]:
+    """Why the nodes of a campaign that ran to its end did not make it a result; empty when they did.
+
+    One line per problem, naming the node and what was missing: no report on
+    /diagnostics, no running state reached, an output never published.
+    """
+    problems = []
+    for node in started:
+        seen = health.get(node)
+        if seen is None:
+            problems.append(f"{node}: no /diagnostics received: the node never came up")
+            continue
+        if not seen.running:
+            problems.append(f"{node}: never reached its running state (last status: {seen.message!r})")
+            continue
+        for topic in required_outputs(node):
+            if seen.published(topic) == 0:
+                problems.append(f"{node}: published nothing on {topic}")
+    return problems
+
+
+def last_log_line(path: Path) -> str:
+    """The last non-empty line of a node's log ("" if there is none)."""
+    try:
+        lines = [line.strip() for line in path.read_text(errors="replace").splitlines() if line.strip()]
+    except OSError:
+        return ""
+    return lines[-1] if lines else ""
 
 
 class GraphWatcher:
@@ -126,6 +213,8 @@ class GraphWatcher:
         self.final_wall_s: dict[int, float] = {}
         """time.perf_counter() at which each calibration's final estimate arrived."""
         self.lines: list[str] = []
+        self.health: dict[str, NodeHealth] = {}
+        """The latest /diagnostics status of each node, by node name."""
         self._last_key: tuple | None = None
         self._elapsed = ElapsedSimTime(max_step_s=SequencerConfig().shortest_jump_s)
         self.node.create_subscription(CalibrationStatus, topics.STATUS.name, self._on_status,
@@ -134,6 +223,35 @@ class GraphWatcher:
                                       qos_profile(topics.ESTIMATE.qos))
         self.node.create_subscription(PointingCorrection, topics.CORRECTION.name, self._on_correction,
                                       qos_profile(topics.CORRECTION.qos))
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
+                                      qos_profile(topics.DIAGNOSTICS.qos))
+
+    def _on_diagnostics(self, msg: Any) -> None:
+        now = time.monotonic()
+        for status in msg.status:
+            self.health[status.name.lstrip("/")] = NodeHealth(str(status.message),
+                                                              {kv.key: kv.value for kv in status.values}, now)
+
+    def not_running(self, nodes: list[str]) -> list[str]:
+        """The nodes of ``nodes`` that have not reported that they run, with their last status."""
+        lines = []
+        for node in nodes:
+            seen = self.health.get(node)
+            if seen is None:
+                lines.append(f"{node} (no /diagnostics yet)")
+            elif not seen.running:
+                lines.append(f"{node} ({seen.message!r})")
+        return lines
+
+    def wait_for_diagnostics_after(self, nodes: list[str], wall_s: float, timeout_s: float) -> None:
+        """Spin until every node of ``nodes`` has reported on /diagnostics after ``wall_s`` (monotonic)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if all(n in self.health and self.health[n].received_wall_s > wall_s for n in nodes):
+                return
+            self.spin(0.1)
 
     def _on_status(self, msg: Any) -> None:
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -142,8 +260,8 @@ class GraphWatcher:
         key = (msg.calibration_number, msg.phase, msg.point_index)
         if key != self._last_key:
             self._last_key = key
-            phase = {0: "idle", 1: "waiting", 2: "set-up", 3: "pattern", 4: "reducing", 5: "done", 6: "paused",
-                     7: "degraded"}.get(msg.phase, str(msg.phase))
+            phase = {0: "idle", 1: "waiting", 2: "set-up", 3: "pattern", 4: "reducing", 5: "done",
+                     6: "paused"}.get(msg.phase, str(msg.phase))
             point = f" point {msg.point_index}/{msg.points_total}" if msg.phase == 3 else ""
             self.lines.append(f"calibration {msg.calibration_number} ({msg.calibration_index} of "
                               f"{msg.calibrations_total}) {phase}{point}, samples accepted {msg.samples_accepted}")
@@ -192,7 +310,7 @@ class GraphWatcher:
                          alive: Any = None) -> None:
         """Spin until every node in ``required`` subscribes to its topics (the
         recorder finds topics by periodic discovery), so that nothing stamped
-        after the clock starts is missed; RuntimeError naming the rest on timeout."""
+        after the clock starts is missed; GraphError naming the rest on timeout."""
         deadline = time.monotonic() + timeout_s
         while True:
             missing = self.missing_matches(required)
@@ -201,7 +319,7 @@ class GraphWatcher:
             if alive is not None:
                 alive()
             if time.monotonic() > deadline:
-                raise RuntimeError(f"the graph did not come up within {timeout_s:.0f} s: not yet subscribed: "
+                raise GraphError(f"the graph did not come up within {timeout_s:.0f} s: not yet subscribed: "
                                    + ", ".join(missing))
             self.spin(0.2)
 
@@ -253,7 +371,7 @@ def run_graph_campaign(args: Any) -> int:
     """Start the graph, follow it, score it; 0 on success."""
     import rclpy
 
-    from hga_pointing.cli.campaign import load_world, write_json
+    from hga_pointing.cli.campaign import EXIT_NOT_MEASURED, load_world, write_json
 
     ensure_loopback_dds()
     world = load_world(args)
@@ -289,7 +407,10 @@ def run_graph_campaign(args: Any) -> int:
     def alive() -> None:
         dead = [n for n, p in procs.items() if p.poll() is not None]
         if dead:
-            raise RuntimeError(f"node(s) exited early: {', '.join(dead)} (see {out_dir}/<node>.log)")
+            raise GraphError("; ".join(
+                f"{n} exited early with status {procs[n].returncode}: "
+                f"{last_log_line(out_dir / f'{n}.log') or 'nothing logged'}" for n in dead)
+                + f" (logs in {out_dir})")
 
     def _stop_signal(*_: object) -> None:
         raise KeyboardInterrupt  # SIGTERM / SIGHUP: the same clean stop as Ctrl-C
@@ -308,18 +429,24 @@ def run_graph_campaign(args: Any) -> int:
                 start(p)
         clock_started = time.perf_counter()
         timeout_s = float(getattr(args, "timeout_s", 0) or 3600.0)
+        all_running = False
         while len(watcher.finals) < expected:
             watcher.spin(0.5)
             if not args.quiet:
                 for line in watcher.drain_lines():
                     print(line, flush=True)
-            dead = [n for n, p in procs.items() if p.poll() is not None]
-            if dead:
-                raise RuntimeError(f"node(s) exited early: {', '.join(dead)} (see {out_dir}/<node>.log)")
+            alive()
+            if not all_running:
+                waiting = watcher.not_running(list(procs))
+                all_running = not waiting
+                if waiting and time.perf_counter() - clock_started > RUNNING_TIMEOUT_S:
+                    raise GraphError(f"never reached the running state within {RUNNING_TIMEOUT_S:.0f} s of the "
+                                     f"clock starting: {', '.join(waiting)} (logs in {out_dir})")
             if time.perf_counter() - wall0 > timeout_s:
-                raise RuntimeError(f"campaign did not finish within {timeout_s:.0f} s wall time")
+                raise GraphError(f"campaign did not finish within {timeout_s:.0f} s wall time")
         finished = time.perf_counter()
-        watcher.spin(1.0)
+        # The counts of the whole campaign: every node's diagnostics from after the last final.
+        watcher.wait_for_diagnostics_after(list(procs), time.monotonic(), FINAL_DIAGNOSTICS_WAIT_S)
     except KeyboardInterrupt:
         interrupted = True
         print("hga-campaign: interrupted, stopping every node", file=sys.stderr)
@@ -347,6 +474,7 @@ def run_graph_campaign(args: Any) -> int:
         results.append(result)
         reports.append(calibration_report(world, truth_signal, result, navigation.record(start)))
     summary = finish_reports(world, truth_signal, navigation, reports, results)
+    problems = node_problems(list(procs), watcher.health) + unmeasured_calibrations(reports)
     sim_s = watcher.sim_elapsed_s
     running_s = finished - clock_started
     payload = {"mode": "graph", "seed": world.seed, "calibrations": reports, "summary": summary,
@@ -358,7 +486,7 @@ def run_graph_campaign(args: Any) -> int:
                        str(n): t - clock_started for n, t in sorted(watcher.final_wall_s.items())}},
                "clock_running_real_time_factor": sim_s / running_s if running_s > 0 else math.nan,
                "speedup_requested": float(args.speedup),
-               "sources": world.sources, "bag": str(out_dir), "node_exit_codes": codes}
+               "sources": world.sources, "bag": str(out_dir), "node_exit_codes": codes, "problems": problems}
     for line in summary_lines(payload):
         print(line)
     print(f"graph campaign: {sim_s:.0f} s of calibration sim time in {wall:.1f} s wall "
@@ -369,14 +497,20 @@ def run_graph_campaign(args: Any) -> int:
         write_json(args.json, payload)
         print(f"wrote {args.json}")
     write_json(out_dir / "campaign.json", payload)
+    for problem in problems:
+        print(f"hga-campaign: not a result: {problem}", file=sys.stderr)
     if bad:
         print(f"hga-campaign: node(s) did not stop cleanly: {bad}", file=sys.stderr)
         return 1
-    return 0
+    return EXIT_NOT_MEASURED if problems else 0
 
 
 def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0) -> dict[str, int]:
-    """SIGINT every process (calibration first, recorder last) and wait."""
+    """SIGINT every process (calibration first, recorder last) and wait.
+
+    A node still running after ``timeout_s`` is asked for its threads' stacks
+    (:data:`~hga_pointing.nodes.common.STACKS_SIGNAL`, written to its log) and
+    then SIGKILLed; its exit code is then -9."""
     order = [n for n in ("calibration", "dss14_agc", "aps_emulator", "attitude_control", "navigation",
                          "mission_clock", "foxglove_bridge", "recorder") if n in procs]
     for name in order:
@@ -389,6 +523,10 @@ def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0) -> di
         try:
             proc.wait(timeout=max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
+            print(f"hga-campaign: {name} did not stop within {timeout_s:.0f} s of SIGINT: its threads' stacks "
+                  "go to its log, then it is killed", file=sys.stderr, flush=True)
+            os.kill(proc.pid, signal.SIGUSR1)  # nodes.common.STACKS_SIGNAL, without importing rclpy here
+            time.sleep(1.0)
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=5)
         codes[name] = proc.returncode

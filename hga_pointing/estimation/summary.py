@@ -63,3 +63,19 @@ def summary_lines(run: dict[str, Any]) -> list[str]:
             f"worst-case X-band pointing (deg): {prior['worst_case_pointing_deg']['x']:.2f} -> "
             f"{final['worst_case_pointing_deg']['x']:.2f} (memo 2.41 -> 0.87)")
     return lines
+
+
+def unmeasured_calibrations(calibrations: list[dict[str, Any]]) -> list[str]:
+    """One line for each calibration of a run that used no samples: such a run is not a result.
+
+    Its "estimate" is the prior carried forward, whatever the table printed
+    for it; the line says why the samples went (the rejection reasons).
+    """
+    lines = []
+    for c in calibrations:
+        if int(c["samples_used"]) > 0:
+            continue
+        reasons = ", ".join(f"{reason} {count}" for reason, count in sorted(c.get("rejections", {}).items()))
+        lines.append(f"calibration {c['number']}: used no samples ({int(c['samples_rejected'])} rejected"
+                     + (f": {reasons})" if reasons else ")"))
+    return lines
