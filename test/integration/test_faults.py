@@ -75,8 +75,12 @@ pytestmark = pytest.mark.integration
 SEED, POINTS, DWELL_S, SPEEDUP = 3, 6, 100.0, 30.0
 LINK_TIMEOUT_S = 30.0
 PHASE_PAUSED = CalibrationStatus.PHASE_PAUSED
-TRUTH_SIGMAS = 3.0
-"""A final estimate within 3 sigma of the truth on every parameter (z1..z11)."""
+TRUTH_SIGMAS = 4.5
+"""A final estimate within 4.5 sigma of the truth on every parameter (z1..z11).  An honest filter's
+(estimate - truth) / sigma is standard normal; the graph's timing makes each run a new draw, so with
+11 parameters a 3-sigma bound fails 3 % of runs by chance alone.  At 4.5 sigma (two-sided tail
+6.8e-6) a run fails by chance in fewer than 1 in 13,000, and a fault that biases the data (lost,
+doubled or misplaced samples) by more than a few sigma on any parameter still fails it."""
 SAME_DATA_RELATIVE = CHECK_RELATIVE
 """Live (restarted) estimate vs. hga-reduce of the same bag: the same samples, and the same
 mean and covariance to hga-reduce --check's tolerance.  The saved state holds the transient

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -69,14 +70,15 @@ def _collect(node, topic, module: str, cls: str, seconds: float) -> list:
     return got
 
 
-def _diagnostics_names(node, seconds: float) -> set[str]:
+def _diagnostics_names(node, seconds: float, wanted: str) -> set[str]:
+    """The status names seen on /diagnostics, as soon as ``wanted`` is among them (or after ``seconds``)."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     names: set[str] = set()
     sub = node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name,
                                    lambda m: names.update(s.name for s in m.status), qos_profile(topics.DIAGNOSTICS.qos))
     deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
+    while time.monotonic() < deadline and wanted not in names:
         rclpy.spin_once(node, timeout_sec=0.05)
     node.destroy_subscription(sub)
     return names
@@ -86,7 +88,8 @@ def _diagnostics_names(node, seconds: float) -> set[str]:
 def test_executable_starts_alone_publishes_and_stops_cleanly(name: str, ros, tmp_path: Path) -> None:
     proc = NodeProcess(name, [], tmp_path)
     try:
-        names = _diagnostics_names(ros, 6.0)
+        # Start-up (imports, the ephemeris, discovery) takes seconds, more on a loaded machine.
+        names = _diagnostics_names(ros, DISCOVERY_TIMEOUT_S, f"/{name}")
         assert f"/{name}" in names, f"{name} published no diagnostics status:\n{proc.log()}"
         assert proc.proc.poll() is None, proc.log()
         if name != "dss14_agc":
@@ -94,7 +97,7 @@ def test_executable_starts_alone_publishes_and_stops_cleanly(name: str, ros, tmp
             clock = None if name == "mission_clock" else NodeProcess("mission_clock", CLOCK_ARGS, tmp_path)
             try:
                 topic, module, cls = OUTPUTS[name]
-                assert _collect(ros, topic, module, cls, 15.0), f"nothing on {topic.name}:\n{proc.log()}"
+                assert _collect(ros, topic, module, cls, DISCOVERY_TIMEOUT_S), f"nothing on {topic.name}:\n{proc.log()}"
             finally:
                 if clock is not None:
                     assert clock.stop() == 0
@@ -242,9 +245,22 @@ def test_shortened_campaign_moves_estimate_toward_truth(graph_campaign: dict) ->
         assert cals[-1]["sigma"][key] <= sigma + 1e-9, key
     assert "real-time factor" in graph_campaign["stdout"]
     assert graph_campaign["node_exit_codes"] and all(code in (0, -2) for code in graph_campaign["node_exit_codes"].values())
+    assert graph_campaign["problems"] == []
 
 
-def test_graph_agrees_with_offline_within_one_sigma(graph_campaign: dict) -> None:
+DIFFERENCE_SIGMAS = 4.5
+"""Bound on |graph - offline| in units of sqrt(sigma_graph^2 + sigma_offline^2), from this model of
+the scatter.  Same seed and truth, but the free-running graph's AGC receivers start at the first
+truth sample they see and its slews land where the goal round trips put them, so its 5-s windows
+and noise draws are not the offline run's: the two estimates are two estimates of one truth from
+(close to) independent noise, and their difference has a variance of at most the sum of the two
+variances (the shared prior and shared samples only make it smaller).  16 comparisons per run at
+a two-sided normal tail of 6.8e-6 each: a false alarm in fewer than 1 run in 9,000.  (The earlier
+bounds of 1 and 2 sigma of the offline run alone had a chance of 0.16 and 0.05 per comparison:
+they failed by chance, as seen in CI.)"""
+
+
+def test_graph_agrees_with_offline_within_the_scatter_of_two_runs(graph_campaign: dict) -> None:
     from hga_pointing.estimation.campaign import run_offline
     from hga_pointing.sequencing.sequencer import SequencerConfig
     from hga_pointing.sim.world import WorldConfig
@@ -252,13 +268,16 @@ def test_graph_agrees_with_offline_within_one_sigma(graph_campaign: dict) -> Non
     offline = run_offline(WorldConfig.load(seed=3), SequencerConfig(shortened_points=6, shortened_dwell_s=150.0),
                           max_calibrations=2)
     for graph_cal, off_cal in zip(graph_campaign["calibrations"], offline.calibrations, strict=True):
+        assert graph_cal["samples_used"] > 30 and off_cal["samples_used"] > 30
         for key in ("z4", "z5", "z6", "z7", "z8", "z9", "z10", "z11"):
-            # Same seed and truth, different timing (goal round trips, window alignment): a few
-            # samples of a short 6-point pass differ, which moved z11 by 1.8 sigma once in CI.
             diff = abs(graph_cal["estimate"][key] - off_cal["estimate"][key])
-            assert diff <= 2.0 * off_cal["sigma"][key], (graph_cal["number"], key, diff, off_cal["sigma"][key])
+            scale = math.hypot(graph_cal["sigma"][key], off_cal["sigma"][key])
+            assert diff <= DIFFERENCE_SIGMAS * scale, (graph_cal["number"], key, diff / scale)
+        # Timing costs the graph a few samples at the slews (66 against 68 seen): a pass that lost
+        # 40 % of them would point at a fault, not at timing.
         assert abs(graph_cal["samples_used"] - off_cal["samples_used"]) <= 0.4 * off_cal["samples_used"]
-        # The covariances agree too: every z4..z11 sigma within 30 % of the offline one.
+        # The covariances agree too: a data-dominated sigma scales as 1/sqrt(samples), so within
+        # 40 % of the samples every z4..z11 sigma is within [0.77, 1.29] of the offline one.
         for key in ("z4", "z5", "z6", "z7", "z8", "z9", "z10", "z11"):
             ratio = graph_cal["sigma"][key] / off_cal["sigma"][key]
             assert 0.7 <= ratio <= 1.3, (graph_cal["number"], key, ratio)

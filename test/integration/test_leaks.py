@@ -1,7 +1,8 @@
-"""Three shortened graph campaigns in a row leave nothing behind (issue #9).
+"""Three shortened graph campaigns in a row leave nothing behind.
 
-Each run of ``hga-campaign`` (its smallest useful form: one calibration
-shortened to one point of 20 s, no recorder) is watched while it runs:
+Each run of ``hga-campaign`` (its smallest form that still measures: one
+calibration shortened to one point of 90 s, no recorder; a 20-s point loses
+every sample to the slew and transient rejection) is watched while it runs:
 every process it starts (tracked by pid and start time, and by session:
 the orchestrator starts each node in its own session), every socket they
 hold, and every /dev/shm file they map or open.  After each run:
@@ -179,7 +180,7 @@ def _leftover_processes(trace: RunTrace) -> list[str]:
 
 
 def _run_campaign(out: Path, name: str) -> tuple[int, str, RunTrace, float]:
-    cmd = [str(EXE_DIR / "hga-campaign"), "--short", "1", "--short-dwell", "20", "--max-calibrations", "1",
+    cmd = [str(EXE_DIR / "hga-campaign"), "--short", "1", "--short-dwell", "90", "--max-calibrations", "1",
            "--speedup", "60", "--seed", "3", "--bags", str(out), "--name", name, "--no-record", "--quiet",
            "--json", str(out / f"{name}.json"), "--timeout-s", "240"]
     trace = RunTrace()
@@ -206,6 +207,9 @@ def test_three_campaigns_leave_no_processes_sockets_or_shm(tmp_path: Path) -> No
         assert code == 0, output
         payload = json.loads((tmp_path / f"leak{run}.json").read_text())
         assert set(payload["node_exit_codes"].values()) <= {0}, payload["node_exit_codes"]
+        # A campaign, not a start and a stop: every node ran and published, the calibration measured.
+        assert payload["problems"] == [], payload["problems"]
+        assert [c["samples_used"] for c in payload["calibrations"]] and payload["calibrations"][0]["samples_used"] > 0
         # Positive controls: the watcher saw the run's nodes, sockets and shared memory.
         nodes = [p for p in trace.procs.values() if "install/hga_pointing/lib/hga_pointing" in p.cmdline]
         assert len(nodes) >= 7, [p.cmdline for p in trace.procs.values()]

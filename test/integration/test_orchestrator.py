@@ -11,14 +11,20 @@ killed.  Each node arms the kernel's parent-death signal
   bag (every segment of the campaign index closed, readable without repair);
 - SIGTERM of hga-campaign: the same clean stop as Ctrl-C (exit 130), nodes
   stopped by the orchestrator, bag closed.
+
+Both are signalled mid-pass: once its progress lines show the pattern
+accepting samples.  And a campaign one of whose nodes cannot start is
+refused, naming the node, before the clock ever runs.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -33,6 +39,8 @@ from graph import EXE_DIR  # noqa: E402
 
 pytestmark = pytest.mark.integration
 
+MID_PASS_TIMEOUT_S = 240.0
+"""Wall seconds for the campaign to reach a pattern point with accepted samples (start-up included)."""
 NODES = {"recorder", "mission_clock", "navigation", "attitude_control", "aps_emulator", "dss14_agc", "calibration"}
 STOP_TIMEOUT_S = 30.0
 """Every node gone this long after the orchestrator (the nodes' own clean stop takes a few s)."""
@@ -69,20 +77,35 @@ def test_the_nodes_stop_cleanly_when_the_orchestrator_is_killed_or_terminated(tm
     name = "watchdog"
     campaign = subprocess.Popen(
         [str(EXE_DIR / "hga-campaign"), "--short", "6", "--short-dwell", "100", "--max-calibrations", "1",
-         "--speedup", "30", "--seed", "3", "--bags", str(tmp_path), "--name", name, "--quiet", "--timeout-s", "300"],
+         "--speedup", "30", "--seed", "3", "--bags", str(tmp_path), "--name", name, "--timeout-s", "300"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ))
     out_dir = tmp_path / name
     nodes: dict[str, int] = {}
+    lines: list[str] = []
+    mid_pass = threading.Event()
+
+    def read_progress() -> None:  # the progress lines, as a user sees them
+        assert campaign.stdout is not None
+        for line in campaign.stdout:
+            lines.append(line)
+            found = re.search(r"pattern point \d+/\d+, samples accepted (\d+)", line)
+            if found and int(found.group(1)) > 0:
+                mid_pass.set()
+
+    reader = threading.Thread(target=read_progress, daemon=True)
+    reader.start()
     try:
         deadline = time.monotonic() + 90.0
         while time.monotonic() < deadline and not NODES <= set(nodes):
-            assert campaign.poll() is None, campaign.communicate()[0]
+            assert campaign.poll() is None, "".join(lines)
             nodes = _children(campaign.pid)
             time.sleep(0.2)
         assert NODES <= set(nodes), f"not every node started within 90 s: {sorted(nodes)}"
-        time.sleep(3.0)  # the clock is running: the bag has data, the pass is open
+        assert mid_pass.wait(MID_PASS_TIMEOUT_S), "no pattern point accepted a sample:\n" + "".join(lines)
         campaign.send_signal(sig)
-        output = campaign.communicate(timeout=60.0)[0]
+        campaign.wait(timeout=60.0)
+        reader.join(timeout=10.0)
+        output = "".join(lines)
         if sig == signal.SIGTERM:
             assert campaign.returncode == 130, output
             assert "interrupted, stopping every node" in output
@@ -105,6 +128,26 @@ def test_the_nodes_stop_cleanly_when_the_orchestrator_is_killed_or_terminated(tm
         assert "Traceback" not in log, f"{node}:\n{log[-3000:]}"
     index = passes.load_index(out_dir)
     assert index.segments and all(e.closed for e in index.segments), [(e.name, e.closed) for e in index.segments]
+
+
+def test_a_campaign_whose_node_cannot_start_is_refused_naming_it(tmp_path: Path) -> None:
+    """attitude_control given a telemetry period outside its range refuses to start (exit 2): the
+    campaign stops every other node and exits 2 with one line naming it and why; no clock ever ran."""
+    out = subprocess.run(
+        [str(EXE_DIR / "hga-campaign"), "--short", "1", "--short-dwell", "90", "--max-calibrations", "1",
+         "--seed", "3", "--bags", str(tmp_path), "--name", "refused", "--no-record", "--quiet",
+         "--node-param", "attitude_control:period_s:=0.0", "--timeout-s", "200"],
+        capture_output=True, text=True, timeout=260, env=dict(os.environ))
+    assert out.returncode == 2, out.stdout + out.stderr
+    errors = [line for line in out.stderr.splitlines() if line.startswith("hga-campaign: ")]
+    assert len(errors) == 1, out.stderr
+    assert errors[0].startswith("hga-campaign: attitude_control exited early with status 2: "), errors
+    assert "refused to start" in errors[0] and "period_s" in errors[0], errors
+    assert "Traceback" not in out.stderr
+    logs = tmp_path / "refused"
+    assert "mission_clock" not in {p.stem for p in logs.glob("*.log")}  # the clock never started
+    for node in ("navigation", "aps_emulator", "dss14_agc", "calibration"):
+        assert "Traceback" not in (logs / f"{node}.log").read_text(), node
 
 
 def test_exit_with_parent_reports_a_parent_already_gone_and_refuses_a_bad_pid() -> None:
