@@ -92,6 +92,9 @@ def graph_processes(args: Any, world: WorldConfig, out_dir: Path, record: bool =
     if record:
         processes.insert(0, Process("recorder", {"output_dir": str(Path(args.bags).resolve()),
                                                  "campaign": out_dir.name}))
+    # Every node hears the first tick: the clock holds until it has matched them all.
+    processes[[p.executable for p in processes].index("mission_clock")].parameters["wait_for_nodes"] = ",".join(
+        p.executable for p in processes if p.executable != "mission_clock")
     by_name = {p.executable: p for p in processes}
     for node, name, value in (parse_node_param(text) for text in getattr(args, "node_param", None) or ()):
         if node not in by_name:
@@ -197,7 +200,7 @@ def last_log_line(path: Path) -> str:
 class GraphWatcher:
     """An rclpy node that follows the campaign through the public topics."""
 
-    def __init__(self) -> None:
+    def __init__(self, expected: int | None = None) -> None:
         import rclpy
         from hga_msgs.msg import CalibrationEstimate, CalibrationStatus, PointingCorrection
 
@@ -213,6 +216,10 @@ class GraphWatcher:
         self.final_wall_s: dict[int, float] = {}
         """time.perf_counter() at which each calibration's final estimate arrived."""
         self.lines: list[str] = []
+        self.expected = expected
+        """Calibrations this campaign flies (the progress says "i of expected")."""
+        self.wall0 = time.perf_counter()
+        """Wall time the progress counts from (the orchestrator resets it when the clock starts)."""
         self.health: dict[str, NodeHealth] = {}
         """The latest /diagnostics status of each node, by node name."""
         self._last_key: tuple | None = None
@@ -258,13 +265,16 @@ class GraphWatcher:
         self._elapsed.observe(stamp)  # the jumps over the cruise do not count
         self.status = msg
         key = (msg.calibration_number, msg.phase, msg.point_index)
-        if key != self._last_key:
+        if key != self._last_key and msg.calibration_number > 0:  # 0: between or after the calibrations
             self._last_key = key
             phase = {0: "idle", 1: "waiting", 2: "set-up", 3: "pattern", 4: "reducing", 5: "done",
                      6: "paused"}.get(msg.phase, str(msg.phase))
             point = f" point {msg.point_index}/{msg.points_total}" if msg.phase == 3 else ""
-            self.lines.append(f"calibration {msg.calibration_number} ({msg.calibration_index} of "
-                              f"{msg.calibrations_total}) {phase}{point}, samples accepted {msg.samples_accepted}")
+            total = min(self.expected or msg.calibrations_total, msg.calibrations_total)
+            # Once done the pass is closed: its count is in the final estimate's line.
+            accepted = "" if msg.phase == 5 else f", samples accepted {msg.samples_accepted}"
+            self.lines.append(f"calibration {msg.calibration_number} ({msg.calibration_index} of {total}) "
+                              f"{phase}{point}{accepted}  [{self._clock_text()}]")
 
     def _on_estimate(self, msg: Any) -> None:
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -273,11 +283,22 @@ class GraphWatcher:
         if msg.final:
             self.finals[msg.calibration_number] = msg
             self.final_wall_s.setdefault(msg.calibration_number, time.perf_counter())
+            self.lines.append(f"calibration {msg.calibration_number} final estimate: {msg.samples_used} samples "
+                              f"used, {msg.samples_rejected} rejected  [{self._clock_text()}]")
         elif msg.samples_used:
             z = msg.value
             self.lines.append(f"  live estimate: {msg.samples_used} samples, z7 {z.z1_to_z9_rad[6] * 1e3:+.2f} "
                               f"+/- {msg.sigma.z1_to_z9_rad[6] * 1e3:.2f} mrad, z9 {z.z1_to_z9_rad[8] * 1e3:+.2f}"
                               f" +/- {msg.sigma.z1_to_z9_rad[8] * 1e3:.2f} mrad, z11 {z.z11_dbm:.2f} dBm")
+
+    def _clock_text(self) -> str:
+        """Wall time since the clock started, and an estimate of what is left (after one calibration)."""
+        elapsed = time.perf_counter() - self.wall0
+        done = len(self.finals)
+        text = f"{elapsed:.0f} s wall"
+        if self.expected and 0 < done < self.expected:
+            text += f", about {elapsed / done * (self.expected - done):.0f} s to go"
+        return text
 
     @property
     def sim_elapsed_s(self) -> float:
@@ -392,7 +413,7 @@ def run_graph_campaign(args: Any) -> int:
     procs: dict[str, subprocess.Popen] = {}
     logs = []
     rclpy.init()
-    watcher = GraphWatcher()
+    watcher = GraphWatcher(expected)
     wall0 = time.perf_counter()
     clock_started = finished = math.nan
     interrupted = False
@@ -427,7 +448,7 @@ def run_graph_campaign(args: Any) -> int:
         for p in processes:
             if p.executable == "mission_clock":
                 start(p)
-        clock_started = time.perf_counter()
+        clock_started = watcher.wall0 = time.perf_counter()
         timeout_s = float(getattr(args, "timeout_s", 0) or 3600.0)
         all_running = False
         while len(watcher.finals) < expected:

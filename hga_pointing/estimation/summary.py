@@ -21,13 +21,13 @@ def summary_lines(run: dict[str, Any]) -> list[str]:
     cals = run["calibrations"]
     summary = run.get("summary", {})
     lines = [
-        "cal  day  sol  pattern   used  3sig-ellipse   residual err (deg)   worst X (deg)    worst S (deg)   NEES",
-        "                               (arcmin)       ours   memo          ours   memo      ours   memo",
+        "cal  day  sol  pattern           used  3sig-ellipse   residual err (deg)   worst X (deg)    worst S (deg)   NEES",
+        "                                       (arcmin)       ours   memo          ours   memo      ours   memo",
     ]
     prior = summary.get("a_priori")
     if prior:
         lines.append(
-            f"a priori                       {prior['ellipse_3sigma_semimajor_arcmin']:7.1f}     "
+            f"a priori                               {prior['ellipse_3sigma_semimajor_arcmin']:7.1f}     "
             f"{prior['residual_calibration_error_deg']:6.2f} {_memo(memo.MEMO_RESIDUAL_CALIBRATION_ERROR_DEG, 'a_priori')}"
             f"        {prior['worst_case_pointing_deg']['x']:6.2f} {_memo(memo.MEMO_WORST_CASE_X_DEG, 'a_priori')}"
             f"    {prior['worst_case_pointing_deg']['s']:6.2f} {_memo(memo.MEMO_WORST_CASE_S_DEG, 'a_priori')}"
@@ -37,7 +37,7 @@ def summary_lines(run: dict[str, Any]) -> list[str]:
         residual = c.get("residual_calibration_error_deg", float("nan"))
         worst = c.get("worst_case_pointing_deg", {"x": float("nan"), "s": float("nan")})
         lines.append(
-            f"{n:3d} {c['day']:5.0f}  {c['solution'][:3]}  {c['pattern'][:8]:8s} {c['samples_used']:5d}  "
+            f"{n:3d} {c['day']:5.0f}  {c['solution'][:3]}  {c['pattern'][:16]:16s} {c['samples_used']:5d}  "
             f"{c['ellipse_3sigma_semimajor_arcmin']:7.1f}     "
             f"{residual:6.2f} {_memo(memo.MEMO_RESIDUAL_CALIBRATION_ERROR_DEG, n)}        "
             f"{worst['x']:6.2f} {_memo(memo.MEMO_WORST_CASE_X_DEG, n)}    "
