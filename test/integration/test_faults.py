@@ -270,6 +270,7 @@ def _vector(params: Any) -> np.ndarray:
 
 
 def _assert_within_truth(final: Any, truth: np.ndarray) -> None:
+    assert final.samples_used > 0, "no samples used: the prior alone would pass this"
     mean, sigma = _vector(final.value), _vector(final.sigma)
     deviation = np.abs(mean - truth) / sigma
     print(f"|estimate - truth| / sigma (z1..z11): {np.round(deviation, 2)}")
@@ -316,6 +317,7 @@ def test_link_outage_pauses_warns_and_the_pass_ends_with_degraded_points(graph: 
     for name in ("aps_emulator", "dss14_agc"):
         graph.signal(name, signal.SIGCONT)
     probe.until(lambda: probe.final() is not None, 60.0, "the final estimate", graph.logs)
+    assert probe.final().samples_used > 0, "the pass measured nothing around the outage"
     probe.spin(1.5)
     after = probe.values(probe.diagnostics["/calibration"][-1])
     assert after["link_state"] == "ok" and after["link_outages"] == "1"
