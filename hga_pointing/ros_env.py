@@ -25,6 +25,24 @@ A node that sees it ends when that process ends, however it ends."""
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
+def stop_on_sigint() -> None:
+    """Make SIGINT raise KeyboardInterrupt in this process, even if it was started with SIGINT ignored.
+
+    A background job of a non-interactive shell (``cmd &`` in a script, many CI
+    runners) starts with SIGINT ignored, and so does every process it starts.
+    Python then installs no handler of its own: a SIGINT that arrives before
+    ``rclpy.init`` (a node spends seconds importing) is lost and the node runs
+    on until it is killed, and one that arrives later only shuts down the rcl
+    context behind the node's back, never raising KeyboardInterrupt.  Every
+    executable calls this first; a handler someone installed is left alone.
+    """
+    try:
+        if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+    except ValueError:  # not the main thread of the main interpreter: nothing to do here
+        pass
+
+
 def loopback_profile_path() -> Path | None:
     """The project's Fast DDS loopback profile, from the source tree or the install."""
     here = Path(__file__).resolve()

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from hga_pointing.errors import HgaError
+from hga_pointing.ros_env import stop_on_sigint
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.sequencing.sequencer import SequencerConfig
 from hga_pointing.sim.world import WorldConfig
@@ -111,6 +112,7 @@ def run_offline_cli(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    stop_on_sigint()
     args = build_parser().parse_args(argv)
     try:
         if args.offline or args.monte_carlo:

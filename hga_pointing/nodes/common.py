@@ -47,7 +47,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from hga_pointing import topics
 from hga_pointing.monitoring.health import SampleRate, stream_values
-from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, exit_with_parent
+from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, exit_with_parent, stop_on_sigint
 from hga_pointing.sequencing.streams import StreamMonitor
 
 
@@ -387,6 +387,7 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     (the reason is logged, naming the parameter or file).  :data:`STACKS_SIGNAL`
     writes every thread's stack to stderr (the node's log) at any time.
     """
+    stop_on_sigint()
     faulthandler.register(STACKS_SIGNAL, all_threads=True, chain=False)
     ensure_loopback_dds()
     args = sys.argv if argv is None else argv
@@ -417,6 +418,11 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
         except KeyboardInterrupt:
             return 0  # SIGINT/SIGTERM while starting: nothing to stop yet
         except Exception as exc:  # noqa: BLE001 - any refusal at start is reported, not a traceback
+            if not rclpy.ok():
+                # A stop signal shut the context down while the node was being built
+                # (its endpoints then fail with "context is invalid"): a clean stop.
+                print(f"[{name}] stopped while starting", file=sys.stderr, flush=True)
+                return 0
             print(f"[{name}] refused to start: {exc}", file=sys.stderr, flush=True)
             return 2
         executor = make_executor(known.executor)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -43,6 +44,8 @@ OUTPUTS = {
     "mission_clock": (topics.CLOCK, "rosgraph_msgs.msg", "Clock"),
 }
 CLOCK_ARGS = ["--ros-args", "-p", "start_days_from_launch:=18.99", "-p", "speedup:=20.0"]
+STOP_TIMEOUT_S = 30.0
+"""A node stops within this many wall seconds of SIGINT (its own clean stop takes about 1 s)."""
 DISCOVERY_TIMEOUT_S = 60.0
 """Longest wait for the graph to be seen (a wait, not a speed check: left as soon as it holds;
 CI once took over 20 s to show the calibration node with six processes starting at once)."""
@@ -105,6 +108,39 @@ def test_executable_starts_alone_publishes_and_stops_cleanly(name: str, ros, tmp
         code = proc.stop()
     assert code == 0, f"{name} exited with {code}:\n{proc.log()}"
     assert "Traceback" not in proc.log()
+
+
+def _started_with_sigint_ignored(name: str, log: Path) -> subprocess.Popen:
+    """A node as a background job of a non-interactive shell starts it (CI runners, ``cmd &``)."""
+    return subprocess.Popen([str(EXE_DIR / name)], stdout=log.open("w"), stderr=subprocess.STDOUT,
+                            env=dict(os.environ), start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+
+
+@pytest.mark.parametrize("when", ["importing", "running"])
+def test_sigint_stops_a_node_started_with_sigint_ignored(when: str, tmp_path: Path) -> None:
+    """Python installs no SIGINT handler in a process that inherits SIGINT ignored: a SIGINT before
+    rclpy.init (a node imports for seconds) was lost and the node ran on until SIGKILL."""
+    log = tmp_path / "attitude_control.log"
+    proc = _started_with_sigint_ignored("attitude_control", log)
+    try:
+        if when == "importing":
+            time.sleep(0.3)  # well inside the imports (rclpy, numpy, the ephemeris take seconds)
+        else:
+            deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+            while "waiting for /clock" not in log.read_text() and time.monotonic() < deadline:
+                assert proc.poll() is None, log.read_text()
+                time.sleep(0.1)
+            assert "waiting for /clock" in log.read_text()
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=STOP_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert code in (0, -signal.SIGINT), (code, log.read_text())
+    if when == "running":
+        assert code == 0 and "Traceback" not in log.read_text(), log.read_text()
 
 
 def test_bad_parameter_is_refused_naming_it(tmp_path: Path) -> None:
