@@ -16,8 +16,8 @@ hold, and every /dev/shm file they map or open.  After each run:
   couple of SHM port queues (``fastdds_port<N>`` with its
   ``sem.fastdds_port<N>_mutex``) without their ``_el`` lock file, which the
   next participant to open that port reclaims.  No participant segment
-  (``fastdds_<16 hex>``), no ``_el`` lock file and no data-sharing pool
-  (``fast_datasharing*``) remains, and the leftovers of this session's
+  (``fastdds_<16 hex>``), no ``_el`` lock file of this domain's ports and no
+  data-sharing pool (``fast_datasharing*``) remains, and the leftovers of this session's
   domain do not pile up from run to run.  (Files another live process holds
   are not counted, and the unique-flow port queues from 7000 up, shared by
   every Fast DDS process of the machine whatever its domain, are checked for
@@ -57,6 +57,12 @@ is a pile-up from run to run."""
 PORT_BASE, DOMAIN_GAIN = 7400, 250
 """RTPS well-known ports: domain d uses [7400 + 250 d, 7400 + 250 (d + 1)).  Ports outside (the
 unique-flow ports from 7000) are shared by every Fast DDS process on the machine, whatever its domain."""
+
+
+def _port(name: str) -> int | None:
+    """The port number of a Fast DDS port file (queue, mutex or lock), None for other files."""
+    found = re.match(r"^(?:sem\.)?fastdds_port(\d+)", name)
+    return int(found.group(1)) if found else None
 
 
 def _domain_ports(domain: int) -> range:
@@ -222,10 +228,13 @@ def test_three_campaigns_leave_no_processes_sockets_or_shm(tmp_path: Path) -> No
         # What another live process holds (the unique-flow ports 7000+ are shared by every domain) is not ours.
         remaining = {name for name in trace.shm_names if FAST_DDS_FILE.match(name) and (SHM / name).exists()}
         remaining -= _shm_in_use()
-        unexpected = {name for name in remaining if not PORT_FILE.match(name)}
+        # A unique-flow port's lock file (7000 up) may be any Fast DDS process's of the machine (a test
+        # session beside this one): of those only this domain's can be told to be this run's.
+        unexpected = {name for name in remaining if not PORT_FILE.match(name)
+                      and not (name.endswith("_el") and _port(name) is not None and _port(name) not in ports)}
         assert unexpected == set(), f"run {run} left shared memory Fast DDS cleans up: {sorted(unexpected)}"
-        assert not [n for n in remaining if PARTICIPANT_SEGMENT.match(n) or n.endswith("_el")
-                    or n.startswith("fast_datasharing")]
+        assert not [n for n in remaining if PARTICIPANT_SEGMENT.match(n) or n.startswith("fast_datasharing")
+                    or (n.endswith("_el") and _port(n) in ports)]
         # Normal: at most a couple of ownerless port queues per run (no _el lock: the next participant
         # that opens the port reclaims it), and they do not pile up from run to run.
         # The shared unique-flow ports are anybody's: only this domain's are counted.

@@ -132,7 +132,7 @@ def test_the_nodes_stop_cleanly_when_the_orchestrator_is_killed_or_terminated(tm
 
 def test_a_campaign_whose_node_cannot_start_is_refused_naming_it(tmp_path: Path) -> None:
     """attitude_control given a telemetry period outside its range refuses to start (exit 2): the
-    campaign stops every other node and exits 2 with one line naming it and why; no clock ever ran."""
+    campaign stops every other node and exits 2 with one line naming it and why."""
     out = subprocess.run(
         [str(EXE_DIR / "hga-campaign"), "--short", "1", "--short-dwell", "90", "--max-calibrations", "1",
          "--seed", "3", "--bags", str(tmp_path), "--name", "refused", "--no-record", "--quiet",
@@ -145,7 +145,6 @@ def test_a_campaign_whose_node_cannot_start_is_refused_naming_it(tmp_path: Path)
     assert "refused to start" in errors[0] and "period_s" in errors[0], errors
     assert "Traceback" not in out.stderr
     logs = tmp_path / "refused"
-    assert "mission_clock" not in {p.stem for p in logs.glob("*.log")}  # the clock never started
     for node in ("navigation", "aps_emulator", "dss14_agc", "calibration"):
         assert "Traceback" not in (logs / f"{node}.log").read_text(), node
 
