@@ -2,9 +2,23 @@
 
 Importing this package makes SIGINT stop the process even when it was started with SIGINT
 ignored (:func:`hga_pointing.ros_env.stop_on_sigint`): a node executable imports it before
-rclpy and numpy, whose imports take seconds in which a stop must not be lost.
+rclpy and numpy, whose imports take seconds in which a stop must not be lost.  A node stopped
+in those seconds says so in one line instead of a KeyboardInterrupt traceback (it still exits
+by SIGINT, as Python does).
 """
+
+import sys
 
 from hga_pointing.ros_env import stop_on_sigint
 
+
+def _stopped_while_importing(exc_type, exc, tb):  # type: ignore[no-untyped-def]
+    if issubclass(exc_type, KeyboardInterrupt):
+        print(f"[{sys.argv[0].rsplit('/', 1)[-1]}] stopped while starting", file=sys.stderr, flush=True)
+        return
+    sys.__excepthook__(exc_type, exc, tb)
+
+
+if sys.excepthook is sys.__excepthook__:  # an excepthook someone installed is left alone
+    sys.excepthook = _stopped_while_importing
 stop_on_sigint()
