@@ -432,8 +432,10 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except RuntimeError:
-            # A take interrupted by the shutdown signal is a clean stop; anything else is not.
-            if rclpy.ok():
+            # A take interrupted by the shutdown signal is a clean stop; anything else is not.  The
+            # SIGTERM handler's KeyboardInterrupt, raised inside pybind11's message conversion,
+            # comes out as "Unable to convert call argument" with the context still valid.
+            if rclpy.ok() and not terms:
                 raise
         return 0
     finally:
