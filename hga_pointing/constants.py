@@ -4,8 +4,8 @@ Every constant of JPL TM 33-740 that the code uses lives here, in SI units
 (radians, seconds, hertz) with the memo's value and unit in the comment.
 Nothing else in the package repeats one of these literals: import it.
 
-Section references are to TM 33-740 ("the memo"); see also
-``shared/notes/reading-the-memo.md`` for the corrected reading of the scan.
+Section references are to TM 33-740 ("the memo"); the README's "How the emulation maps the
+memo" lists the readings of the scan's typos and ambiguities used here.
 """
 
 from __future__ import annotations

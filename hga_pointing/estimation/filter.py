@@ -28,7 +28,7 @@ Between calibrations (Section V) the posterior is the next prior except z11,
 re-centred at the predicted link level with variance 1.0 dBm^2 and no
 correlations (:meth:`CalibrationFilter.next_calibration`).  What the memo's
 "accumulated knowledge ... was thrown out" at the flip-flop means is
-ambiguous (``shared/notes/reading-the-memo.md``); :class:`ResetPolicy` makes it
+ambiguous (the memo, Section V); :class:`ResetPolicy` makes it
 a choice.
 """
 

@@ -6,7 +6,7 @@ signal space loss constant from its nominal value" (Section III).  Table 3
 prints its a priori as 0.00 +- 1.00 dBm but its estimates as -119.50 dBm
 (calibration 1), -133.39 (5) and -148.14 (11): the prior is a *deviation*
 from a predicted link level, re-centred at every calibration
-(``shared/notes/reading-the-memo.md``).  This module gives that prediction::
+(the z11 reading in the README's "How the emulation maps the memo").  This module gives that prediction::
 
     S_pred(R) = C_band - L_space(R),    L_space = 20 log10(4 pi R / lambda)
 
