@@ -307,7 +307,7 @@ class HgaNode(Node):
         """Call ``callback(t)`` at every multiple ``t`` of ``period_s`` of sim time, none skipped.
 
         An rclpy timer on sim time fires at most once per /clock update and
-        never catches up (shared/notes/ros2-from-pypi.md), so a node that lags
+        never catches up (checked with rclpy 9.1.2), so a node that lags
         behind a fast clock, or a clock that steps by more than the period,
         would silently skip samples.  The ticker runs on a sim-time timer and
         calls back once for every period boundary passed since the last call,
