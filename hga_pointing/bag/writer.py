@@ -165,6 +165,7 @@ class _SplitFile:
         self._mcap.start(profile=fmt.MCAP_PROFILE, library=_library())
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
+        self._specs_in_order: list[TopicSpec] = []
         self._sequence: dict[int, int] = {}
         self.counts: dict[str, int] = {}
         self.start_ns = 0
@@ -182,6 +183,7 @@ class _SplitFile:
         metadata = {fmt.QOS_METADATA_KEY: fmt.qos_yaml(spec.offered_qos), fmt.HASH_METADATA_KEY: spec.type_hash}
         channel_id = self._mcap.register_channel(spec.name, fmt.SERIALIZATION_FORMAT, schema_id, metadata)
         self._channels[spec.name] = channel_id
+        self._specs_in_order.append(spec)
         self._sequence[channel_id] = 0
         self.counts.setdefault(spec.name, 0)
 
@@ -206,8 +208,16 @@ class _SplitFile:
     def size_bytes(self) -> int:
         return self._stream.tell()
 
-    def close(self, serialized_metadata: str, fsync: bool) -> None:
-        self._mcap.add_metadata(fmt.ROSBAG2_METADATA_RECORD, {"serialized_metadata": serialized_metadata})
+    def facts(self, name: str | None = None) -> SplitFacts:
+        """What this split holds so far, for its ``rosbag2`` metadata record."""
+        topics = tuple(_topic_metadata(spec.name, spec.type_name, fmt.SERIALIZATION_FORMAT, spec.offered_qos,
+                                       spec.type_hash) for spec in self._specs_in_order)
+        return SplitFacts(name or self.path.name, self.message_count, dict(self.counts), self.start_ns,
+                          self.end_ns, topics)
+
+    def close(self, bag_body: Mapping[str, Any], fsync: bool) -> None:
+        """Write the ``rosbag2`` metadata record (``bag_body``: see :func:`bag_document`) and finish the file."""
+        self._mcap.add_metadata(fmt.ROSBAG2_METADATA_RECORD, rosbag2_record(bag_body))
         self._mcap.finish()
         self._stream.flush()
         if fsync:
@@ -219,43 +229,67 @@ class _SplitFile:
         self._stream.close()
 
 
-# -- metadata.yaml -----------------------------------------------------------------------------------
+# -- metadata.yaml and the rosbag2 record -----------------------------------------------------------
 
-def metadata_document(directory: Path, custom_data: Mapping[str, str]) -> dict[str, Any]:
-    """The rosbag2 v9 metadata of a bag directory, built from its closed splits.
+@dataclass(frozen=True)
+class SplitFacts:
+    """What one split contributes to a bag's metadata: its file entry and its topics."""
 
-    Raises:
-        BagError: if a split is not closed (repair it first).
-    """
-    directory = Path(directory)
-    topics: dict[str, dict[str, Any]] = {}
-    counts: dict[str, int] = {}
-    files: list[dict[str, Any]] = []
-    for path in fmt.split_files(directory):
+    name: str
+    message_count: int
+    counts: Mapping[str, int]
+    start_ns: int
+    end_ns: int
+    topics: tuple[dict[str, Any], ...]
+    """``topic_metadata`` mappings, in channel order."""
+
+    @classmethod
+    def of_closed_split(cls, path: Path) -> SplitFacts:
+        """Read a closed split's summary.
+
+        Raises:
+            BagError: if the split is not closed (repair it first).
+        """
         summary = fmt.split_summary(path)
         if summary is None:
             raise BagError(f"{path}: split is not closed: cannot write metadata.yaml before repairing it")
         info, channels = summary
-        for channel in channels.values():
-            if channel.topic not in topics:
-                topics[channel.topic] = {
-                    "name": channel.topic,
-                    "type": channel.type_name,
-                    "serialization_format": channel.message_encoding,
-                    "offered_qos_profiles": [q.to_rosbag2() for q in channel.offered_qos],
-                    "type_description_hash": channel.type_hash,
-                }
-        for topic, count in info.counts.items():
+        topics = tuple(_topic_metadata(c.topic, c.type_name, c.message_encoding, c.offered_qos, c.type_hash)
+                       for c in channels.values())
+        return cls(path.name, info.message_count, info.counts, info.start_ns, info.end_ns, topics)
+
+
+def _topic_metadata(name: str, type_name: str, encoding: str, offered_qos: Sequence[fmt.OfferedQos],
+                    type_hash: str) -> dict[str, Any]:
+    return {"name": name, "type": type_name, "serialization_format": encoding,
+            "offered_qos_profiles": [q.to_rosbag2() for q in offered_qos], "type_description_hash": type_hash}
+
+
+def bag_document(splits: Sequence[SplitFacts], custom_data: Mapping[str, str]) -> dict[str, Any]:
+    """The rosbag2 v9 bag metadata (the body under ``rosbag2_bagfile_information``) of these splits.
+
+    The same mapping is ``metadata.yaml``'s body and, as YAML text, the
+    ``serialized_metadata`` of each split's ``rosbag2`` MCAP metadata record,
+    which rosbag2's MCAP storage plugin decodes as a whole bag metadata
+    document when it opens a file.
+    """
+    topics: dict[str, dict[str, Any]] = {}
+    counts: dict[str, int] = {}
+    files: list[dict[str, Any]] = []
+    for split in splits:
+        for meta in split.topics:
+            topics.setdefault(meta["name"], meta)
+        for topic, count in split.counts.items():
             counts[topic] = counts.get(topic, 0) + count
-        files.append({"path": path.name,
-                      "starting_time": {"nanoseconds_since_epoch": info.start_ns},
-                      "duration": {"nanoseconds": max(0, info.end_ns - info.start_ns)},
-                      "message_count": info.message_count})
+        files.append({"path": split.name,
+                      "starting_time": {"nanoseconds_since_epoch": split.start_ns},
+                      "duration": {"nanoseconds": max(0, split.end_ns - split.start_ns)},
+                      "message_count": split.message_count})
     with_messages = [f for f in files if f["message_count"]]
     start = min((f["starting_time"]["nanoseconds_since_epoch"] for f in with_messages), default=0)
     end = max((f["starting_time"]["nanoseconds_since_epoch"] + f["duration"]["nanoseconds"]
                for f in with_messages), default=0)
-    return {fmt.METADATA_ROOT_KEY: {
+    return {
         "version": fmt.METADATA_VERSION,
         "storage_identifier": fmt.STORAGE_ID,
         "duration": {"nanoseconds": max(0, end - start)},
@@ -269,7 +303,27 @@ def metadata_document(directory: Path, custom_data: Mapping[str, str]) -> dict[s
         "files": files,
         "custom_data": {str(k): str(v) for k, v in custom_data.items()},
         "ros_distro": ROS_DISTRO,
-    }}
+    }
+
+
+def rosbag2_record(bag_body: Mapping[str, Any]) -> dict[str, str]:
+    """The entries of a split's ``rosbag2`` MCAP metadata record.
+
+    ``serialized_metadata`` is the bag document as YAML (what rosbag2 writes
+    and decodes); ``ROS_DISTRO`` is the entry earlier rosbag2 releases read.
+    """
+    return {"serialized_metadata": yaml.safe_dump(dict(bag_body), sort_keys=False, default_flow_style=False),
+            "ROS_DISTRO": ROS_DISTRO}
+
+
+def metadata_document(directory: Path, custom_data: Mapping[str, str]) -> dict[str, Any]:
+    """The rosbag2 v9 metadata of a bag directory, built from its closed splits.
+
+    Raises:
+        BagError: if a split is not closed (repair it first).
+    """
+    splits = [SplitFacts.of_closed_split(path) for path in fmt.split_files(Path(directory))]
+    return {fmt.METADATA_ROOT_KEY: bag_document(splits, custom_data)}
 
 
 def write_metadata(directory: Path, custom_data: Mapping[str, str]) -> Path:
@@ -284,8 +338,13 @@ def write_metadata(directory: Path, custom_data: Mapping[str, str]) -> Path:
 
 # -- repair and recovery --------------------------------------------------------------------------------
 
-def rewrite_split(scan: fmt.SplitScan, destination: Path, compression: str = "none") -> int:
-    """Write the readable part of a scanned split as a closed MCAP file; return its message count."""
+def rewrite_split(scan: fmt.SplitScan, destination: Path, custom_data: Mapping[str, str],
+                  name: str | None = None, compression: str = "none") -> int:
+    """Write the readable part of a scanned split as a closed MCAP file; return its message count.
+
+    Its ``rosbag2`` record describes the rewritten split as a bag of its own
+    (file ``name``, default the destination's), with ``custom_data``.
+    """
     split = _SplitFile(destination, DEFAULT_CHUNK_SIZE_BYTES, compression)
     try:
         by_topic = {c.topic: c for c in scan.channels.values()}
@@ -294,7 +353,7 @@ def rewrite_split(scan: fmt.SplitScan, destination: Path, compression: str = "no
                                       channel.schema_text))
         for message in scan.messages:
             split.write(message.topic, message.log_time_ns, message.data, message.publish_time_ns)
-        split.close(f"recovered from {scan.path.name}: {scan.damage or 'closed'}", fsync=True)
+        split.close(bag_document([split.facts(name)], custom_data), fsync=True)
     except BaseException:
         split.abandon()
         destination.unlink(missing_ok=True)
@@ -317,7 +376,7 @@ def repair_split(path: Path) -> str:
         return ""
     tmp = path.with_name(f"{path.name}.recovering")
     tmp.unlink(missing_ok=True)
-    count = rewrite_split(scan, tmp)
+    count = rewrite_split(scan, tmp, {CUSTOM_REPAIRED: f"{path.name}: {scan.damage}"}, name=path.name)
     os.replace(tmp, path)
     return f"{count} messages kept; {scan.damage}"
 
@@ -368,7 +427,7 @@ def recover_bag(source: Path | str, destination: Path | str) -> RecoveryReport:
             total += split.message_count
             continue
         scan = fmt.scan_split(split.path)
-        count = rewrite_split(scan, target)
+        count = rewrite_split(scan, target, {CUSTOM_RECOVERED_FROM: f"{split.path}: {scan.damage}"})
         total += count
         notes.append(f"{count} messages kept; {scan.damage}")
     custom = dict(bag.info.custom_data)
@@ -473,9 +532,9 @@ class BagWriter:
     def _close_split(self) -> None:
         if self._split is None:
             return
-        serialized = yaml.safe_dump({"split": self._split.path.name, "message_count": self._split.message_count,
-                                     "topics": self._split.counts}, sort_keys=False)
-        self._split.close(serialized, self.fsync)
+        earlier = [SplitFacts.of_closed_split(path) for path in fmt.split_files(self.path)
+                   if path != self._split.path]
+        self._split.close(bag_document([*earlier, self._split.facts()], self.custom_data), self.fsync)
         self._earlier_counts = self.counts()
         self._split = None
 

@@ -9,6 +9,7 @@ import yaml
 from bag_factories import DAY_NS, LATCHED_QOS, NS, TELEMETRY_QOS, agc_cdr, navigation_cdr, status_cdr
 from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
+from rosbag2_yaml import decode_text
 from rosbags.rosbag2 import Reader as RosbagsReader
 
 from hga_pointing import topics
@@ -68,6 +69,70 @@ def test_metadata_is_rosbag2_v9_with_offered_qos_and_type_hash(tmp_path: Path, a
                                                                                      "unknown")
     assert profile["deadline"] == {"sec": 9223372036, "nsec": 854775807}  # rmw's infinite duration
     assert by_name[nav_spec.name]["message_count"] == 0
+
+
+def rosbag2_records(split: Path) -> list[dict[str, str]]:
+    with split.open("rb") as stream:
+        return [dict(m.metadata) for m in make_reader(stream).iter_metadata() if m.name == "rosbag2"]
+
+
+def test_every_split_carries_the_bag_metadata_document_rosbag2_decodes(tmp_path: Path, agc_spec: TopicSpec,
+                                                                       nav_spec: TopicSpec) -> None:
+    writer = write_agc_bag(tmp_path / "b", agc_spec, 0, max_split_bytes=2000, custom_data={"campaign": "test"})
+    writer.add_topic(nav_spec)
+    for sequence in range(1, 61):
+        writer.write(agc_spec.name, START_NS + sequence * NS, agc_cdr(sequence, START_NS + sequence * NS))
+        if sequence % 10 == 0:
+            writer.flush()
+    writer.close()
+    splits = split_files(tmp_path / "b")
+    assert len(splits) >= 3
+    total = 0
+    for number, split in enumerate(splits):
+        (record,) = rosbag2_records(split)
+        assert record["ROS_DISTRO"] == "kilted"  # the entry Humble and Jazzy read
+        document = decode_text(record["serialized_metadata"], f"{split.name} rosbag2 record")
+        assert (document["version"], document["storage_identifier"], document["ros_distro"]) == (9, "mcap", "kilted")
+        assert document["relative_file_paths"] == [p.name for p in splits[:number + 1]]
+        assert document["custom_data"]["campaign"] == "test"
+        total += document["files"][-1]["message_count"]
+        assert document["message_count"] == total == sum(count for _, count in document["topics"])
+        assert {t["name"] for t, _ in document["topics"]} == {agc_spec.name, nav_spec.name}
+    assert total == 60
+    on_disk = decode_text(yaml.safe_dump(yaml.safe_load((tmp_path / "b" / "metadata.yaml").read_text())[
+        "rosbag2_bagfile_information"]), "metadata.yaml")
+    last = decode_text(rosbag2_records(splits[-1])[0]["serialized_metadata"], "last split")
+    assert on_disk == last
+
+
+def test_repaired_and_recovered_splits_carry_a_document_rosbag2_decodes(tmp_path: Path,
+                                                                        agc_spec: TopicSpec) -> None:
+    writer = write_agc_bag(tmp_path / "b", agc_spec, 12)
+    writer.flush()
+    writer.abandon()
+    recover_bag(tmp_path / "b", tmp_path / "fixed")
+    (recovered,) = split_files(tmp_path / "fixed")
+    document = decode_text(rosbag2_records(recovered)[0]["serialized_metadata"], "recovered split")
+    assert document["relative_file_paths"] == [recovered.name] and document["message_count"] == 12
+    assert "not closed" in document["custom_data"]["hga_recovered_from"]
+    BagWriter(tmp_path / "b").open().close()  # reopening repairs b_0 in place
+    repaired = split_files(tmp_path / "b")[0]
+    document = decode_text(rosbag2_records(repaired)[0]["serialized_metadata"], "repaired split")
+    assert document["relative_file_paths"] == ["b_0.mcap"] and document["message_count"] == 12
+    assert "b_0.mcap" in document["custom_data"][CUSTOM_REPAIRED]
+
+
+def test_the_rosbag2_decoder_stand_in_refuses_what_rosbag2_refuses() -> None:
+    from rosbag2_yaml import DecodeError
+    with pytest.raises(DecodeError, match='first invalid key: "version"'):
+        decode_text("split: b_0.mcap\nmessage_count: 3\n", "old record")
+    with pytest.raises(DecodeError, match='first invalid key: "version"'):
+        decode_text("recovered from b_0.mcap: closed", "plain string")
+    good = yaml.safe_load(yaml.safe_dump({"version": 9}))
+    with pytest.raises(DecodeError, match='first invalid key: "storage_identifier"'):
+        decode_text(yaml.safe_dump(good), "partial")
+    with pytest.raises(DecodeError, match="is not an uint"):
+        decode_text("version: 9\nstorage_identifier: mcap\nduration: {nanoseconds: -1}\n", "negative")
 
 
 def test_mcap_channels_carry_qos_and_hash_and_ros2msg_schemas(tmp_path: Path, nav_spec: TopicSpec) -> None:
