@@ -19,8 +19,10 @@ Topic patterns (parameters ``allow`` and ``deny``):
 A topic is relayed when it matches at least one ``allow`` pattern and no
 ``deny`` pattern (deny wins).  The defaults relay everything except hidden
 topics, those with a name segment starting with ``_`` (action internals such
-as ``/spacecraft/aps/slew/_action/feedback``).  A pattern that matches
-nothing, such as the empty string, turns a list off: ``deny: ['']``.
+as ``/spacecraft/aps/slew/_action/feedback``), and the ground truth under
+``/truth/``, which only the recorder and the scoring may see.  A pattern that
+matches nothing, such as the empty string, turns a list off: ``deny: ['']``
+(which serves the truth too, for a deliberate look at it).
 
 Pure Python.
 """
@@ -46,8 +48,10 @@ REGEX_PREFIX = "re:"
 """Marks a topic pattern as a regular expression instead of a glob."""
 DEFAULT_ALLOW: tuple[str, ...] = ("*",)
 """Relay every topic..."""
-DEFAULT_DENY: tuple[str, ...] = (REGEX_PREFIX + r".*/_.*",)
-"""...except hidden ones (a name segment starting with ``_``)."""
+TRUTH_PATTERN = "/truth/*"
+"""The emulators' ground truth (every topic under ``/truth/``): hidden from viewers unless asked for."""
+DEFAULT_DENY: tuple[str, ...] = (REGEX_PREFIX + r".*/_.*", TRUTH_PATTERN)
+"""...except hidden ones (a name segment starting with ``_``) and the ground truth."""
 DEFAULT_DEPTH = 100
 """Keep-last depth of the bridge's subscriptions."""
 

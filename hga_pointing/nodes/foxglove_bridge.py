@@ -31,7 +31,8 @@ Parameters:
         ``port_file``).
     port_file: when set, the bound port is written there once serving.
     allow, deny: topic patterns, globs or ``re:<regex>`` over the whole name;
-        deny wins (defaults: everything but hidden ``/_...`` topics;
+        deny wins (defaults: everything but hidden ``/_...`` topics and the
+        ground truth ``/truth/*``; ``deny:=['']`` denies nothing;
         :mod:`hga_pointing.monitoring.channels`).
     bag: a recorded bag to serve instead of live topics ('' = live).
     rate: bag playback speed, recorded seconds per wall second.

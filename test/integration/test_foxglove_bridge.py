@@ -111,11 +111,11 @@ def test_bridge_relays_every_topic_decodable_with_its_advertised_schema(tmp_path
             return info, channels, received, advertised
 
     with publisher_peer("--latched-once", "--period-s", "0.1", "--duration-s", "55"):
-        with bridge(tmp_path, {"deny": ["/truth/*", "re:.*/_.*"]}) as url:
+        with bridge(tmp_path, {}) as url:  # no deny list: the defaults must hide the truth
             info, channels, received, advertised = asyncio.run(session(url))
 
     assert info["op"] == "serverInfo" and info["capabilities"] == []
-    assert not {name for name in advertised if name.startswith("/truth/")}, "deny list let a truth topic through"
+    assert not {name for name in advertised if name.startswith("/truth/")}, "the default deny list let a truth topic through"
     for topic in LIVE_TOPICS:
         channel = channels[topic.name]
         assert (channel.encoding, channel.schema_encoding, channel.schema_name) == ("cdr", "ros2msg", topic.type_name)
@@ -162,7 +162,7 @@ def test_bridge_serves_a_recorded_bag_with_its_log_times(tmp_path: Path) -> None
             received = await client.collect(lambda r: len(r) >= len(served), TIMEOUT_S)
             return info, set(client.by_topic()), received, client.server_time_ns
 
-    with bridge(tmp_path, {"bag": str(tmp_path / "bag"), "rate": 4.0, "deny": ["/truth/*"]}) as url:
+    with bridge(tmp_path, {"bag": str(tmp_path / "bag"), "rate": 4.0}) as url:  # default deny list
         info, advertised, received, server_time_ns = asyncio.run(session(url))
 
     assert info["capabilities"] == ["time"]

@@ -48,11 +48,16 @@ class FakeSchemas:
 
 
 # -- filter ---------------------------------------------------------------------
-def test_default_filter_admits_every_documented_topic_and_hides_action_internals() -> None:
+def test_default_filter_admits_every_documented_topic_but_the_truth_and_hides_action_internals() -> None:
     default = TopicFilter()
-    assert all(default.admits(t.name) for t in topics.TOPICS)
+    truth = [t for t in topics.TOPICS if t.truth]
+    assert len(truth) == 3
+    assert all(default.admits(t.name) for t in topics.TOPICS if not t.truth)
+    assert [default.refusal(t.name) for t in truth] == ["denied by '/truth/*'"] * len(truth)
+    assert not default.admits("/truth/a/deeper/topic")
     assert default.refusal("/spacecraft/aps/slew/_action/feedback") == "denied by 're:.*/_.*'"
     assert not default.admits("/spacecraft/aps/slew/_action/status")
+    assert all(TopicFilter(deny=("",)).admits(t.name) for t in truth)  # the truth only when asked for
 
 
 def test_glob_deny_wins_over_allow_and_regex_allow_is_a_full_match() -> None:
