@@ -29,7 +29,7 @@ help:
 
 setup: $(STAMPS)/hga_pointing.built
 
-$(STAMPS)/venv.ok: requirements.txt requirements-lock.txt scripts/bootstrap.sh scripts/fix_cmake_paths.py
+$(STAMPS)/venv.ok: requirements.txt requirements-runtime.txt requirements-lock.txt scripts/bootstrap.sh scripts/fix_cmake_paths.py
 	@mkdir -p $(STAMPS)
 	scripts/bootstrap.sh
 	@touch $@

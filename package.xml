@@ -11,7 +11,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>hga_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
@@ -20,6 +22,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- filterpy, jplephem, de421, mcap, rosbags, foxglove-sdk and websockets have no rosdep
+       key this package relies on: requirements-runtime.txt pins them for pip
+       (README, "For users with a normal ROS 2 install"). -->
 
   <test_depend>python3-pytest</test_depend>
 

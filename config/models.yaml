@@ -66,8 +66,8 @@ filter:
   backlash_allowance_dish_deg: 0.10
 
 flip_flop_reset:
-  # What the flip-flop (day 111) throws away (memo Section V; see
-  # shared/notes/reading-the-memo.md): none | compensation_only |
+  # What the flip-flop (day 111) throws away (memo Section V; the memo
+  # leaves it open, README "How the emulation maps the memo"): none | compensation_only |
   # covariance | all.  compensation_only keeps the filter state and only
   # discards the primary-solution pointing compensation (Fig. 9);
   # covariance re-inflates the parameters listed below to their a priori

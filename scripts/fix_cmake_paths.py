@@ -3,7 +3,7 @@
 The CMake export files under ``<venv>/share/*/cmake/*.cmake`` name
 ``/opt/python/cp3XY-cp3XY/include/python3.XY`` and
 ``/opt/python/cp3XY-cp3XY/lib/python3.XY/site-packages/numpy/_core/include``
-(see shared/notes/ros2-from-pypi.md).  colcon then fails with "Imported
+(the paths of the machine the wheels were built on).  colcon then fails with "Imported
 target ... includes non-existent path".  This rewrites both to the running
 interpreter's include directory and numpy's, and is idempotent.
 
