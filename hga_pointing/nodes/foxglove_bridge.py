@@ -34,6 +34,10 @@ Parameters:
         deny wins (defaults: everything but hidden ``/_...`` topics and the
         ground truth ``/truth/*``; ``deny:=['']`` denies nothing;
         :mod:`hga_pointing.monitoring.channels`).
+    sim_time: live mode stamps each relayed message with the newest /clock
+        time (0 before the first) and serves /clock as the server time (the
+        Foxglove ``time`` capability), as the stock bridge does with
+        ``use_sim_time``; false stamps wall time and serves no time.
     bag: a recorded bag to serve instead of live topics ('' = live).
     rate: bag playback speed, recorded seconds per wall second.
     loop: bag playback starts again at the end.
@@ -71,8 +75,9 @@ from hga_pointing.monitoring.channels import (
     TopicFilter,
     check_bind_host,
 )
+from hga_pointing import topics
 from hga_pointing.monitoring.playback import BagSource, PlaybackPacer
-from hga_pointing.nodes.common import Health, HgaNode, ParamSpec, run_node
+from hga_pointing.nodes.common import Health, HgaNode, ParamSpec, qos_profile, run_node
 
 PARAMS = (
     ParamSpec("host", "127.0.0.1", "address to serve on; loopback only unless allow_non_loopback", read_only=True),
@@ -83,6 +88,8 @@ PARAMS = (
     ParamSpec("allow", list(DEFAULT_ALLOW), "topics to relay: globs, or re:<regex>, over the whole name",
               read_only=True),
     ParamSpec("deny", list(DEFAULT_DENY), "topics never relayed (deny wins); [''] denies nothing", read_only=True),
+    ParamSpec("sim_time", True, "live: stamp relayed messages with /clock time and serve it as the server "
+              "time (false: wall time, no time capability)", read_only=True),
     ParamSpec("bag", "", "serve this recorded bag instead of live topics ('' = live)", read_only=True),
     ParamSpec("rate", 1.0, "bag playback speed, recorded s per wall s", 0.001, 1.0e6),
     ParamSpec("loop", False, "bag playback starts again at the end"),
@@ -162,9 +169,15 @@ class FoxgloveBridge(HgaNode):
         if bag:
             self._bag = BagSource(Path(bag), self._filter)
             self._pacer = PlaybackPacer(self.param("rate"))
+        self._sim_time = not bag and bool(self.param("sim_time"))
+        self._sim_ns = 0
+        """Live, sim_time: the newest /clock time (0 until the first /clock)."""
         self._server = foxglove.start_server(
             name="hga_pointing foxglove_bridge", host=host, port=self.param("port"), context=self._fox_context,
-            server_listener=_Listener(self), capabilities=[Capability.Time] if bag else [])
+            server_listener=_Listener(self), capabilities=[Capability.Time] if bag or self._sim_time else [])
+        if self._sim_time:
+            self.create_subscription(load_message_class(topics.CLOCK.type_name), topics.CLOCK.name, self._on_clock,
+                                     qos_profile(topics.CLOCK.qos))
         self.url = f"ws://{host}:{self._server.port}"
         self._write_port_file()
         if self._bag is not None:
@@ -242,6 +255,15 @@ class FoxgloveBridge(HgaNode):
             self.get_logger().info(f"re-subscribed {spec.topic} {channel_metadata(spec)}")
 
     # -- relay ----------------------------------------------------------------------
+    def _on_clock(self, message: Any) -> None:
+        """Live, sim_time: /clock is the server time (the ``time`` capability) and the relay's log time."""
+        self._sim_ns = message.clock.sec * 1_000_000_000 + message.clock.nanosec
+        self._server.broadcast_time(self._sim_ns)
+
+    def _log_time_ns(self) -> int:
+        """Log time of a live message: the newest /clock time, or wall time when sim_time is off."""
+        return self._sim_ns if self._sim_time else time.time_ns()
+
     def _relay(self, spec: ChannelSpec, payload: bytes) -> None:
         with self._lock:
             channel = self._fox_channels.get(spec.topic)
@@ -249,7 +271,7 @@ class FoxgloveBridge(HgaNode):
                 return
             if spec.qos.transient_local:
                 self._latched[spec.topic] = payload
-        channel.log(payload, log_time=time.time_ns())
+        channel.log(payload, log_time=self._log_time_ns())
         self._relayed += 1
         self._relayed_bytes += len(payload)
 
@@ -260,7 +282,7 @@ class FoxgloveBridge(HgaNode):
             channel = self._fox_channels.get(topic)
             latched = self._latched.get(topic)
         if channel is not None and latched is not None:
-            channel.log(latched, log_time=time.time_ns())
+            channel.log(latched, log_time=self._log_time_ns())
         self._first_subscription.set()
 
     def on_client_unsubscribe(self, topic: str) -> None:
@@ -310,6 +332,7 @@ class FoxgloveBridge(HgaNode):
         health.values.update({
             "url": self.url,
             "mode": "bag" if self._bag is not None else "live",
+            "time": "bag log time" if self._bag is not None else "/clock" if self._sim_time else "wall",
             "channels": str(channels),
             "client_subscriptions": str(subscribed),
             "relayed_messages": str(self._relayed),

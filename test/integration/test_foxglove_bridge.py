@@ -100,7 +100,8 @@ def first_by_topic(received: list[ReceivedMessage]) -> dict[str, ReceivedMessage
 def test_bridge_relays_every_topic_decodable_with_its_advertised_schema(tmp_path: Path) -> None:
     names = {t.name for t in LIVE_TOPICS}
 
-    async def session(url: str) -> tuple[dict, dict[str, Advertisement], list[ReceivedMessage], set[str]]:
+    async def session(url: str) -> tuple[dict, dict[str, Advertisement], list[ReceivedMessage], set[str],
+                                         int | None]:
         async with await FoxgloveClient.connect(url) as client:
             info = await client.wait_for_server_info(TIMEOUT_S)
             channels = await client.wait_for_topics(names, TIMEOUT_S)
@@ -108,13 +109,19 @@ def test_bridge_relays_every_topic_decodable_with_its_advertised_schema(tmp_path
             advertised = set(client.by_topic())
             await client.subscribe(c.id for c in channels.values())
             received = await client.collect(lambda r: {m.topic for m in r} >= names, TIMEOUT_S)
-            return info, channels, received, advertised
+            return info, channels, received, advertised, client.server_time_ns
 
     with publisher_peer("--latched-once", "--period-s", "0.1", "--duration-s", "55"):
         with bridge(tmp_path, {}) as url:  # no deny list: the defaults must hide the truth
-            info, channels, received, advertised = asyncio.run(session(url))
+            info, channels, received, advertised, server_time_ns = asyncio.run(session(url))
 
-    assert info["op"] == "serverInfo" and info["capabilities"] == []
+    # Sim time, as the stock bridge with use_sim_time: the peer's /clock is the server time, and every
+    # message relayed after it (the client subscribed seconds after the first /clock) carries it.
+    clock = build(topics.CLOCK).clock
+    clock_ns = clock.sec * 1_000_000_000 + clock.nanosec
+    assert info["op"] == "serverInfo" and info["capabilities"] == ["time"]
+    assert server_time_ns == clock_ns
+    assert {m.log_time_ns for m in received} == {clock_ns}
     assert not {name for name in advertised if name.startswith("/truth/")}, "the default deny list let a truth topic through"
     for topic in LIVE_TOPICS:
         channel = channels[topic.name]
@@ -126,7 +133,6 @@ def test_bridge_relays_every_topic_decodable_with_its_advertised_schema(tmp_path
         assert plain(decode_with_advertised_schema(message.channel, message.payload)) == expected, topic.name
         dynamic = generate_dynamic(message.channel.schema_name, message.channel.schema)
         assert plain(dynamic[message.channel.schema_name](message.payload)) == expected, topic.name
-        assert message.log_time_ns > 0
 
     agc = decode_with_advertised_schema(channels[topics.AGC_X.name], first[topics.AGC_X.name].payload)
     assert (agc.band, agc.station, agc.signal_dbm, agc.valid) == (1, "DSS-14", -131.25, True)
@@ -134,6 +140,25 @@ def test_bridge_relays_every_topic_decodable_with_its_advertised_schema(tmp_path
     assert estimate.value.z1_to_z9_rad[6] == pytest.approx(1.5 * MRAD, abs=1e-15)
     assert estimate.sigma.z1_to_z9_rad[6] == pytest.approx(0.25 * MRAD, abs=1e-15)
     assert estimate.samples_used == 318
+
+
+def test_bridge_with_sim_time_off_stamps_wall_time_and_serves_no_time(tmp_path: Path) -> None:
+    async def session(url: str) -> tuple[dict, list[ReceivedMessage], int | None]:
+        async with await FoxgloveClient.connect(url) as client:
+            info = await client.wait_for_server_info(TIMEOUT_S)
+            channels = await client.wait_for_topics([topics.AGC_X.name], TIMEOUT_S)
+            await client.subscribe(c.id for c in channels.values())
+            received = await client.collect(lambda r: len(r) >= 3, TIMEOUT_S)
+            return info, received, client.server_time_ns
+
+    with publisher_peer("--topics", f"{topics.CLOCK.name},{topics.AGC_X.name}", "--duration-s", "30"):
+        with bridge(tmp_path, {"sim_time": False}) as url:
+            before_ns = time.time_ns()
+            info, received, server_time_ns = asyncio.run(session(url))
+            after_ns = time.time_ns()
+    assert info["capabilities"] == [] and server_time_ns is None
+    agc = [m for m in received if m.topic == topics.AGC_X.name]
+    assert agc and all(before_ns <= m.log_time_ns <= after_ns for m in agc)
 
 
 def test_bridge_serves_a_recorded_bag_with_its_log_times(tmp_path: Path) -> None:
