@@ -1,14 +1,19 @@
-"""A recorded bag as Foxglove channels and messages, and the pacing of its playback.
+"""A recorded bag as Foxglove channels and messages, and the clock of its playback.
 
 The bridge serves a bag instead of live topics when its ``bag`` parameter is
-set.  Two layouts are read:
+set.  Three layouts are read:
 
+- a campaign directory (``hga-campaign``'s recorder: an index and one bag per
+  pass or cruise segment), its segments in recording order, as one bag;
 - a rosbag2 directory (``metadata.yaml`` plus storage files, MCAP or
   SQLite3), through the rosbags reader, in log-time order;
 - an ``.mcap`` file, or a directory of ``.mcap`` files without
   ``metadata.yaml`` (a recording that did not close), record by record with
   the ``mcap`` stream reader, which keeps every complete chunk and stops at
   a torn end.
+
+:class:`PlaybackClock` is where playback stands and when each message is
+due, under the Foxglove app's playback controls (play, pause, seek, speed).
 
 Each topic keeps the schema stored in the bag (``ros2msg`` text) when there
 is one; otherwise the graph's own definition
@@ -23,6 +28,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hga_pointing.bag import reader as bag_format
 from hga_pointing.errors import BagError
 from hga_pointing.monitoring.channels import SCHEMA_ENCODING, TopicFilter, graph_schema
 
@@ -69,8 +75,12 @@ class BagSource:
 
     def __post_init__(self) -> None:
         self.path = Path(self.path)
+        self._segments: list[BagSource] = []
         if not self.path.exists():
             raise BagError(f"bag: {self.path} does not exist")
+        if self.path.is_dir() and bag_format.is_campaign_dir(self.path):
+            self._campaign_channels()
+            return
         if (self.path / METADATA_FILE).is_file():
             self._rosbag2 = True
             stored = self._rosbag2_channels()
@@ -92,6 +102,23 @@ class BagSource:
                     continue
             self.channels[topic] = BagChannel(topic, type_name, schema_text)
 
+    # -- campaign directory -----------------------------------------------------
+    def _campaign_channels(self) -> None:
+        for entry in bag_format.list_passes(self.path):
+            directory = bag_format.segment_dir(self.path, entry)
+            if not directory.is_dir():
+                continue
+            segment = BagSource(directory, self.topic_filter, self.schema_lookup)
+            self._segments.append(segment)
+            self.skipped.update({t: r for t, r in segment.skipped.items() if t not in self.channels})
+            for topic, channel in segment.channels.items():
+                known = self.channels.setdefault(topic, channel)
+                if known.type_name != channel.type_name:
+                    raise BagError(f"bag: {self.path}: {topic} is {known.type_name} in one segment and "
+                                   f"{channel.type_name} in {directory.name}")
+        if not self._segments:
+            raise BagError(f"bag: campaign {self.path} has no segment bags")
+
     # -- rosbag2 directory ------------------------------------------------------
     def _rosbag2_channels(self) -> dict[str, tuple[str, str]]:
         from rosbags.interfaces import MessageDefinitionFormat
@@ -108,14 +135,14 @@ class BagSource:
             raise BagError(f"bag: cannot read {self.path}: {exc}") from exc
         return stored
 
-    def _rosbag2_messages(self) -> Iterator[BagMessage]:
+    def _rosbag2_messages(self, start_ns: int | None) -> Iterator[BagMessage]:
         from rosbags.rosbag2 import Reader
 
         with Reader(self.path) as reader:
             wanted = [c for c in reader.connections if c.topic in self.channels]
             if not wanted:  # rosbags reads an empty selection as "every connection"
                 return
-            for connection, log_time_ns, payload in reader.messages(connections=wanted):
+            for connection, log_time_ns, payload in reader.messages(connections=wanted, start=start_ns):
                 yield BagMessage(connection.topic, int(log_time_ns), bytes(payload))
 
     # -- bare MCAP ----------------------------------------------------------------
@@ -151,7 +178,7 @@ class BagSource:
                 stored[record.topic] = (schema.name, text)
         return stored
 
-    def _mcap_messages(self) -> Iterator[BagMessage]:
+    def _mcap_messages(self, start_ns: int | None) -> Iterator[BagMessage]:
         from mcap.records import Channel, Message
 
         topics: dict[int, str] = {}
@@ -160,46 +187,114 @@ class BagSource:
                 topics[record.id] = record.topic
             elif isinstance(record, Message):
                 topic = topics.get(record.channel_id)
-                if topic in self.channels:
+                if topic in self.channels and (start_ns is None or record.log_time >= start_ns):
                     yield BagMessage(topic, int(record.log_time), bytes(record.data))
 
-    def messages(self) -> Iterator[BagMessage]:
-        """Every served message, in recorded order (log-time order for rosbag2)."""
-        return self._rosbag2_messages() if self._rosbag2 else self._mcap_messages()
+    def messages(self, start_ns: int | None = None) -> Iterator[BagMessage]:
+        """Every served message logged at ``start_ns`` or later, in recorded order.
+
+        Log-time order for a rosbag2 directory; a campaign's segments one
+        after the other, in the order they were recorded.
+        """
+        if self._segments:
+            return (m for segment in self._segments for m in segment.messages(start_ns))
+        return self._rosbag2_messages(start_ns) if self._rosbag2 else self._mcap_messages(start_ns)
+
+    def time_range_ns(self) -> tuple[int, int]:
+        """Log times of the first and the last served message ((0, 0) for none)."""
+        if self._segments:
+            ranges = [r for r in (segment.time_range_ns() for segment in self._segments) if r != (0, 0)]
+            return (min(r[0] for r in ranges), max(r[1] for r in ranges)) if ranges else (0, 0)
+        first = last = None
+        for message in self.messages():
+            first = message.log_time_ns if first is None else min(first, message.log_time_ns)
+            last = message.log_time_ns if last is None else max(last, message.log_time_ns)
+        return (first, last) if first is not None and last is not None else (0, 0)
 
 
 @dataclass
-class PlaybackPacer:
-    """When (wall time) to send each recorded message.
+class PlaybackClock:
+    """Where playback of a recording stands, and when (wall time) each message is due.
 
-    Recorded log time advances ``rate`` times faster than wall time from the
-    first message on: a message recorded ``d`` ns after the first is due
-    ``d / rate`` ns after playback started.
+    While playing, recorded log time advances ``speed`` times faster than
+    wall time from the last play, seek or speed change: a message logged
+    ``d`` ns after the position then is due ``d / speed`` ns after that wall
+    time.  Paused, nothing is due.  Seeks are clamped to the recording.
 
     Args:
-        rate: playback speed, recorded seconds per wall second (> 0).
+        start_ns, end_ns: log times of the first and the last message.
+        speed: playback speed, recorded seconds per wall second (> 0).
 
     Raises:
-        ValueError: for a rate that is not positive.
+        ValueError: for a speed that is not positive or an empty range.
     """
 
-    rate: float = 1.0
+    start_ns: int
+    end_ns: int
+    speed: float = 1.0
+    playing: bool = False
+    ended: bool = False
     _origin: tuple[int, float] | None = field(default=None, init=False)
+    _position_ns: int = field(default=0, init=False)
 
     def __post_init__(self) -> None:
-        if not self.rate > 0:
-            raise ValueError(f"rate: playback rate must be > 0, got {self.rate}")
+        _check_speed(self.speed)
+        if self.end_ns < self.start_ns:
+            raise ValueError(f"playback range ends ({self.end_ns} ns) before it starts ({self.start_ns} ns)")
+        self._position_ns = self.start_ns
 
-    def due_s(self, log_time_ns: int, wall_now_s: float) -> float:
-        """Wall time at which the message logged at ``log_time_ns`` is due.
+    def position_ns(self, wall_now_s: float) -> int:
+        """The playback time now: the recording's clock, as the app shows it."""
+        if not self.playing or self._origin is None:
+            return self._position_ns
+        log_ns, wall_s = self._origin
+        return min(self.end_ns, log_ns + int(round((wall_now_s - wall_s) * self.speed * 1e9)))
 
-        The first call fixes the origin: that message is due at once.
-        """
-        if self._origin is None:
-            self._origin = (log_time_ns, wall_now_s)
-        first_log_ns, start_wall_s = self._origin
-        return start_wall_s + (log_time_ns - first_log_ns) * 1e-9 / self.rate
+    def play(self, wall_now_s: float) -> None:
+        if not self.playing:
+            self._position_ns = self.position_ns(wall_now_s)
+            self.playing = True
+            self._origin = (self._position_ns, wall_now_s)
 
-    def restart(self) -> None:
-        """Forget the origin (for looping)."""
+    def pause(self, wall_now_s: float) -> None:
+        self._position_ns = self.position_ns(wall_now_s)
+        self.playing = False
         self._origin = None
+
+    def set_speed(self, speed: float, wall_now_s: float) -> None:
+        _check_speed(speed)
+        self._position_ns = self.position_ns(wall_now_s)
+        self.speed = float(speed)
+        if self.playing:
+            self._origin = (self._position_ns, wall_now_s)
+
+    def seek(self, time_ns: int, wall_now_s: float) -> int:
+        """Move to ``time_ns`` (clamped to the recording); return where playback now stands."""
+        self._position_ns = max(self.start_ns, min(self.end_ns, int(time_ns)))
+        self.ended = False
+        if self.playing:
+            self._origin = (self._position_ns, wall_now_s)
+        return self._position_ns
+
+    def due_s(self, log_time_ns: int) -> float | None:
+        """Wall time at which the message logged at ``log_time_ns`` is due (None while paused)."""
+        if not self.playing or self._origin is None:
+            return None
+        origin_ns, wall_s = self._origin
+        return wall_s + max(0, log_time_ns - origin_ns) * 1e-9 / self.speed
+
+    def sent(self, log_time_ns: int) -> None:
+        """A message was sent: playback stands at least at its log time."""
+        self._position_ns = max(self._position_ns, log_time_ns)
+
+    def end(self) -> None:
+        """The last message was sent: playback stops at the end of the recording."""
+        self._position_ns = self.end_ns
+        self.playing = False
+        self.ended = True
+        self._origin = None
+
+
+def _check_speed(speed: float) -> None:
+    if not speed > 0:
+        raise ValueError(f"rate: playback speed must be > 0, got {speed}")

@@ -13,7 +13,13 @@ nothing but the ``websockets`` package:
   (``subscriptionIds``);
 - binary frames start with an opcode byte.  ``0x01`` message data: u32 LE
   subscription id, u64 LE log time in ns, then the payload (CDR for the
-  bridge's channels).  ``0x02`` time: u64 LE server time in ns.
+  bridge's channels).  ``0x02`` time: u64 LE server time in ns.  ``0x05``
+  playback state (a server with the ``playbackControl`` capability): u8
+  status (0 playing, 1 paused, 2 buffering, 3 ended), u64 LE current time in
+  ns, f32 LE speed, u8 did-seek, u32 LE length and the request id;
+- the client's binary ``0x03`` playback control request: u8 command (0
+  play, 1 pause), f32 LE speed, u8 has-seek, u64 LE seek time in ns, u32 LE
+  length and the request id.
 
 Run ``python -m hga_pointing.monitoring.ws_client --help`` for a console
 listing of a bridge's channels and messages.  Pure Python (no rclpy).
@@ -41,6 +47,13 @@ MESSAGE_DATA_HEADER = struct.Struct("<BIQ")
 """opcode u8, subscription id u32, log time ns u64 (little-endian)."""
 TIME_FRAME = struct.Struct("<BQ")
 """opcode u8, server time ns u64 (little-endian)."""
+OP_PLAYBACK_STATE = 0x05
+PLAYBACK_STATE_HEADER = struct.Struct("<BBQfBI")
+"""opcode u8, status u8, current time ns u64, speed f32, did-seek u8, request id length u32."""
+OP_PLAYBACK_CONTROL = 0x03
+PLAYBACK_CONTROL_HEADER = struct.Struct("<BBfBQI")
+"""opcode u8, command u8, speed f32, has-seek u8, seek time ns u64, request id length u32."""
+PLAYBACK_STATUSES = ("playing", "paused", "buffering", "ended")
 MAX_FRAME_BYTES = 1 << 24
 
 
@@ -92,6 +105,17 @@ class ServerTime:
 
 
 @dataclass(frozen=True)
+class PlaybackStateFrame:
+    """One binary playback-state frame (opcode 0x05)."""
+
+    status: str
+    current_time_ns: int
+    speed: float
+    did_seek: bool
+    request_id: str
+
+
+@dataclass(frozen=True)
 class ReceivedMessage:
     """A message with the channel it came on."""
 
@@ -104,7 +128,7 @@ class ReceivedMessage:
         return self.channel.topic
 
 
-def parse_binary(frame: bytes) -> MessageData | ServerTime | None:
+def parse_binary(frame: bytes) -> MessageData | ServerTime | PlaybackStateFrame | None:
     """Decode a server binary frame; None for opcodes this client ignores.
 
     Raises:
@@ -122,7 +146,24 @@ def parse_binary(frame: bytes) -> MessageData | ServerTime | None:
         if len(frame) < TIME_FRAME.size:
             raise ProtocolError(f"time frame of {len(frame)} bytes, needs {TIME_FRAME.size}")
         return ServerTime(TIME_FRAME.unpack_from(frame)[1])
+    if opcode == OP_PLAYBACK_STATE:
+        if len(frame) < PLAYBACK_STATE_HEADER.size:
+            raise ProtocolError(f"playback state frame of {len(frame)} bytes, needs {PLAYBACK_STATE_HEADER.size}")
+        _, status, current_ns, speed, did_seek, id_length = PLAYBACK_STATE_HEADER.unpack_from(frame)
+        request_id = frame[PLAYBACK_STATE_HEADER.size:PLAYBACK_STATE_HEADER.size + id_length]
+        if len(request_id) != id_length or status >= len(PLAYBACK_STATUSES):
+            raise ProtocolError(f"playback state frame: status {status}, request id of {id_length} bytes "
+                                f"in a frame of {len(frame)}")
+        return PlaybackStateFrame(PLAYBACK_STATUSES[status], current_ns, speed, bool(did_seek),
+                                  request_id.decode("utf-8"))
     return None
+
+
+def playback_control_frame(play: bool, speed: float, seek_ns: int | None, request_id: str) -> bytes:
+    """Encode a playback control request (what the Foxglove app sends for play, pause, seek, speed)."""
+    encoded = request_id.encode("utf-8")
+    return PLAYBACK_CONTROL_HEADER.pack(OP_PLAYBACK_CONTROL, 0 if play else 1, speed, seek_ns is not None,
+                                        seek_ns or 0, len(encoded)) + encoded
 
 
 def message_data_frame(subscription_id: int, log_time_ns: int, payload: bytes) -> bytes:
@@ -154,6 +195,8 @@ class FoxgloveClient:
         self.channels: dict[int, Advertisement] = {}
         self.statuses: list[dict[str, Any]] = []
         self.server_time_ns: int | None = None
+        self.playback_states: list[PlaybackStateFrame] = []
+        self._next_request = 1
         self._subscriptions: dict[int, int] = {}
         self._next_subscription = 1
         self._inbox: deque[ReceivedMessage] = deque()
@@ -200,6 +243,8 @@ class FoxgloveClient:
         parsed = parse_binary(frame)
         if isinstance(parsed, ServerTime):
             self.server_time_ns = parsed.time_ns
+        elif isinstance(parsed, PlaybackStateFrame):
+            self.playback_states.append(parsed)
         elif isinstance(parsed, MessageData):
             channel_id = self._subscriptions.get(parsed.subscription_id)
             if channel_id is None:
@@ -274,6 +319,32 @@ class FoxgloveClient:
         await self._connection.send(json.dumps({"op": "unsubscribe", "subscriptionIds": ids}))
         for sub in ids:
             del self._subscriptions[sub]
+
+    async def control_playback(self, play: bool, speed: float, timeout_s: float,
+                               seek_ns: int | None = None) -> PlaybackStateFrame:
+        """Send a playback control request and wait for the playback state that answers it.
+
+        Messages that arrive meanwhile stay queued for :meth:`collect`.
+
+        Raises:
+            TimeoutError: when no state with the request's id arrives.
+        """
+        request_id = f"req-{self._next_request}"
+        self._next_request += 1
+        await self._connection.send(playback_control_frame(play, speed, seek_ns, request_id))
+        deadline = self._deadline(timeout_s)
+        while True:
+            for state in self.playback_states:
+                if state.request_id == request_id:
+                    return state
+            if not await self._pump(deadline):
+                raise TimeoutError(f"no playback state for {request_id} within {timeout_s} s")
+
+    def drain(self) -> list[ReceivedMessage]:
+        """The messages received and not yet collected."""
+        drained = list(self._inbox)
+        self._inbox.clear()
+        return drained
 
     async def next_message(self, timeout_s: float) -> ReceivedMessage:
         """The next message on any subscribed channel.

@@ -14,13 +14,17 @@ publishers offer them, so best-effort publishers are not shut out and
 latched topics reach it.  The latest message of a transient-local topic is
 logged again on its channel whenever a client subscribes to it, so a late
 client gets it as a late-joining ROS subscriber would (clients already
-subscribed see it once more).  Log time is the wall time of receipt.
+subscribed see it once more).  Log time is the newest /clock time
+(``sim_time``), and /clock is the server time.
 
-Bag mode (``bag`` set): the bag's topics (filtered the same way) are
-served instead, with their recorded log times, paced at ``rate`` times
-recorded speed from the first client subscription on (``loop`` to repeat);
-the server also broadcasts the playback time (Foxglove "time" capability).
-Readable bags: :mod:`hga_pointing.monitoring.playback`.
+Bag mode (``bag`` set: a campaign directory, one pass bag, or an MCAP
+file): the bag's topics (filtered the same way) are served instead, with
+their recorded log times, at ``rate`` times recorded speed from the first
+client subscription on (``loop`` to repeat).  The server broadcasts the
+playback time and honours the app's playback controls (Foxglove "time" and
+"playbackControl" capabilities, with the recording's time range): play,
+pause, seek and speed, answered with the playback state.  Readable bags:
+:mod:`hga_pointing.monitoring.playback`.
 
 Parameters:
     host: address to serve on (default 127.0.0.1).  Anything that is not a
@@ -39,8 +43,11 @@ Parameters:
         Foxglove ``time`` capability), as the stock bridge does with
         ``use_sim_time``; false stamps wall time and serves no time.
     bag: a recorded bag to serve instead of live topics ('' = live).
-    rate: bag playback speed, recorded seconds per wall second.
+    rate: bag playback speed, recorded seconds per wall second (the app's
+        speed control overrides it; a runtime set applies at once).
     loop: bag playback starts again at the end.
+    autoplay: bag playback starts with the first client subscription
+        (false: paused until the app's play).
     discovery_period_s: wall seconds between graph discovery rounds.
     depth: keep-last depth of the relay subscriptions.
 
@@ -58,7 +65,7 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
-from foxglove.websocket import Capability
+from foxglove.websocket import Capability, PlaybackCommand, PlaybackControlRequest, PlaybackState, PlaybackStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -76,7 +83,7 @@ from hga_pointing.monitoring.channels import (
     check_bind_host,
 )
 from hga_pointing import topics
-from hga_pointing.monitoring.playback import BagSource, PlaybackPacer
+from hga_pointing.monitoring.playback import BagSource, PlaybackClock
 from hga_pointing.nodes.common import Health, HgaNode, ParamSpec, qos_profile, run_node
 
 PARAMS = (
@@ -91,8 +98,11 @@ PARAMS = (
     ParamSpec("sim_time", True, "live: stamp relayed messages with /clock time and serve it as the server "
               "time (false: wall time, no time capability)", read_only=True),
     ParamSpec("bag", "", "serve this recorded bag instead of live topics ('' = live)", read_only=True),
-    ParamSpec("rate", 1.0, "bag playback speed, recorded s per wall s", 0.001, 1.0e6),
+    ParamSpec("rate", 1.0, "bag playback speed, recorded s per wall s (the app's speed control overrides it)",
+              0.001, 1.0e6),
     ParamSpec("loop", False, "bag playback starts again at the end"),
+    ParamSpec("autoplay", True, "bag playback starts with the first client subscription (false: paused until "
+              "the app's play)", read_only=True),
     ParamSpec("discovery_period_s", 1.0, "wall s between graph discovery rounds", 0.1, 60.0, read_only=True),
     ParamSpec("depth", DEFAULT_DEPTH, "keep-last depth of the relay subscriptions", 1, 100000, read_only=True),
 )
@@ -146,6 +156,13 @@ class _Listener:
         except Exception as exc:  # noqa: BLE001
             self._bridge.get_logger().error(f"on_unsubscribe {channel.topic}: {exc}")
 
+    def on_playback_control_request(self, request: PlaybackControlRequest) -> PlaybackState | None:
+        try:
+            return self._bridge.on_playback_control(request)
+        except Exception as exc:  # noqa: BLE001
+            self._bridge.get_logger().error(f"playback control request {request.request_id}: {exc}")
+            return None
+
 
 class FoxgloveBridge(HgaNode):
     def __init__(self) -> None:
@@ -166,15 +183,24 @@ class FoxgloveBridge(HgaNode):
         self._bag: BagSource | None = None
         self._table = ChannelTable(self._filter, depth=self.param("depth"))
         bag = self.param("bag")
+        time_range: tuple[int, int] | None = None
+        self._playback_changed = threading.Condition(self._lock)
+        self._playback_generation = 0
+        """Bag mode: bumped by every play, pause, seek or speed change (the player re-plans)."""
+        self._seek_to: int | None = None
+        self._rate_applied = float(self.param("rate"))
         if bag:
             self._bag = BagSource(Path(bag), self._filter)
-            self._pacer = PlaybackPacer(self.param("rate"))
+            time_range = self._bag.time_range_ns()
+            self._playback = PlaybackClock(*time_range, speed=self.param("rate"))
         self._sim_time = not bag and bool(self.param("sim_time"))
         self._sim_ns = 0
         """Live, sim_time: the newest /clock time (0 until the first /clock)."""
+        capabilities = [Capability.Time, Capability.PlaybackControl] if bag else \
+            [Capability.Time] if self._sim_time else []
         self._server = foxglove.start_server(
             name="hga_pointing foxglove_bridge", host=host, port=self.param("port"), context=self._fox_context,
-            server_listener=_Listener(self), capabilities=[Capability.Time] if bag or self._sim_time else [])
+            server_listener=_Listener(self), capabilities=capabilities, playback_time_range=time_range)
         if self._sim_time:
             self.create_subscription(load_message_class(topics.CLOCK.type_name), topics.CLOCK.name, self._on_clock,
                                      qos_profile(topics.CLOCK.qos))
@@ -294,35 +320,102 @@ class FoxgloveBridge(HgaNode):
                 self._client_subscriptions.pop(topic, None)
 
     # -- bag playback -----------------------------------------------------------------
+    def on_playback_control(self, request: PlaybackControlRequest) -> PlaybackState:
+        """The app's play, pause, seek or speed (server thread): re-plan the player, answer with the state."""
+        now = time.monotonic()
+        with self._playback_changed:
+            if request.playback_speed > 0 and request.playback_speed != self._playback.speed:
+                self._playback.set_speed(request.playback_speed, now)
+            did_seek = request.seek_time is not None
+            if did_seek:
+                self._seek_to = self._playback.seek(request.seek_time, now)
+            if request.playback_command == PlaybackCommand.Play:
+                if self._playback.ended and not did_seek:  # play after the end starts again
+                    self._seek_to = self._playback.seek(self._playback.start_ns, now)
+                self._playback.play(now)
+            else:
+                self._playback.pause(now)
+            self._playback_generation += 1
+            self._playback_changed.notify_all()
+            return self._playback_state(now, did_seek, request.request_id)
+
+    def _playback_state(self, now: float, did_seek: bool = False, request_id: str | None = None) -> PlaybackState:
+        clock = self._playback
+        status = (PlaybackStatus.Playing if clock.playing else PlaybackStatus.Ended if clock.ended
+                  else PlaybackStatus.Paused)
+        return PlaybackState(status=status, current_time=clock.position_ns(now), playback_speed=clock.speed,
+                             did_seek=did_seek, request_id=request_id)
+
     def _play(self) -> None:
+        """Send the bag's messages when the playback clock says they are due, until stopped."""
         assert self._bag is not None
-        while not self._stop.is_set() and not self._first_subscription.wait(0.1):
-            pass
-        if self._stop.wait(PLAYBACK_SETTLE_S):
-            return
-        while not self._stop.is_set():
-            last_time_broadcast = 0.0
-            for message in self._bag.messages():
-                rate = self.param("rate")
-                if rate != self._pacer.rate:  # changed at runtime: the new speed counts from this message
-                    self._pacer.rate = rate
-                    self._pacer.restart()
-                delay_s = self._pacer.due_s(message.log_time_ns, time.monotonic()) - time.monotonic()
-                if delay_s > 0 and self._stop.wait(delay_s):
-                    return
-                with self._lock:
-                    channel = self._fox_channels.get(message.topic)
-                if channel is not None:
-                    channel.log(message.payload, log_time=message.log_time_ns)
-                    self._relayed += 1
-                    self._relayed_bytes += len(message.payload)
-                if time.monotonic() - last_time_broadcast >= TIME_BROADCAST_PERIOD_S:
-                    self._server.broadcast_time(message.log_time_ns)
-                    last_time_broadcast = time.monotonic()
-            if not self.param("loop"):
-                self.health.message = "bag played to the end"
+        if self.param("autoplay"):
+            while not self._stop.is_set() and not self._first_subscription.wait(0.1):
+                pass
+            if self._stop.wait(PLAYBACK_SETTLE_S):
                 return
-            self._pacer.restart()
+            with self._playback_changed:
+                self._playback.play(time.monotonic())
+                self._playback_generation += 1
+            self._server.broadcast_playback_state(self._playback_state(time.monotonic()))
+        start_ns: int | None = None
+        while not self._stop.is_set():
+            if self._play_from(start_ns):  # a seek: start again from there
+                with self._lock:
+                    start_ns, self._seek_to = self._seek_to, None
+                continue
+            with self._playback_changed:  # the end of the recording
+                self._playback.end()
+                state = self._playback_state(time.monotonic())
+            self._server.broadcast_playback_state(state)
+            self._server.broadcast_time(self._playback.end_ns)
+            if self.param("loop"):
+                with self._playback_changed:
+                    now = time.monotonic()
+                    start_ns = self._playback.seek(self._playback.start_ns, now)
+                    self._playback.play(now)
+                continue
+            self.health.message = "bag played to the end"
+            with self._playback_changed:  # wait for a seek or a play
+                while not self._stop.is_set() and self._seek_to is None and not self._playback.playing:
+                    self._playback_changed.wait(0.5)
+                start_ns, self._seek_to = self._seek_to, None
+                if start_ns is None and self._playback.playing:
+                    start_ns = self._playback.start_ns
+
+    def _play_from(self, start_ns: int | None) -> bool:
+        """Send the messages from ``start_ns`` on as they fall due; True when a seek interrupted."""
+        assert self._bag is not None
+        last_time_broadcast = 0.0
+        for message in self._bag.messages(start_ns):
+            with self._playback_changed:
+                rate = self.param("rate")
+                if rate != self._playback.speed and rate != self._rate_applied:
+                    self._playback.set_speed(rate, time.monotonic())  # set at runtime with ros2 param
+                    self._rate_applied = rate
+                while True:
+                    if self._stop.is_set():
+                        return False
+                    if self._seek_to is not None:
+                        return True
+                    due = self._playback.due_s(message.log_time_ns)
+                    delay = None if due is None else due - time.monotonic()
+                    if delay is not None and delay <= 0:
+                        break
+                    generation = self._playback_generation
+                    self._playback_changed.wait(0.5 if delay is None else min(delay, 0.5))
+                    if generation != self._playback_generation:
+                        continue  # re-plan: paused, resumed, sped up or seeking
+                channel = self._fox_channels.get(message.topic)
+                self._playback.sent(message.log_time_ns)
+            if channel is not None:
+                channel.log(message.payload, log_time=message.log_time_ns)
+                self._relayed += 1
+                self._relayed_bytes += len(message.payload)
+            if time.monotonic() - last_time_broadcast >= TIME_BROADCAST_PERIOD_S:
+                self._server.broadcast_time(message.log_time_ns)
+                last_time_broadcast = time.monotonic()
+        return False
 
     # -- diagnostics / shutdown -------------------------------------------------------------
     def fill_diagnostics(self, health: Health) -> None:
@@ -345,10 +438,18 @@ class FoxgloveBridge(HgaNode):
             health.values["last_skipped"] = f"{topic}: {reason}"
         if self._bag is None:
             health.values["denied_topics"] = str(len(self._table.denied))
+        else:
+            with self._lock:
+                state = self._playback_state(time.monotonic())
+            health.values.update({"playback": state.status.name.lower(),
+                                  "playback_time_ns": str(state.current_time),
+                                  "playback_speed": f"{state.playback_speed:g}"})
 
     def close(self) -> None:
         """Stop playback and the server, and unadvertise every channel."""
         self._stop.set()
+        with self._playback_changed:
+            self._playback_changed.notify_all()
         if self._player is not None:
             self._player.join(timeout=5.0)
         for topic in list(self._fox_channels):

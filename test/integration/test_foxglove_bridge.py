@@ -25,6 +25,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+import yaml
 
 pytest.importorskip("rclpy", reason="needs the colcon-built environment (make test)")
 from mcap_ros2._dynamic import generate_dynamic  # noqa: E402
@@ -81,6 +82,11 @@ def bridge(tmp_path: Path, parameters: dict[str, object]) -> Iterator[str]:
         yield f"ws://127.0.0.1:{int(port_file.read_text())}"
     finally:
         assert process.stop() == 0, process.log()
+
+
+def wire_ns(time: dict[str, int]) -> int:
+    """A protocol time ({sec, nsec}) in ns."""
+    return int(time["sec"]) * 1_000_000_000 + int(time["nsec"])
 
 
 def decode_with_advertised_schema(channel: Advertisement, payload: bytes) -> object:
@@ -190,12 +196,98 @@ def test_bridge_serves_a_recorded_bag_with_its_log_times(tmp_path: Path) -> None
     with bridge(tmp_path, {"bag": str(tmp_path / "bag"), "rate": 4.0}) as url:  # default deny list
         info, advertised, received, server_time_ns = asyncio.run(session(url))
 
-    assert info["capabilities"] == ["time"]
+    assert info["capabilities"] == ["time", "playbackControl"]
     assert advertised == {topics.AGC_X.name, topics.ESTIMATE.name}
     assert [(m.topic, m.log_time_ns, m.payload) for m in received] == served
     assert server_time_ns is not None and start_ns <= server_time_ns <= served[-1][1]
     decoded = decode_with_advertised_schema(received[0].channel, received[0].payload)
     assert plain(decoded) == plain(build(topics.AGC_X))
+
+
+def test_bridge_honours_the_apps_playback_controls(tmp_path: Path) -> None:
+    """Play, pause, seek and speed, as the Foxglove app sends them, each answered with the playback state."""
+    from rclpy.serialization import serialize_message
+
+    start_ns, step_ns = 2_000_000_000_000, 1_000_000_000
+    with Writer(tmp_path / "bag", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        connection = writer.add_connection(topics.AGC_X.name, topics.AGC_X.type_name, typestore=graph_typestore())
+        recorded = []
+        for k in range(40):
+            message = build(topics.AGC_X)
+            message.sequence = k
+            entry = (start_ns + k * step_ns, serialize_message(message))
+            writer.write(connection, *entry)
+            recorded.append(entry)
+    seek_to = recorded[25][0]
+
+    async def session(url: str) -> dict[str, object]:
+        out: dict[str, object] = {}
+        async with await FoxgloveClient.connect(url) as client:
+            out["info"] = await client.wait_for_server_info(TIMEOUT_S)
+            channels = await client.wait_for_topics([topics.AGC_X.name], TIMEOUT_S)
+            await client.subscribe(c.id for c in channels.values())
+            out["first"] = await client.collect(lambda r: len(r) >= 3, TIMEOUT_S)  # autoplay at 2x
+            out["paused"] = await client.control_playback(False, 2.0, TIMEOUT_S)
+            await client.pump_for(0.3)  # what was already on the wire
+            out["before_pause"] = client.drain()
+            await client.pump_for(2.0)  # 4 recorded messages would be due at 2x
+            out["while_paused"] = client.drain()
+            out["seek"] = await client.control_playback(True, 8.0, TIMEOUT_S, seek_ns=seek_to)
+            out["after_seek"] = await client.collect(lambda r: len(r) >= len(recorded) - 25, TIMEOUT_S)
+            deadline = time.monotonic() + TIMEOUT_S
+            while not any(state.status == "ended" for state in client.playback_states):
+                assert time.monotonic() < deadline, client.playback_states
+                await client.pump_for(0.1)
+            out["states"] = list(client.playback_states)
+        return out
+
+    with bridge(tmp_path, {"bag": str(tmp_path / "bag"), "rate": 2.0}) as url:
+        out = asyncio.run(session(url))
+
+    assert {"time", "playbackControl"} <= set(out["info"]["capabilities"])  # type: ignore[index]
+    info = out["info"]
+    assert (wire_ns(info["dataStartTime"]), wire_ns(info["dataEndTime"])) == (start_ns, recorded[-1][0])  # type: ignore[index]
+    assert [(m.log_time_ns, m.payload) for m in out["first"][:3]] == recorded[:3]  # type: ignore[index]
+    paused = out["paused"]
+    assert (paused.status, paused.did_seek, paused.speed) == ("paused", False, 2.0)  # type: ignore[attr-defined]
+    assert out["while_paused"] == []
+    sent_before = len(out["first"]) + len(out["before_pause"])  # type: ignore[arg-type]
+    assert paused.current_time_ns >= recorded[sent_before - 1][0]  # type: ignore[attr-defined]
+    seek = out["seek"]
+    assert (seek.status, seek.did_seek, seek.speed, seek.current_time_ns) == ("playing", True, 8.0, seek_to)  # type: ignore[attr-defined]
+    assert [(m.log_time_ns, m.payload) for m in out["after_seek"]] == recorded[25:]  # type: ignore[attr-defined]
+    ended = [state for state in out["states"] if state.status == "ended"]  # type: ignore[attr-defined]
+    assert ended[0].current_time_ns == recorded[-1][0]
+
+
+def test_bridge_serves_a_campaign_directory_as_one_recording(tmp_path: Path) -> None:
+    example = Path(__file__).resolve().parents[2] / "bags" / "example"
+    if not (example / "index.yaml").is_file():
+        pytest.skip(f"no shipped example campaign at {example}")
+
+    index = yaml.safe_load((example / "index.yaml").read_text())
+    segments = next(iter(index.values()))["segments"]
+    second_pass = [s for s in segments if s["kind"] == "pass"][1]
+
+    async def session(url: str) -> tuple[dict, list[ReceivedMessage]]:
+        async with await FoxgloveClient.connect(url) as client:
+            info = await client.wait_for_server_info(TIMEOUT_S)
+            channels = await client.wait_for_topics([topics.AGC_X.name, topics.STATUS.name], TIMEOUT_S)
+            await client.subscribe(c.id for c in channels.values())
+            # The recording spans days of sim time: seek to the second pass, the way a user would.
+            await client.control_playback(True, 50.0, TIMEOUT_S, seek_ns=second_pass["start_log_time_ns"])
+            await client.pump_for(0.2)
+            client.drain()  # what was in flight before the seek
+            received = await client.collect(lambda r: len(r) >= 20, TIMEOUT_S)
+            return info, received
+
+    with bridge(tmp_path, {"bag": str(example), "rate": 1.0}) as url:
+        info, received = asyncio.run(session(url))
+    assert wire_ns(info["dataStartTime"]) == min(s["start_log_time_ns"] for s in segments if s["message_count"])
+    assert wire_ns(info["dataEndTime"]) == max(s["end_log_time_ns"] for s in segments)
+    times = [m.log_time_ns for m in received]
+    assert times == sorted(times) and times[0] >= second_pass["start_log_time_ns"]
+    assert times[-1] <= second_pass["end_log_time_ns"] + 60 * 1_000_000_000  # 20 messages: a minute at most
 
 
 def test_bridge_refuses_a_non_loopback_host(tmp_path: Path) -> None:

@@ -9,12 +9,14 @@ from mcap.writer import Writer as McapWriter
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Rosbag2Writer
 
+from hga_pointing.bag import passes
 from hga_pointing.bag.typestore import graph_typestore, ros2msg_schema
 from hga_pointing.errors import BagError
 from hga_pointing.monitoring.channels import TopicFilter
-from hga_pointing.monitoring.playback import BagMessage, BagSource, PlaybackPacer
+from hga_pointing.monitoring.playback import BagMessage, BagSource, PlaybackClock
 
 STRING = "std_msgs/msg/String"
+NS = 1_000_000_000
 AGC = "hga_msgs/msg/AgcMeasurement"
 
 
@@ -106,11 +108,61 @@ def test_what_is_not_a_bag_is_refused(tmp_path: Path) -> None:
         BagSource(tmp_path)
 
 
-def test_pacer_scales_recorded_time_by_the_rate() -> None:
-    pacer = PlaybackPacer(rate=2.0)
-    assert pacer.due_s(5_000_000_000, wall_now_s=100.0) == 100.0
-    assert pacer.due_s(8_000_000_000, wall_now_s=100.7) == pytest.approx(101.5, abs=1e-12)
-    pacer.restart()
-    assert pacer.due_s(8_000_000_000, wall_now_s=200.0) == 200.0
-    with pytest.raises(ValueError, match="rate: playback rate must be > 0, got 0.0"):
-        PlaybackPacer(rate=0.0)
+def test_messages_start_at_a_log_time_and_the_time_range_spans_them(tmp_path: Path) -> None:
+    source = BagSource(write_rosbag2(tmp_path / "bag", StoragePlugin.MCAP))
+    assert list(source.messages(start_ns=RECORDED[3].log_time_ns)) == RECORDED[3:]
+    assert source.time_range_ns() == (RECORDED[0].log_time_ns, RECORDED[-1].log_time_ns)
+    loose = BagSource(write_mcap(tmp_path / "loose.mcap", [("/stored", STRING, "ros2msg", "string data")], count=5))
+    assert [m.log_time_ns for m in loose.messages(start_ns=1003)] == [1003, 1004]
+    assert loose.time_range_ns() == (1000, 1004)
+
+
+def test_a_campaign_directory_plays_its_segments_in_recording_order(tmp_path: Path) -> None:
+    campaign = tmp_path / "campaign"
+    halves = [("cruise_start", passes.SegmentKind.CRUISE, 0, RECORDED[:3]),
+              ("cal01_day019", passes.SegmentKind.PASS, 1, RECORDED[3:])]
+    index = passes.CampaignIndex(campaign="campaign", log_time_base="sim")
+    for name, kind, number, recorded in halves:
+        with Rosbag2Writer(campaign / name, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+            connections = {t: writer.add_connection(t, STRING, typestore=graph_typestore()) for t in ("/a", "/b")}
+            for message in recorded:
+                writer.write(connections[message.topic], message.log_time_ns, message.payload)
+        index.upsert(passes.SegmentEntry(name, kind, number, 0.0, 0.0, recorded[0].log_time_ns,
+                                         recorded[-1].log_time_ns, len(recorded), closed=True))
+    passes.save_index(campaign, index)
+    source = BagSource(campaign)
+    assert sorted(source.channels) == ["/a", "/b"]
+    assert list(source.messages()) == RECORDED
+    assert list(source.messages(start_ns=RECORDED[2].log_time_ns)) == RECORDED[2:]
+    assert source.time_range_ns() == (RECORDED[0].log_time_ns, RECORDED[-1].log_time_ns)
+    empty = tmp_path / "empty"
+    passes.save_index(empty, passes.CampaignIndex(campaign="empty", log_time_base="sim"))
+    with pytest.raises(BagError, match="campaign .* has no segment bags"):
+        BagSource(empty)
+
+
+def test_playback_clock_plays_pauses_seeks_and_changes_speed() -> None:
+    clock = PlaybackClock(10 * NS, 100 * NS, speed=2.0)
+    assert clock.due_s(10 * NS) is None and clock.position_ns(0.0) == 10 * NS  # paused until play
+    clock.play(wall_now_s=50.0)
+    assert clock.due_s(10 * NS) == 50.0
+    assert clock.due_s(16 * NS) == pytest.approx(53.0, abs=1e-12)  # 6 s recorded at 2x: 3 s of wall time
+    assert clock.position_ns(51.5) == 13 * NS
+    clock.pause(wall_now_s=51.5)
+    assert clock.due_s(16 * NS) is None and clock.position_ns(99.0) == 13 * NS
+    clock.play(wall_now_s=60.0)  # resumes where it paused
+    assert clock.due_s(16 * NS) == pytest.approx(61.5, abs=1e-12)
+    clock.set_speed(0.5, wall_now_s=61.0)  # at 15 s recorded
+    assert clock.due_s(16 * NS) == pytest.approx(63.0, abs=1e-12)
+    assert clock.seek(40 * NS, wall_now_s=63.0) == 40 * NS
+    assert clock.due_s(41 * NS) == pytest.approx(65.0, abs=1e-12)
+    assert clock.seek(5 * NS, wall_now_s=70.0) == 10 * NS  # clamped to the recording
+    assert clock.seek(500 * NS, wall_now_s=70.0) == 100 * NS
+    assert clock.position_ns(1000.0) == 100 * NS  # never past the end
+    clock.end()
+    assert (clock.playing, clock.ended, clock.position_ns(2000.0)) == (False, True, 100 * NS)
+    with pytest.raises(ValueError, match="rate: playback speed must be > 0, got 0.0"):
+        PlaybackClock(0, 1, speed=0.0)
+    with pytest.raises(ValueError, match="ends"):
+        PlaybackClock(5, 1)
+

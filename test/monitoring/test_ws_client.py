@@ -34,7 +34,19 @@ def test_message_data_frame_round_trips(subscription_id: int, log_time_ns: int, 
 
 def test_time_frame_and_unknown_opcodes() -> None:
     assert parse_binary(b"\x02" + struct.pack("<Q", 42_000_000_001)) == ServerTime(42_000_000_001)
-    assert parse_binary(b"\x05anything") is None
+    assert parse_binary(b"\x04anything") is None
+
+
+def test_playback_state_and_control_frames_follow_the_protocol() -> None:
+    from hga_pointing.monitoring.ws_client import PlaybackStateFrame, playback_control_frame
+    # status 1 (paused), time, speed 2.5, did seek, request id "req-7"
+    frame = b"\x05\x01" + struct.pack("<QfBI", 12_345, 2.5, 1, 5) + b"req-7"
+    assert parse_binary(frame) == PlaybackStateFrame("paused", 12_345, 2.5, True, "req-7")
+    with pytest.raises(ProtocolError, match="request id of 9 bytes"):
+        parse_binary(b"\x05\x00" + struct.pack("<QfBI", 1, 1.0, 0, 9) + b"short")
+    assert playback_control_frame(False, 4.0, 7_000_000_000, "req-1") == (
+        b"\x03\x01" + struct.pack("<fBQI", 4.0, 1, 7_000_000_000, 5) + b"req-1")
+    assert playback_control_frame(True, 1.0, None, "r") == b"\x03\x00" + struct.pack("<fBQI", 1.0, 0, 0, 1) + b"r"
 
 
 @pytest.mark.parametrize(("frame", "match"), [
