@@ -126,3 +126,20 @@ def test_node_param_refuses_a_malformed_setting_naming_it(text: str) -> None:
 
     with pytest.raises(ConfigError, match=r"--node-param"):
         parse_node_param(text)
+
+
+def test_the_launch_file_names_every_process_and_finds_its_parameters_beside_itself(tmp_path: Path) -> None:
+    import ast
+
+    from hga_pointing.cli.orchestrator import Process, launch_file_text
+
+    processes = [Process("recorder"), Process("mission_clock"), Process("calibration")]
+    text = launch_file_text(processes, "params.yaml")
+    tree = ast.parse(text)  # valid Python
+    nodes = [call for call in ast.walk(tree) if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node"]
+    executables = [next(k.value.value for k in call.keywords if k.arg == "executable") for call in nodes]
+    assert executables == ["recorder", "mission_clock", "calibration"]
+    assert all(ast.unparse(next(k.value for k in call.keywords if k.arg == "parameters")) == "[PARAMS]"
+               for call in nodes)
+    assert "os.path.dirname(os.path.abspath(__file__)), 'params.yaml'" in text
+    assert str(tmp_path) not in text and "/tmp" not in text

@@ -122,13 +122,18 @@ def write_params(processes: list[Process], path: Path) -> None:
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
 
 
-def launch_file_text(processes: list[Process], params_path: Path) -> str:
-    """A ROS 2 Python launch file for the same processes (for normal installs)."""
-    lines = ["from launch import LaunchDescription", "from launch_ros.actions import Node", "",
+def launch_file_text(processes: list[Process], params_name: str) -> str:
+    """A ROS 2 Python launch file for the same processes (for normal installs).
+
+    It finds its parameter file, ``params_name``, beside itself, so the
+    campaign directory can be moved or shipped.
+    """
+    lines = ["import os", "", "from launch import LaunchDescription", "from launch_ros.actions import Node", "",
+             f"PARAMS = os.path.join(os.path.dirname(os.path.abspath(__file__)), {params_name!r})", "",
              "", "def generate_launch_description():", "    return LaunchDescription(["]
     for p in processes:
         lines.append(f"        Node(package='hga_pointing', executable='{p.executable}', name='{p.executable}',"
-                     f" parameters=['{params_path}'], output='screen'),")
+                     f" parameters=[PARAMS], output='screen'),")
     lines += ["    ])", ""]
     return "\n".join(lines)
 
@@ -403,7 +408,7 @@ def run_graph_campaign(args: Any) -> int:
                                 and importlib.util.find_spec("hga_pointing.nodes.recorder") is not None)
     params_path = out_dir / "params.yaml"
     write_params(processes, params_path)
-    (out_dir / "launch.py").write_text(launch_file_text(processes, params_path))
+    (out_dir / "launch.py").write_text(launch_file_text(processes, params_path.name))
     expected = len(world.schedule.calibrations) if not args.max_calibrations else min(
         args.max_calibrations, len(world.schedule.calibrations))
     print(f"campaign {name}: {expected} calibration(s), seed {args.seed}, x{args.speedup:g}; "
