@@ -10,22 +10,22 @@ hga_campaign_index:
     end_days_from_launch: 19.0
     start_log_time_ns: 0
     end_log_time_ns: 1641600000000000
-    message_count: 762
+    message_count: 879
     topics:
-      /clock: 47
-      /diagnostics: 33
-      /ground/agc/s_band: 23
-      /ground/agc/x_band: 23
+      /clock: 129
+      /diagnostics: 41
+      /ground/agc/s_band: 24
+      /ground/agc/x_band: 24
       /ground/calibration/correction: 0
       /ground/calibration/estimate: 1
-      /ground/calibration/status: 116
-      /ground/navigation: 12
-      /parameter_events: 14
-      /rosout: 24
-      /spacecraft/aps/telemetry: 117
-      /spacecraft/attitude/telemetry: 117
-      /truth/aps: 117
-      /truth/attitude: 117
+      /ground/calibration/status: 120
+      /ground/navigation: 13
+      /parameter_events: 10
+      /rosout: 32
+      /spacecraft/aps/telemetry: 121
+      /spacecraft/attitude/telemetry: 121
+      /truth/aps: 121
+      /truth/attitude: 121
       /truth/parameters: 1
     repeated_latched: {}
     closed: true
@@ -34,25 +34,25 @@ hga_campaign_index:
     kind: pass
     calibration_number: 1
     start_days_from_launch: 19.0
-    end_days_from_launch: 34.99861111111111
-    start_log_time_ns: 1641600000000000
-    end_log_time_ns: 3023880000000000
-    message_count: 8182
+    end_days_from_launch: 19.014351851851853
+    start_log_time_ns: 1641601000000000
+    end_log_time_ns: 1642840000000000
+    message_count: 8199
     topics:
-      /clock: 1237
-      /diagnostics: 143
-      /ground/agc/s_band: 247
-      /ground/agc/x_band: 247
+      /clock: 1240
+      /diagnostics: 145
+      /ground/agc/s_band: 248
+      /ground/agc/x_band: 248
       /ground/calibration/correction: 1
       /ground/calibration/estimate: 8
       /ground/calibration/status: 1220
-      /ground/navigation: 126
+      /ground/navigation: 125
       /parameter_events: 0
-      /rosout: 4
-      /spacecraft/aps/telemetry: 1237
-      /spacecraft/attitude/telemetry: 1237
-      /truth/aps: 1237
-      /truth/attitude: 1237
+      /rosout: 3
+      /spacecraft/aps/telemetry: 1240
+      /spacecraft/attitude/telemetry: 1240
+      /truth/aps: 1240
+      /truth/attitude: 1240
       /truth/parameters: 1
     repeated_latched:
       /ground/calibration/estimate: 1
@@ -64,25 +64,25 @@ hga_campaign_index:
     kind: cruise
     calibration_number: 1
     start_days_from_launch: 19.01412037037037
-    end_days_from_launch: 35.0
-    start_log_time_ns: 3023880000000000
-    end_log_time_ns: 3024000000000000
-    message_count: 823
+    end_days_from_launch: 35.00001157407407
+    start_log_time_ns: 1642840000000000
+    end_log_time_ns: 3024001000000000
+    message_count: 837
     topics:
-      /clock: 121
+      /clock: 123
       /diagnostics: 14
       /ground/agc/s_band: 24
       /ground/agc/x_band: 24
       /ground/calibration/correction: 1
       /ground/calibration/estimate: 2
-      /ground/calibration/status: 137
-      /ground/navigation: 13
+      /ground/calibration/status: 141
+      /ground/navigation: 14
       /parameter_events: 0
-      /rosout: 1
-      /spacecraft/aps/telemetry: 121
-      /spacecraft/attitude/telemetry: 121
-      /truth/aps: 121
-      /truth/attitude: 121
+      /rosout: 2
+      /spacecraft/aps/telemetry: 123
+      /spacecraft/attitude/telemetry: 122
+      /truth/aps: 123
+      /truth/attitude: 122
       /truth/parameters: 2
     repeated_latched:
       /ground/calibration/correction: 1
@@ -95,25 +95,25 @@ hga_campaign_index:
     kind: pass
     calibration_number: 2
     start_days_from_launch: 35.0
-    end_days_from_launch: 35.014398148148146
-    start_log_time_ns: 3024000000000000
-    end_log_time_ns: 3025244000000000
-    message_count: 8217
+    end_days_from_launch: 35.01430555555555
+    start_log_time_ns: 3024001000000000
+    end_log_time_ns: 3025236000000000
+    message_count: 8168
     topics:
-      /clock: 1243
-      /diagnostics: 145
-      /ground/agc/s_band: 249
-      /ground/agc/x_band: 249
+      /clock: 1235
+      /diagnostics: 143
+      /ground/agc/s_band: 247
+      /ground/agc/x_band: 247
       /ground/calibration/correction: 2
       /ground/calibration/estimate: 8
-      /ground/calibration/status: 1218
-      /ground/navigation: 125
+      /ground/calibration/status: 1220
+      /ground/navigation: 124
       /parameter_events: 0
       /rosout: 3
-      /spacecraft/aps/telemetry: 1243
-      /spacecraft/attitude/telemetry: 1244
-      /truth/aps: 1243
-      /truth/attitude: 1244
+      /spacecraft/aps/telemetry: 1234
+      /spacecraft/attitude/telemetry: 1235
+      /truth/aps: 1234
+      /truth/attitude: 1235
       /truth/parameters: 1
     repeated_latched:
       /ground/calibration/correction: 1
@@ -125,25 +125,25 @@ hga_campaign_index:
   - name: cruise_day035_after_cal02
     kind: cruise
     calibration_number: 2
-    start_days_from_launch: 35.01409722222222
-    end_days_from_launch: 35.01537037037037
-    start_log_time_ns: 3025244000000000
-    end_log_time_ns: 3025328000000000
-    message_count: 590
+    start_days_from_launch: 35.01412037037037
+    end_days_from_launch: 35.0152662037037
+    start_log_time_ns: 3025236000000000
+    end_log_time_ns: 3025319000000000
+    message_count: 576
     topics:
-      /clock: 85
-      /diagnostics: 12
-      /ground/agc/s_band: 16
-      /ground/agc/x_band: 16
+      /clock: 83
+      /diagnostics: 11
+      /ground/agc/s_band: 17
+      /ground/agc/x_band: 17
       /ground/calibration/correction: 1
       /ground/calibration/estimate: 1
-      /ground/calibration/status: 111
+      /ground/calibration/status: 100
       /ground/navigation: 9
       /parameter_events: 0
       /rosout: 0
-      /spacecraft/aps/telemetry: 85
+      /spacecraft/aps/telemetry: 84
       /spacecraft/attitude/telemetry: 84
-      /truth/aps: 85
+      /truth/aps: 84
       /truth/attitude: 84
       /truth/parameters: 1
     repeated_latched:

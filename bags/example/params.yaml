@@ -1,6 +1,6 @@
 recorder:
   ros__parameters:
-    output_dir: /tmp/exbag
+    output_dir: /work/main/bags
     campaign: example
 mission_clock:
   ros__parameters:
@@ -8,6 +8,7 @@ mission_clock:
     end_days_from_launch: 149.0
     speedup: 60.0
     step_s: 1.0
+    wait_for_nodes: recorder,navigation,attitude_control,aps_emulator,dss14_agc,calibration
 navigation:
   ros__parameters:
     seed: 0
@@ -26,5 +27,5 @@ calibration:
     short_points: 6
     short_dwell_s: 150.0
     max_calibrations: 2
-    state_file: /tmp/exbag/example/calibration_state.json
+    state_file: /work/main/bags/example/calibration_state.json
     resume: false

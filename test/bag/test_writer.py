@@ -382,3 +382,17 @@ def test_campaign_refuses_another_time_base(tmp_path: Path, agc_spec: TopicSpec)
 def test_latched_qos_marks_specs(agc_spec: TopicSpec, nav_spec: TopicSpec) -> None:
     assert nav_spec.latched and not agc_spec.latched
     assert LATCHED_QOS.latched
+
+
+def test_every_split_of_the_shipped_example_carries_a_document_rosbag2_decodes() -> None:
+    example = Path(__file__).resolve().parents[2] / "bags" / "example"
+    splits = sorted(example.glob("*/*.mcap"))
+    if not splits:
+        pytest.skip(f"no shipped example bag at {example}")
+    for split in splits:
+        (record,) = rosbag2_records(split)
+        document = decode_text(record["serialized_metadata"], str(split.relative_to(example)))
+        assert split.name in document["relative_file_paths"]
+        assert document["custom_data"]["hga_log_time_base"] == "sim"
+        on_disk = yaml.safe_load((split.parent / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        assert document["message_count"] == on_disk["message_count"]
