@@ -13,7 +13,7 @@ COLCON := mkdir -p $(STAMPS) && flock $(STAMPS)/colcon.lock $(WITH_ENV) colcon b
 
 MSG_SOURCES := $(shell find hga_msgs -type f -not -name '*~')
 PY_SOURCES := $(shell find hga_pointing -name '*.py') setup.py setup.cfg package.xml \
-              resource/hga_pointing $(wildcard config/*.yaml config/*.xml config/foxglove/*.json)
+              resource/hga_pointing $(wildcard config/*.yaml config/*.xml config/foxglove/*.json launch/*.launch.py)
 
 PYTEST_ARGS ?=
 

@@ -138,6 +138,46 @@ def launch_file_text(processes: list[Process], params_name: str) -> str:
     return "\n".join(lines)
 
 
+LAUNCH_ARGUMENTS: tuple[tuple[str, str, str], ...] = (
+    ("speedup", "60.0", "sim seconds per wall second"),
+    ("seed", "0", "campaign seed"),
+    ("truth", "", "truth YAML ('' = the shipped config/truth.yaml)"),
+    ("schedule", "", "schedule YAML ('' = the shipped config/schedule.yaml)"),
+    ("bags", "bags", "directory the campaign's bag directory goes in"),
+    ("name", "campaign", "campaign (bag directory) name"),
+    ("max_calibrations", "0", "stop after this many calibrations (0 = the whole schedule)"),
+)
+"""The arguments of the installed ``campaign.launch.py``: (name, default, description)."""
+
+
+def launch_processes(values: dict[str, str]) -> list[Process]:
+    """The processes ``ros2 launch hga_pointing campaign.launch.py`` starts, from its launch arguments.
+
+    The arguments are read as the hga-campaign options of the same names, and
+    the processes come from :func:`graph_processes`, so a launch and an
+    hga-campaign run with the same options start the same graph.
+
+    Raises:
+        ConfigError: for a value hga-campaign would refuse.
+    """
+    from hga_pointing.cli.campaign import build_parser, load_world
+
+    argv = ["--seed", values["seed"], "--speedup", values["speedup"], "--bags", values["bags"],
+            "--name", values["name"]]
+    for key in ("truth", "schedule"):
+        if values.get(key):
+            argv += [f"--{key}", values[key]]
+    if int(values.get("max_calibrations") or 0) > 0:
+        argv += ["--max-calibrations", values["max_calibrations"]]
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit:
+        raise ConfigError(f"campaign.launch.py: arguments {values} are not valid hga-campaign options") from None
+    out_dir = Path(args.bags).resolve() / args.name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return graph_processes(args, load_world(args), out_dir)
+
+
 STARTUP_TIMEOUT_S = 120.0
 """Wall seconds the nodes get to come up and match each other before the clock starts."""
 RUNNING_TIMEOUT_S = 60.0
