@@ -104,7 +104,7 @@ class ParamSpec:
 
 @dataclass
 class Health:
-    """What a node reports on /diagnostics (Issue 6 reads it)."""
+    """What a node reports on /diagnostics (the orchestrator and the monitor read it)."""
 
     level: bytes = DiagnosticStatus.OK  # OK, WARN, ERROR or STALE (bytes in Kilted)
     message: str = "starting"
@@ -394,8 +394,19 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(add_help=False)
     parser.add_argument("--executor", default="single", choices=("single", "multi", "events"))
     known, rest = parser.parse_known_args(args[1:])
+    terms: list[float] = []
+    interrupts: list[float] = []
+
+    def _on_sigint(*_: object) -> None:
+        # Ctrl-C, every time (a second one interrupts a stuck shutdown), remembered so that a
+        # take it interrupts counts as a stop.  Installed before rclpy.init, whose own handler
+        # (it shuts the context down) calls this one after it.
+        interrupts.append(time.monotonic())
+        raise KeyboardInterrupt
+
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _on_sigint)
     rclpy.init(args=[args[0], *rest])
-    terms = []
 
     def _on_sigterm(*_: object) -> None:
         # Like Ctrl-C: unwind out of spin() into the clean shutdown below, once.  A
@@ -432,10 +443,11 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except RuntimeError:
-            # A take interrupted by the shutdown signal is a clean stop; anything else is not.  The
-            # SIGTERM handler's KeyboardInterrupt, raised inside pybind11's message conversion,
-            # comes out as "Unable to convert call argument" with the context still valid.
-            if rclpy.ok() and not terms:
+            # A take interrupted by a stop signal is a clean stop; anything else is not.  The
+            # KeyboardInterrupt of a SIGINT or SIGTERM handler, raised inside pybind11's message
+            # conversion, comes out as "Unable to convert call argument" while the context is
+            # still valid (rclpy shuts it down from its own signal thread, a moment later).
+            if rclpy.ok() and not terms and not interrupts:
                 raise
         return 0
     finally:
