@@ -10,7 +10,8 @@ profile: schema = ``ros2msg`` text named ``pkg/msg/Type``, channel metadata
 Closed or not:
 
 - A closed split ends with the MCAP summary and footer; it is read through
-  its index (:func:`mcap.reader.make_reader`).
+  its chunk index (:mod:`hga_pointing.bag.indexed`, the mcap library's
+  records with the chunks' contents walked directly, for speed).
 - An unclosed split (the recorder was killed) or a truncated one has no
   footer; :class:`mcap.stream_reader.StreamReader` reads it record by record
   up to the first incomplete or corrupt record.  Everything before the
@@ -45,6 +46,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from hga_pointing.bag import passes
+from hga_pointing.bag.indexed import NoChunkIndex, indexed_messages
 from hga_pointing.bag.typestore import graph_typestore
 from hga_pointing.bag.yaml_text import load_yaml
 from hga_pointing.errors import BagError
@@ -640,6 +642,18 @@ class BagReader:
             selected = [m for m in self._scans[path].messages if keep(m.topic, m.log_time_ns)]
             yield from sorted(selected, key=lambda m: m.log_time_ns)
             return
+        last_ns: int | None = None
+        try:
+            for topic, type_name, last_ns, publish_time, sequence, data in indexed_messages(
+                    path, wanted, start_ns, stop_ns):
+                yield BagMessage(topic, type_name, last_ns, publish_time, sequence, data)
+            return
+        except NoChunkIndex:
+            pass  # no index to read it by: the library's reader below reads it linearly
+        except (McapError, ValueError, struct.error, EOFError) as exc:
+            after = "" if last_ns is None else f" after log time {last_ns} ns"
+            raise BagError(f"{path}: damaged{after} ({type(exc).__name__}: {exc}); the messages before "
+                           f"the damage were read; 'hga-bag recover' keeps them") from None
         with path.open("rb") as stream:
             reader = make_reader(stream, validate_crcs=True)
             records = reader.iter_messages(topics=None if wanted is None else sorted(wanted),
