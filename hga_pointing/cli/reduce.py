@@ -30,7 +30,7 @@ import yaml
 from hga_pointing import topics
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.campaign import pass_settings
-from hga_pointing.estimation.reduction import ReducedPass, pass_ends, reduce_messages
+from hga_pointing.estimation.reduction import ReducedPass, needs_decoding, pass_ends, reduce_messages
 from hga_pointing.model.error_model import PARAMETER_NAMES, to_table_units
 from hga_pointing.sequencing.sequencer import SequencerConfig
 from hga_pointing.sim.world import WorldConfig
@@ -78,23 +78,32 @@ def campaign_params(source: Path) -> dict[str, Any]:
     return {}
 
 
-def read_messages(paths: list[Path], wanted: tuple[str, ...] = WANTED,  # type: ignore[no-untyped-def]
-                  report: bool = True):
-    """(topic, decoded message) pairs of every wanted topic, in log-time order per bag."""
+def open_bags(paths: list[Path], report: bool = True) -> list[Any]:
+    """A reader of every bag directory (damage tolerated: what is readable is reduced)."""
     from hga_pointing.bag.reader import BagReader
 
+    readers = []
     for path in paths:
         reader = BagReader(path, allow_unclosed=True)
         if report:
             for problem in reader.info.problems:
                 print(f"hga-reduce: {path}: {problem}", file=sys.stderr)
+        readers.append(reader)
+    return readers
+
+
+def read_messages(readers: list[Any], wanted: tuple[str, ...] = WANTED):  # type: ignore[no-untyped-def]
+    """(topic, decoded message) pairs of every wanted topic, in log-time order per bag; a message
+    the reduction would ignore whatever it holds (:func:`needs_decoding`) is not decoded."""
+    for reader in readers:
         for message in reader.messages(wanted):
-            yield message.topic, reader.decode(message)
+            if needs_decoding(message.topic, message.data):
+                yield message.topic, reader.decode(message)
 
 
-def recorded_ends(paths: list[Path]) -> dict[int, float]:
+def recorded_ends(readers: list[Any]) -> dict[int, float]:
     """End stamp of every pass with a final estimate in the bags (read before the reduction)."""
-    return pass_ends(msg for _, msg in read_messages(paths, (topics.ESTIMATE.name,), report=False))
+    return pass_ends(msg for _, msg in read_messages(readers, (topics.ESTIMATE.name,)))
 
 
 def _table(z: np.ndarray) -> dict[str, float]:
@@ -151,9 +160,9 @@ def main(argv: list[str] | None = None) -> int:
                                  truth=args.truth or params.get("truth_file") or None)
         seq = SequencerConfig(shortened_points=short or None, shortened_dwell_s=dwell)
         wall0 = time.perf_counter()
-        paths = bag_paths(args.bag) if args.bag.is_dir() else [args.bag]
-        reduced = reduce_messages(world, pass_settings(world, seq), read_messages(paths), recorded_ends(paths),
-                                  only=pass_numbers(args.bag))
+        readers = open_bags(bag_paths(args.bag) if args.bag.is_dir() else [args.bag])
+        reduced = reduce_messages(world, pass_settings(world, seq), read_messages(readers),
+                                  recorded_ends(readers), only=pass_numbers(args.bag))
         wall = time.perf_counter() - wall0
     except HgaError as exc:
         print(f"hga-reduce: {exc}", file=sys.stderr)

@@ -340,6 +340,13 @@ def _attach_recorded(reduced: ReducedPass, msg: Any) -> None:
     reduced.recorded_samples_rejected = int(msg.samples_rejected)
 
 
+def needs_decoding(topic: str, data: bytes) -> bool:
+    """False for a recorded message :meth:`BagReduction.feed` would ignore whatever its content:
+    a /diagnostics array whose CDR bytes do not contain the calibration node's name carries no
+    status of that node.  (Decoding a diagnostics array costs ten telemetry messages.)"""
+    return topic != topics.DIAGNOSTICS.name or CALIBRATION_NODE.encode() in data
+
+
 def pass_ends(estimates: Iterable[Any]) -> dict[int, float]:
     """End stamp of every calibration with a final ``CalibrationEstimate`` among ``estimates``."""
     return {int(msg.calibration_number): _stamp(msg.header) for msg in estimates

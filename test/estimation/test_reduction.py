@@ -33,15 +33,17 @@ from hypothesis import strategies as st
 pytest.importorskip("rosbags", reason="reads the shipped example bag")
 
 from hga_pointing import topics  # noqa: E402
-from hga_pointing.cli.reduce import bag_paths, campaign_params, read_messages, recorded_ends  # noqa: E402
+from hga_pointing.cli.reduce import bag_paths, campaign_params, open_bags, read_messages, recorded_ends  # noqa: E402
 from hga_pointing.estimation.campaign import pass_settings  # noqa: E402
 from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings  # noqa: E402
 from hga_pointing.estimation.reduction import (  # noqa: E402
     BACKLOG_S,
+    CALIBRATION_NODE,
     PassInputs,
     ReducedPass,
     _gap_sigma,
     _vector,
+    needs_decoding,
     pass_ends,
     reduce_messages,
 )
@@ -76,13 +78,13 @@ class Recorded:
 def recorded() -> Recorded:
     if not PASS_BAG.is_dir():
         pytest.skip(f"no example bag at {PASS_BAG}")
-    paths = bag_paths(PASS_BAG)
-    messages = list(read_messages(paths, report=False))
+    readers = open_bags(bag_paths(PASS_BAG), report=False)
+    messages = list(read_messages(readers))
     params = campaign_params(EXAMPLE)
     world = WorldConfig.load()
     pass_config = pass_settings(world, SequencerConfig(shortened_points=int(params["short_points"]) or None,
                                                        shortened_dwell_s=float(params["short_dwell_s"])))
-    ends = recorded_ends(paths)
+    ends = recorded_ends(readers)
     prior = next(m for t, m in messages if t == topics.ESTIMATE.name and m.calibration_number == NUMBER
                  and not m.final and m.samples_used == 0)
     inputs: dict[str, list[Any]] = {kind: [] for kind, _ in INPUTS.values()}
@@ -304,3 +306,21 @@ def test_newest_stamp_grows_only_while_every_stream_is_alive() -> None:
     assert inputs.newest_s(("attitude", "agc")) == 105.0
     inputs.feed(None, "attitude", AttitudeRecord(200.0, 11, 0.0, 0.0, 0.0))
     assert inputs.newest_s(("attitude", "agc")) == 105.0  # the AGC stopped: no progress
+
+
+def test_only_diagnostics_without_the_calibration_node_go_undecoded() -> None:
+    """The raw-bytes filter never skips a /diagnostics array that holds the calibration node's
+    status (the reduction reads its gap counts), and does skip the other nodes' arrays."""
+    if not PASS_BAG.is_dir():
+        pytest.skip(f"no example bag at {PASS_BAG}")
+    skipped = kept = 0
+    for reader in open_bags(bag_paths(PASS_BAG), report=False):
+        for message in reader.messages([topics.DIAGNOSTICS.name]):
+            names = [str(s.name).rsplit("/", 1)[-1] for s in reader.decode(message).status]
+            if CALIBRATION_NODE in names:
+                assert needs_decoding(message.topic, message.data), names
+                kept += 1
+            elif not needs_decoding(message.topic, message.data):
+                skipped += 1
+    assert kept > 0 and skipped > 0
+    assert all(needs_decoding(topic, b"") for topic in (topics.AGC_X.name, topics.STATUS.name))
