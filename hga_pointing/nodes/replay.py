@@ -98,6 +98,7 @@ class ReplayNode(HgaNode):
                 self._advertise(topic)
         self._clock_pub = (self.create_publisher(ClockMsg, CLOCK_TOPIC, qos_profile(topics.CLOCK.qos))
                            if self.options.publish_clock else None)
+        self._last_clock_ns: int | None = None
         self.published: dict[str, int] = {name: 0 for name in self._replay_pubs}
         self.loops = 0
         self.max_lateness_s = 0.0
@@ -193,7 +194,13 @@ class ReplayNode(HgaNode):
         self._lateness_sum_s += lateness
 
     def _publish_clock(self, bag_time_ns: int) -> None:
+        """/clock at ``bag_time_ns``, unless it already reads that (messages logged at the same
+        time, as a tick's topics are, share one /clock: a repeat tells a subscriber nothing and
+        would double the publishes of an as-fast-as-possible replay)."""
         assert self._clock_pub is not None
+        if bag_time_ns == self._last_clock_ns:
+            return
+        self._last_clock_ns = bag_time_ns
         msg = ClockMsg()
         msg.clock.sec, msg.clock.nanosec = divmod(int(bag_time_ns), 1_000_000_000)
         self._clock_pub.publish(msg)
