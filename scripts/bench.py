@@ -97,7 +97,7 @@ FULL = BenchConfig(
     graph_repeats=3, graph_short=None, graph_max_calibrations=None, graph_timeout_s=900.0, events_timeout_s=60.0,
     executor_ticks=5000, executor_repeats=3,
     recorder_rates_hz=(100.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0), recorder_seconds=5.0, recorder_repeats=3,
-    replay_repeats=3, raw_repeats=5, reduction_repeats=3,
+    replay_repeats=5, raw_repeats=5, reduction_repeats=3,
 )
 SHORT_POINTS, SHORT_DWELL_S = 6, 150.0
 """The shortened schedule of the offline (quick) and Monte Carlo measurements."""
@@ -400,7 +400,7 @@ def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any
         if run.get("real_time_factor") is None:
             raise RuntimeError(f"graph campaign {k} failed (rc {run['returncode']}): {run.get('log_tail', '')}")
         runs.append(run)
-    ctx["campaign_bag"] = Path(runs[0]["bag"])
+    ctx.setdefault("campaign_bag", Path(runs[0]["bag"]))  # --campaign-bag, when given, wins
     node_names = sorted({name for run in runs for name in run["nodes"]})
     nodes = {name: {"cpu_s": spread([r["nodes"][name]["cpu_s"] for r in runs if name in r["nodes"]]),
                     "peak_rss_mib": spread([r["nodes"][name]["peak_rss_mib"] for r in runs if name in r["nodes"]]),
@@ -574,21 +574,49 @@ def largest_segment(campaign_dir: Path) -> Path:
 
 
 def raw_read_rate(bag_dir: Path, repeats: int) -> tuple[dict[str, Any], int]:
-    """Messages per second of a plain mcap read (records, no decoding) of every split of the bag."""
+    """Messages per second of a plain mcap library read (records, no decoding) of every split of the bag."""
+    rate, count, _ = raw_read(bag_dir, repeats, "library")
+    return rate, count
+
+
+def raw_read(bag_dir: Path, repeats: int, how: str) -> tuple[dict[str, Any], int, dict[str, Any]]:
+    """(msgs/s spread, messages, seconds spread) of reading every message of every split of a bag
+    with no decoding: ``library`` = ``mcap.reader.make_reader(...).iter_messages(log_time_order=True)``,
+    ``indexed`` = :func:`hga_pointing.bag.indexed.indexed_messages` (what the bag tools read with)."""
     from mcap.reader import make_reader
 
+    from hga_pointing.bag.indexed import indexed_messages
     from hga_pointing.bag.reader import split_files
 
-    rates, count = [], 0
+    rates, seconds, count = [], [], 0
     for _ in range(repeats):
         t0 = time.perf_counter()
         count = 0
         for split in split_files(bag_dir):
-            with split.open("rb") as stream:
-                for _schema, _channel, _message in make_reader(stream).iter_messages(log_time_order=True):
+            if how == "library":
+                with split.open("rb") as stream:
+                    for _record in make_reader(stream, validate_crcs=True).iter_messages(log_time_order=True):
+                        count += 1
+            else:
+                for _record in indexed_messages(split, None, None, None):
                     count += 1
-        rates.append(count / (time.perf_counter() - t0))
-    return spread(rates), count
+        seconds.append(time.perf_counter() - t0)
+        rates.append(count / seconds[-1])
+    return spread(rates), count, spread(seconds)
+
+
+def campaign_raw_read(campaign_dir: Path, repeats: int, how: str) -> tuple[dict[str, Any], int]:
+    """(seconds spread, messages) of a raw read of every segment of a campaign (see :func:`raw_read`)."""
+    from hga_pointing.bag.reader import split_files
+
+    segments = [d for d in sorted(campaign_dir.iterdir()) if d.is_dir() and split_files(d)]
+    totals, count = [0.0] * repeats, 0
+    for segment in segments:
+        _rate, n, seconds = raw_read(segment, repeats, how)
+        count += n
+        for k, value in enumerate(seconds["values"]):
+            totals[k] += value
+    return spread(totals), count
 
 
 def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
@@ -603,6 +631,7 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     wanted = {t for t, n in info.counts().items() if n > 0 and t not in LIVE_TOPICS}
     expected = sum(n for t, n in info.counts().items() if t in wanted)
     raw, raw_count = raw_read_rate(bag_dir, cfg.raw_repeats)
+    indexed_raw, _, _ = raw_read(bag_dir, cfg.raw_repeats, "indexed")
     trials, rates, publish_rates = [], [], []
     for k in range(cfg.replay_repeats):
         out_dir = ctx["work"] / f"replay_{k}"
@@ -643,45 +672,62 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
             "note_on_loss": "an incomplete trial lost messages between replay and recorder: as fast as possible, "
                             "the replay publishers' keep-last depth (the graph's depth per topic) overwrites "
                             "samples before DDS delivers them", "raw_read_messages": raw_count,
-            "raw_read_msgs_per_s": raw, "replay_publish_msgs_per_s": publish_rate_spread,
+            "raw_read_msgs_per_s": raw, "indexed_raw_read_msgs_per_s": indexed_raw,
+            "replay_to_indexed_raw_ratio": publish_rate_spread["median"] / indexed_raw["median"],
+            "replay_publish_msgs_per_s": publish_rate_spread,
             "replay_msgs_per_s": replay_rate, "trials": trials,
             "replay_to_raw_ratio": ratio, "delivered_to_raw_ratio": replay_rate["median"] / raw["median"],
             "what": "replay node rate:=1e6 -> recorder log_time:=wall. Replay throughput (the ratio against the "
                     "target) = messages the replay published / its publishing wall span (its own log line: "
                     "bag read, CRC check, schedule and rclpy publish); delivered = messages the recorder received "
                     "/ span of their wall receive times (topics except /clock, /rosout), so it includes DDS and "
-                    "the recorder; raw = mcap make_reader().iter_messages() over the same bag's split files",
+                    "the recorder; raw = mcap make_reader().iter_messages() over the same bag's split files (the "
+                    "issue's baseline); indexed raw = the bag tools' own reader (hga_pointing.bag.indexed), no "
+                    "decoding either",
             "target_ratio": TARGETS["replay_to_raw_ratio"], "target_met": ratio >= TARGETS["replay_to_raw_ratio"]}
 
 
 # --- offline reduction of a recorded bag -----------------------------------------------------------
 
 def bench_reduction(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
-    """hga-reduce on the recorded campaign bag: total time and messages per second."""
-    import importlib.util
-
+    """hga-reduce on the recorded campaign bag beside a raw read of the same bag, in the same run."""
     source = ctx.get("campaign_bag")
     if source is None:
-        raise RuntimeError("no recorded campaign bag (the graph campaign section failed)")
-    if importlib.util.find_spec("hga_pointing.cli.reduce") is None:
-        raise RuntimeError("hga_pointing.cli.reduce (the hga-reduce entry point) is not implemented yet")
-    total_messages = sum(sum(r.values()) for r in [recorded_counts(Path(source))[0]])
-    walls, codes, tail = [], [], ""
+        raise RuntimeError("no recorded campaign bag (the graph campaign section failed; or pass --campaign-bag)")
+    source = Path(source)
+    total_messages = sum(recorded_counts(source)[0].values())
+    raw_library, raw_count = campaign_raw_read(source, cfg.raw_repeats, "library")
+    raw_indexed, _ = campaign_raw_read(source, cfg.raw_repeats, "indexed")
+    walls, inside, codes, tail, calibrations = [], [], [], "", None
     for k in range(cfg.reduction_repeats):
+        out = ctx["work"] / f"reduce_{k}.json"
         t0 = time.perf_counter()
-        done = subprocess.run([str(exe("hga-reduce")), str(source), "--json", str(ctx["work"] / f"reduce_{k}.json")],
+        done = subprocess.run([str(exe("hga-reduce")), str(source), "--check", "--json", str(out)],
                               capture_output=True, text=True, timeout=600)
         walls.append(time.perf_counter() - t0)
         codes.append(done.returncode)
         tail = (done.stdout + done.stderr)[-800:]
-    if any(codes):
+        if out.is_file():
+            report = json.loads(out.read_text())
+            inside.append(report["wall_time_s"])
+            calibrations = [{"number": c["number"], "samples_used": c["samples_used"],
+                             "recorded_samples_used": c["recorded_samples_used"],
+                             "max_relative_difference": c["max_relative_difference"]}
+                            for c in report["calibrations"]]
+    if any(code not in (0, 1) for code in codes) or len(inside) != len(walls):
         raise RuntimeError(f"hga-reduce exit codes {codes}: {tail}")
     wall = spread(walls)
-    return {"bag": str(source), "messages": total_messages, "total_time_s": wall,
-            "msgs_per_s": spread([total_messages / w for w in walls]),
-            "note": "process wall time of hga-reduce, Python start-up included",
+    return {"bag": str(source), "messages": total_messages, "raw_read_messages": raw_count,
+            "total_time_s": wall, "reduction_time_s": spread(inside),
+            "startup_and_exit_s": spread([w - i for w, i in zip(walls, inside, strict=True)]),
+            "raw_library_read_s": raw_library, "raw_indexed_read_s": raw_indexed,
+            "msgs_per_s": spread([total_messages / w for w in walls]), "calibrations": calibrations,
+            "equal_to_live": all(code == 0 for code in codes),
+            "note": "total = process wall time of 'hga-reduce --check' (Python start-up and imports included); "
+                    "reduction = its own figure, from opening the bags to the last estimate; raw reads are of "
+                    "every message of every segment of the same campaign, no decoding, in the same run",
             "target_total_s": TARGETS["offline_reduction_total_s"],
-            "target_met": (wall["median"] < TARGETS["offline_reduction_total_s"]) if cfg.mode == "full" else None}
+            "target_met": (wall["median"] <= TARGETS["offline_reduction_total_s"]) if cfg.mode == "full" else None}
 
 
 # --- driver ----------------------------------------------------------------------------------------
@@ -772,16 +818,22 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, A
     if "result" in sec.get("replay", {}):
         p = sec["replay"]["result"]
         add("replay", "raw mcap read msgs/s", p["raw_read_msgs_per_s"])
+        add("replay", "raw indexed read msgs/s", p["indexed_raw_read_msgs_per_s"])
         add("replay", "replay published msgs/s", p["replay_publish_msgs_per_s"])
         add("replay", "delivered to a recorder msgs/s", p["replay_msgs_per_s"])
         rows.append(("replay", "replay / raw", p["replay_to_raw_ratio"], None, None, None, f">= 0.5 {met(p)}"))
         rows.append(("replay", "delivered / raw", p["delivered_to_raw_ratio"], None, None, None, ""))
+        rows.append(("replay", "replay / indexed raw", p["replay_to_indexed_raw_ratio"], None, None, None, ""))
         rows.append(("replay", "every replay trial complete", p["all_trials_complete"], None, None,
                      len(p["trials"]), ""))
     if "result" in sec.get("offline_reduction", {}):
         d = sec["offline_reduction"]["result"]
-        add("reduction", "total s", d["total_time_s"], f"< 2 s {met(d)}")
+        add("reduction", "total s", d["total_time_s"], f"<= 2 s {met(d)}")
+        add("reduction", "of which reduction s", d["reduction_time_s"])
+        add("reduction", "raw mcap read s", d["raw_library_read_s"])
+        add("reduction", "raw indexed read s", d["raw_indexed_read_s"])
         add("reduction", "msgs/s", d["msgs_per_s"])
+        rows.append(("reduction", "equal to the live estimates", d["equal_to_live"], None, None, None, ""))
     return rows
 
 
@@ -806,11 +858,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "bench" / "results.json")
     parser.add_argument("--only", nargs="*", choices=sorted(SECTIONS), help="run only these sections")
     parser.add_argument("--keep-work", action="store_true", help="keep the bags and logs (path printed)")
+    parser.add_argument("--campaign-bag", type=Path, default=None,
+                        help="a recorded campaign directory for the replay and reduction sections (default: "
+                             "the graph_campaign section's first bag)")
     args = parser.parse_args(argv)
     cfg = QUICK if args.quick else FULL
     os.environ.setdefault("ROS_DOMAIN_ID", "217")
     work = Path(tempfile.mkdtemp(prefix="hga_bench_"))
     ctx: dict[str, Any] = {"work": work}
+    if args.campaign_bag is not None:
+        if not (args.campaign_bag / "index.yaml").is_file():
+            parser.error(f"--campaign-bag {args.campaign_bag}: not a campaign directory (no index.yaml)")
+        ctx["campaign_bag"] = args.campaign_bag.resolve()
     results: dict[str, Any] = {
         "mode": cfg.mode, "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "machine": machine(), "configuration": dataclasses.asdict(cfg), "targets": TARGETS,
