@@ -723,7 +723,9 @@ def bench_reduction(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
             "raw_library_read_s": raw_library, "raw_indexed_read_s": raw_indexed,
             "msgs_per_s": spread([total_messages / w for w in walls]), "calibrations": calibrations,
             "equal_to_live": all(code == 0 for code in codes),
-            "note": "total = process wall time of 'hga-reduce --check' (Python start-up and imports included); "
+            "jobs": len(os.sched_getaffinity(0)),
+            "note": "total = process wall time of 'hga-reduce --check' (its default --jobs: the usable cores; Python "
+                    "start-up and imports included); "
                     "reduction = its own figure, from opening the bags to the last estimate; raw reads are of "
                     "every message of every segment of the same campaign, no decoding, in the same run",
             "target_total_s": TARGETS["offline_reduction_total_s"],

@@ -12,13 +12,16 @@ lost messages, the gaps each saw are printed beside the difference.
 A pass bag is reduced together with the segments recorded just before and
 after it (the campaign's ``index.yaml`` names them): inputs stamped after
 the start of the pass may have been logged before the recording moved to
-the pass, and the last inputs of the pass after it moved on.
+the pass, and the last inputs of the pass after it moved on.  A campaign's passes are
+reduced that way side by side, one process per core (``--jobs``); each
+gets the same inputs, so the same result, as in one read of the campaign.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -56,6 +59,55 @@ def bag_paths(source: Path) -> list[Path]:
             at = names.index(source.name)
             return [campaign / name for name in names[max(0, at - 1): at + 2]]
     return [source]
+
+
+def pass_units(campaign: Path) -> list[tuple[list[Path], set[int]]] | None:
+    """One (bags, calibration) unit per pass of a campaign directory, for reducing passes side by
+    side: a pass with the segments recorded just before and after it, as a pass bag is reduced.
+    None when that would not be the whole campaign read in order: a calibration recorded in more
+    than one pass segment, or none at all."""
+    from hga_pointing.bag.passes import SegmentKind
+    from hga_pointing.bag.reader import list_passes
+
+    entries = list_passes(campaign)
+    passes = [(k, e) for k, e in enumerate(entries) if e.kind is SegmentKind.PASS]
+    numbers = [e.calibration_number for _, e in passes]
+    if not passes or len(set(numbers)) != len(numbers):
+        return None
+    return [([campaign / e.name for e in entries[max(0, k - 1): k + 2]], {entry.calibration_number})
+            for k, entry in passes]
+
+
+def _reduce_unit(unit: tuple[Any, Any, list[Path], set[int] | None, bool]) -> tuple[list[ReducedPass], float]:
+    """Reduce the passes of one unit (a worker's job): (results, seconds spent)."""
+    world, settings, paths, only, report = unit
+    t0 = time.perf_counter()
+    readers = open_bags(paths, report=report)
+    reduced = reduce_messages(world, settings, read_messages(readers), recorded_ends(readers), only=only)
+    return reduced, time.perf_counter() - t0
+
+
+def reduce_source(source: Path, world: Any, settings: Any, jobs: int) -> list[ReducedPass]:
+    """Every pass of a bag, pass bag or campaign, in schedule order.
+
+    With ``jobs`` > 1 and a campaign directory, its passes are reduced in
+    that many forked processes, each pass with its neighbouring segments
+    (:func:`pass_units`); a pass gets the same inputs, so the same result,
+    as when the campaign is read in one go (``jobs`` 1)."""
+    paths = bag_paths(source) if source.is_dir() else [source]
+    units = pass_units(source) if jobs > 1 and (source / "index.yaml").is_file() else None
+    if not units:
+        reduced, _ = _reduce_unit((world, settings, paths, pass_numbers(source), True))
+        return reduced
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    open_bags(sorted({p for unit_paths, _ in units for p in unit_paths}), report=True)  # problems, once
+    work = [(world, settings, unit_paths, only, False) for unit_paths, only in units]
+    with ProcessPoolExecutor(max_workers=min(jobs, len(work)), mp_context=multiprocessing.get_context("fork")) as pool:
+        reduced = [r for results, _ in pool.map(_reduce_unit, work) for r in results]
+    order = world.schedule.numbers
+    return sorted(reduced, key=lambda r: order.index(r.number) if r.number in order else len(order))
 
 
 def pass_numbers(source: Path) -> set[int] | None:
@@ -142,11 +194,16 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"exit 1 unless every reduced estimate and covariance equals the recorded one "
                              f"(relative {CHECK_RELATIVE:g}) with the same number of samples used")
     parser.add_argument("--seed", type=int, default=None, help="ignored by the reduction (kept for symmetry)")
+    parser.add_argument("--jobs", type=int, default=len(os.sched_getaffinity(0)),
+                        help="reduce a campaign's passes in this many processes (default: the usable cores; "
+                             "1: in this process, reading the campaign in one go)")
     for name in ("truth", "schedule", "prior", "models", "mission"):
         parser.add_argument(f"--{name}", type=Path, help=f"{name} YAML the campaign ran with (default: config/)")
     parser.add_argument("--short", type=int, default=None, help="shortened patterns with this many points")
     parser.add_argument("--short-dwell", type=float, default=None, help="dwell of a shortened pattern's points, s")
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs must be at least 1, got {args.jobs}")
     try:
         if not args.bag.exists():
             raise HgaError(f"{args.bag}: no such bag or directory")
@@ -160,9 +217,7 @@ def main(argv: list[str] | None = None) -> int:
                                  truth=args.truth or params.get("truth_file") or None)
         seq = SequencerConfig(shortened_points=short or None, shortened_dwell_s=dwell)
         wall0 = time.perf_counter()
-        readers = open_bags(bag_paths(args.bag) if args.bag.is_dir() else [args.bag])
-        reduced = reduce_messages(world, pass_settings(world, seq), read_messages(readers),
-                                  recorded_ends(readers), only=pass_numbers(args.bag))
+        reduced = reduce_source(args.bag, world, pass_settings(world, seq), args.jobs)
         wall = time.perf_counter() - wall0
     except HgaError as exc:
         print(f"hga-reduce: {exc}", file=sys.stderr)

@@ -99,6 +99,7 @@ class ReplayNode(HgaNode):
         self._clock_pub = (self.create_publisher(ClockMsg, CLOCK_TOPIC, qos_profile(topics.CLOCK.qos))
                            if self.options.publish_clock else None)
         self._last_clock_ns: int | None = None
+        self._clock_period_s = float(self.param("clock_period_s"))  # read-only: read once, not per message
         self.published: dict[str, int] = {name: 0 for name in self._replay_pubs}
         self.loops = 0
         self.max_lateness_s = 0.0
@@ -172,7 +173,7 @@ class ReplayNode(HgaNode):
     def _sleep_until(self, start: float, previous: Scheduled[BagMessage] | None,
                      item: Scheduled[BagMessage]) -> bool:
         """Wait for a message's due time, publishing /clock meanwhile; False if stopped."""
-        period = float(self.param("clock_period_s")) if self._clock_pub else 0.05
+        period = self._clock_period_s if self._clock_pub else 0.05
         while True:
             now_s = time.monotonic() - start
             remaining = item.due_s - now_s

@@ -33,7 +33,14 @@ from hypothesis import strategies as st
 pytest.importorskip("rosbags", reason="reads the shipped example bag")
 
 from hga_pointing import topics  # noqa: E402
-from hga_pointing.cli.reduce import bag_paths, campaign_params, open_bags, read_messages, recorded_ends  # noqa: E402
+from hga_pointing.cli.reduce import (  # noqa: E402
+    bag_paths,
+    campaign_params,
+    open_bags,
+    read_messages,
+    recorded_ends,
+    reduce_source,
+)
 from hga_pointing.estimation.campaign import pass_settings  # noqa: E402
 from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings  # noqa: E402
 from hga_pointing.estimation.reduction import (  # noqa: E402
@@ -324,3 +331,17 @@ def test_only_diagnostics_without_the_calibration_node_go_undecoded() -> None:
                 skipped += 1
     assert kept > 0 and skipped > 0
     assert all(needs_decoding(topic, b"") for topic in (topics.AGC_X.name, topics.STATUS.name))
+
+
+def test_passes_reduced_side_by_side_equal_one_read_of_the_campaign(recorded: Recorded) -> None:
+    """hga-reduce --jobs 2 (each pass with its neighbouring segments, in forked processes) gives
+    every pass exactly what one in-order read of the whole campaign gives."""
+    one = reduce_source(EXAMPLE, recorded.world, recorded.settings, jobs=1)
+    two = reduce_source(EXAMPLE, recorded.world, recorded.settings, jobs=2)
+    assert [r.number for r in one] == [r.number for r in two] == [1, 2]
+    for a, b in zip(one, two, strict=True):
+        np.testing.assert_array_equal(a.result.mean, b.result.mean)
+        np.testing.assert_array_equal(a.result.cov, b.result.cov)
+        assert (a.result.samples_used, a.result.samples_rejected, a.messages, a.end_s) == \
+            (b.result.samples_used, b.result.samples_rejected, b.messages, b.end_s)
+        assert a.result.samples_used > 0 and a.max_relative_difference <= 1e-9
