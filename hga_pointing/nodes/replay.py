@@ -2,7 +2,8 @@
 
 Each topic gets a publisher with the reliability and durability its
 publishers offered when it was recorded (latched topics stay latched) and
-the graph's depth for it (:mod:`hga_pointing.topics`).  The CDR bytes are
+the graph's depth for it (:mod:`hga_pointing.topics`), raised to
+``resend_depth`` on the volatile reliable topics (:func:`replay_qos`).  The CDR bytes are
 published as recorded.  Timing, selection, offsets, loop and gap shortening
 are :mod:`hga_pointing.bag.replay`; with ``publish_clock`` this node
 publishes ``/clock`` = bag time (sim time when recorded on the sim time
@@ -10,7 +11,9 @@ base), so a node with use_sim_time processes the pass as if live.
 
 Messages are published from a worker thread that sleeps until each due
 time; the executor keeps serving diagnostics and parameters.  After the
-last message (without ``loop``) it lingers ``linger_s`` and stops.
+last message it waits until the subscribers have acknowledged every
+reliable message (``drain_timeout_s`` at most) and, without ``loop``,
+lingers ``linger_s`` and stops.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 
@@ -30,6 +34,11 @@ from hga_pointing.bag.replay import CLOCK_TOPIC, ReplayOptions, Scheduled, clock
 from hga_pointing.errors import BagError, ConfigError
 from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.recorder import message_class
+
+RESEND_DEPTH = 10000
+"""Default keep-last depth of the replay's volatile reliable publishers (the recorder's
+subscription depth: a bag's pass holds a few thousand messages per topic)."""
+
 
 PARAMS = (
     ParamSpec("bag", "", "bag directory (or .mcap file) to replay", read_only=True),
@@ -56,11 +65,21 @@ PARAMS = (
     ParamSpec("exit_when_done", True, "stop the node after the last message (never with loop)", read_only=True),
     ParamSpec("linger_s", 1.0, "keep the publishers this long after the last message, s", 0.0, 3600.0,
               read_only=True),
+    ParamSpec("drain_timeout_s", 10.0, "after the last message, wait this long at most for the subscribers to "
+              "acknowledge every reliable message, s", 0.0, 3600.0, read_only=True),
+    ParamSpec("resend_depth", RESEND_DEPTH, "keep-last depth of the volatile reliable publishers (how many samples "
+              "each can still resend; latched topics keep the graph's depth)", 1, 1000000, read_only=True),
 )
 
 
-def replay_qos(topic: TopicInfo) -> QoSProfile:
-    """Reliability and durability as recorded; depth from the graph's table (1000 / 1 if unknown)."""
+def replay_qos(topic: TopicInfo, resend_depth: int = RESEND_DEPTH) -> QoSProfile:
+    """Reliability and durability as recorded; depth from the graph's table (1000 / 1 if unknown).
+
+    A volatile reliable topic gets at least ``resend_depth``: a writer's depth is not matched
+    against its readers' (history is not a request-offered policy), and it is what the writer can
+    still resend, so an as-fast-as-possible replay does not overwrite a sample the transport
+    dropped before it could be repaired.  A latched topic keeps the graph's depth, which is what a
+    late subscriber receives."""
     offers = topic.offered_qos
     reliable = not offers or all(o.reliability == "reliable" for o in offers)
     latched = bool(offers) and all(o.durability == "transient_local" for o in offers)
@@ -68,6 +87,8 @@ def replay_qos(topic: TopicInfo) -> QoSProfile:
         depth = qos_profile(topics.by_name(topic.name).qos).depth
     except KeyError:
         depth = 1 if latched else 1000
+    if reliable and not latched:
+        depth = max(depth, resend_depth)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
@@ -120,7 +141,8 @@ class ReplayNode(HgaNode):
             self._unplayable[topic.name] = str(exc)
             self.get_logger().error(f"cannot replay {topic.name}: {exc}")
             return
-        self._replay_pubs[topic.name] = self.create_publisher(msg_type, topic.name, replay_qos(topic))
+        qos = replay_qos(topic, int(self.param("resend_depth")))
+        self._replay_pubs[topic.name] = self.create_publisher(msg_type, topic.name, qos)
 
     # -- the worker ------------------------------------------------------------------------
     def _run(self) -> None:
@@ -135,6 +157,7 @@ class ReplayNode(HgaNode):
             self.get_logger().info(
                 f"published {total} messages in {span_s:.3f} s of wall time"
                 + (f" ({total / span_s:.0f} messages/s)" if total > 1 and span_s > 0 else ""))
+            self._await_acknowledgements()
         except Exception as exc:  # noqa: BLE001 - a failed replay is reported, not a silent thread death
             self.health.level, self.health.message = DiagnosticStatus.ERROR, f"replay failed: {exc}"
             self.get_logger().error(f"replay failed: {exc}")
@@ -142,6 +165,19 @@ class ReplayNode(HgaNode):
         if self.param("exit_when_done") and not self._stop.is_set():
             if not self._stop.wait(float(self.param("linger_s"))):
                 self.context.try_shutdown()
+
+    def _await_acknowledgements(self) -> None:
+        """After the last message, wait (up to ``drain_timeout_s`` in all) until the subscribers
+        have acknowledged every reliable message: a fast replay ends ahead of its subscribers,
+        and the samples they have not received yet would die with this process's writers."""
+        deadline = time.monotonic() + float(self.param("drain_timeout_s"))
+        for name, publisher in sorted(self._replay_pubs.items()):
+            left_s = deadline - time.monotonic()
+            if self._stop.is_set() or left_s <= 0 or not publisher.wait_for_all_acked(Duration(seconds=left_s)):
+                if not self._stop.is_set():
+                    self.get_logger().warning(f"{name}: not every message was acknowledged within "
+                                              f"{self.param('drain_timeout_s')} s after the last one")
+                return
 
     def _wait_for_subscribers(self) -> None:
         wanted = [t for t in parse_topic_list(self.param("wait_for_topics")) if t in self._replay_pubs]
