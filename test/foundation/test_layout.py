@@ -30,8 +30,10 @@ def test_ament_index_knows_both_packages() -> None:
 def test_share_holds_package_xml_and_config() -> None:
     share = Path(ament_index.get_package_share_directory("hga_pointing"))
     assert (share / "package.xml").is_file()
-    shipped = sorted(p.name for p in (REPO / "config").iterdir() if p.suffix in (".yaml", ".xml"))
-    installed = sorted(p.name for p in (share / "config").iterdir())
+    config = REPO / "config"
+    shipped = sorted(str(p.relative_to(config)) for p in config.rglob("*") if p.suffix in (".yaml", ".xml", ".json"))
+    installed = sorted(str(p.relative_to(share / "config")) for p in (share / "config").rglob("*") if p.is_file())
+    assert "foxglove/hga_pointing.json" in shipped  # the Foxglove layout, in its own directory
     assert shipped and installed == shipped
 
 
