@@ -12,7 +12,7 @@ out of range, more than 1023 steps, unknown mode, axis, direction or rate,
 NaN/inf, or a slew already running on that axis ("busy": no queueing; the
 other axis is independent).  A refused goal never moves the antenna.
 
-Restarts (issue #9 "Faults").  The node is the APS electronics; the antenna
+Restarts (README, "Reliability: bad input and faults").  The node is the APS electronics; the antenna
 is hardware and stays where it is when the electronics reboot.  With
 ``state_file`` set, the emulator writes the physical state of both axes
 (motor, shaft and antenna angles, so both backlash stages) there whenever

@@ -16,7 +16,7 @@ Its state (ground knowledge, schedule position, the open pass's accepted
 samples) is saved to ``state_file`` after every change, so a restarted node
 continues where it stopped.
 
-Faults (issue #9; the policies are the sequencer's, sequencing/sequencer.py):
+Faults (README, "Reliability: bad input and faults"; the policies are the sequencer's, sequencing/sequencer.py):
 the node tells the sequencer's link watch of every APS telemetry and X-band
 AGC sample, and whether the Slew action server is available.  When neither
 stream has arrived for ``link_timeout_s`` of sim time (and

@@ -1,4 +1,4 @@
-"""Link-loss detection on the ground (issue #9 "Faults"), pure Python.
+"""Link-loss detection on the ground (README, "Reliability: bad input and faults"), pure Python.
 
 The ground hears the spacecraft through two streams that flow all through a
 calibration: the APS gimbal telemetry (/spacecraft/aps/telemetry, 1 Hz) and

@@ -21,7 +21,7 @@ Per calibration of the schedule (Table A1):
 A refused command (range, busy, ...) marks its point degraded and the
 sequence goes on.
 
-Faults (issue #9).  The pattern's slots stay on their fixed time grid
+Faults (README, "Reliability: bad input and faults").  The pattern's slots stay on their fixed time grid
 whatever happens; a fault costs points, never shifts the pattern.
 
 - **Link loss** (:mod:`hga_pointing.sequencing.link`): in SETUP, PATTERN,

@@ -1,4 +1,6 @@
-"""hga-reduce's reduction of a recorded pass equals the live node's, whatever the arrival order (issue #5).
+"""hga-reduce's reduction of a recorded pass equals the live node's, whatever the arrival order.
+
+(README, "Bags, replay and offline reduction".)
 
 The inputs are the recorded telemetry, AGC, navigation and status of
 calibration 1 of the shipped example bag (``bags/example``).  A model of the

@@ -1,4 +1,4 @@
-"""Property tests on the real node callbacks, in process (issue #9, bad input).
+"""Property tests on the real node callbacks, in process (README, "Reliability: bad input and faults": bad input).
 
 The node classes of hga_pointing.nodes are constructed in this process
 (rclpy.init with the session's ROS_DOMAIN_ID; nothing is spun, so no timer

@@ -1,4 +1,6 @@
-"""Faults on the real multi-process graph (issue #9): link loss, APS restart, calibration node SIGKILL.
+"""Faults on the real multi-process graph: link loss, APS restart, calibration node SIGKILL.
+
+(README, "Reliability: bad input and faults".)
 
 Each test starts the graph the way ``hga-campaign`` does
 (:func:`hga_pointing.cli.orchestrator.graph_processes`, one --params-file)

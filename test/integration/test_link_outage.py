@@ -1,4 +1,4 @@
-"""Link outage between the segments, over real network namespaces (issue #9).
+"""Link outage between the segments, over real network namespaces (README, "Reliability: bad input and faults").
 
 The spacecraft's nodes (attitude_control, aps_emulator) run in one network
 namespace, the ground's (mission_clock, navigation, dss14_agc, calibration,

@@ -1,4 +1,4 @@
-"""hga-reduce on recorded campaigns gives the live estimates (issue #5, MCAP bags).
+"""hga-reduce on recorded campaigns gives the live estimates (README, "Bags, replay and offline reduction").
 
 Run the way a user runs it, through ``scripts/with-env hga-reduce BAG --json``:
 

@@ -1,4 +1,4 @@
-"""Link-loss detection (hga_pointing/sequencing/link.py, issue #9 "Faults")."""
+"""Link-loss detection (hga_pointing/sequencing/link.py; README, "Reliability: bad input and faults")."""
 
 from __future__ import annotations
 

@@ -469,7 +469,7 @@ def test_restore_later_skips_the_commands_that_fell_due_while_down_and_recovers(
     assert any(isinstance(a, Notice) and "pattern resumes at slot 6" in a.message for a in others)
 
 
-# --- faults (issue #9) ---------------------------------------------------------------------------
+# --- faults (README, "Reliability") --------------------------------------------------------------
 # A small APS and link played by the test: telemetry every second (AGC every 5 s) while the
 # link is up, slews ending ``slew_s`` after they were commanded, Position/Incremental kinematics
 # on the telemetered angle, and a restart that numbers the telemetry from 1 again.

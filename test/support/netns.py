@@ -1,6 +1,6 @@
 """Two network namespaces joined by one veth pair: the spacecraft-ground link.
 
-Integration tests that need a real link between the segments (issue #9,
+Integration tests that need a real link between the segments (README, "Reliability: bad input and faults",
 link outage) run the spacecraft's nodes in one namespace and the ground's
 in the other.  DDS between them goes over the veth only:
 
