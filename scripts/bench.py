@@ -573,12 +573,6 @@ def largest_segment(campaign_dir: Path) -> Path:
     return max(segments, key=lambda d: sum(p.stat().st_size for p in split_files(d)))
 
 
-def raw_read_rate(bag_dir: Path, repeats: int) -> tuple[dict[str, Any], int]:
-    """Messages per second of a plain mcap library read (records, no decoding) of every split of the bag."""
-    rate, count, _ = raw_read(bag_dir, repeats, "library")
-    return rate, count
-
-
 def raw_read(bag_dir: Path, repeats: int, how: str) -> tuple[dict[str, Any], int, dict[str, Any]]:
     """(msgs/s spread, messages, seconds spread) of reading every message of every split of a bag
     with no decoding: ``library`` = ``mcap.reader.make_reader(...).iter_messages(log_time_order=True)``,
@@ -630,7 +624,7 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     info = BagReader(bag_dir).info
     wanted = {t for t, n in info.counts().items() if n > 0 and t not in LIVE_TOPICS}
     expected = sum(n for t, n in info.counts().items() if t in wanted)
-    raw, raw_count = raw_read_rate(bag_dir, cfg.raw_repeats)
+    raw, raw_count, _ = raw_read(bag_dir, cfg.raw_repeats, "library")
     indexed_raw, _, _ = raw_read(bag_dir, cfg.raw_repeats, "indexed")
     trials, rates, publish_rates = [], [], []
     for k in range(cfg.replay_repeats):

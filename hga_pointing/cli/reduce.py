@@ -63,28 +63,23 @@ def bag_paths(source: Path) -> list[Path]:
 
 def pass_units(campaign: Path) -> list[tuple[list[Path], set[int]]] | None:
     """One (bags, calibration) unit per pass of a campaign directory, for reducing passes side by
-    side: a pass with the segments recorded just before and after it, as a pass bag is reduced.
-    None when that would not be the whole campaign read in order: a calibration recorded in more
-    than one pass segment, or none at all."""
-    from hga_pointing.bag.passes import SegmentKind
+    side: the pass with the segments :func:`bag_paths` reads for it as a pass bag.  None when that
+    would not be the whole campaign read in order: a calibration recorded in more than one pass
+    segment, or none at all."""
     from hga_pointing.bag.reader import list_passes
 
-    entries = list_passes(campaign)
-    passes = [(k, e) for k, e in enumerate(entries) if e.kind is SegmentKind.PASS]
-    numbers = [e.calibration_number for _, e in passes]
+    passes = list_passes(campaign, passes_only=True)
+    numbers = [e.calibration_number for e in passes]
     if not passes or len(set(numbers)) != len(numbers):
         return None
-    return [([campaign / e.name for e in entries[max(0, k - 1): k + 2]], {entry.calibration_number})
-            for k, entry in passes]
+    return [(bag_paths(campaign / e.name), {e.calibration_number}) for e in passes]
 
 
-def _reduce_unit(unit: tuple[Any, Any, list[Path], set[int] | None, bool]) -> tuple[list[ReducedPass], float]:
-    """Reduce the passes of one unit (a worker's job): (results, seconds spent)."""
+def _reduce_unit(unit: tuple[Any, Any, list[Path], set[int] | None, bool]) -> list[ReducedPass]:
+    """Reduce the passes of one unit (a worker's job)."""
     world, settings, paths, only, report = unit
-    t0 = time.perf_counter()
     readers = open_bags(paths, report=report)
-    reduced = reduce_messages(world, settings, read_messages(readers), recorded_ends(readers), only=only)
-    return reduced, time.perf_counter() - t0
+    return reduce_messages(world, settings, read_messages(readers), recorded_ends(readers), only=only)
 
 
 def reduce_source(source: Path, world: Any, settings: Any, jobs: int) -> list[ReducedPass]:
@@ -97,15 +92,14 @@ def reduce_source(source: Path, world: Any, settings: Any, jobs: int) -> list[Re
     paths = bag_paths(source) if source.is_dir() else [source]
     units = pass_units(source) if jobs > 1 and (source / "index.yaml").is_file() else None
     if not units:
-        reduced, _ = _reduce_unit((world, settings, paths, pass_numbers(source), True))
-        return reduced
+        return _reduce_unit((world, settings, paths, pass_numbers(source), True))
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
     open_bags(sorted({p for unit_paths, _ in units for p in unit_paths}), report=True)  # problems, once
     work = [(world, settings, unit_paths, only, False) for unit_paths, only in units]
     with ProcessPoolExecutor(max_workers=min(jobs, len(work)), mp_context=multiprocessing.get_context("fork")) as pool:
-        reduced = [r for results, _ in pool.map(_reduce_unit, work) for r in results]
+        reduced = [r for results in pool.map(_reduce_unit, work) for r in results]
     order = world.schedule.numbers
     return sorted(reduced, key=lambda r: order.index(r.number) if r.number in order else len(order))
 
