@@ -29,60 +29,32 @@ from hga_pointing import constants as memo
 from hga_pointing.config import SECONDS_PER_DAY, Truth
 from hga_pointing.errors import CommandError
 from hga_pointing.estimation.compensation import gimbal_compensation
-from hga_pointing.estimation.ground import GroundSegment, compensation_reset
+from hga_pointing.estimation.ground import GroundSegment
+from hga_pointing.estimation.ground_loop import TELEMETRY_PERIOD_S, GroundKnowledge, GroundLoop, PassClosed, PassOpened
 from hga_pointing.estimation.pipeline import PassResult, PassSettings
 from hga_pointing.estimation.scoring import accuracy_at, boresight_error, budget_at, nees, truth_vector
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, covariance_to_table_units, to_table_units
 from hga_pointing.model.pointing import Solution
 from hga_pointing.model.trajectory import Trajectory
-from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord
-from hga_pointing.sequencing.sequencer import (
-    CalibrationFinished,
-    CalibrationSequencer,
-    CalibrationStarted,
-    IssueCommand,
-    Phase,
-    RequestJump,
-    SequencerConfig,
-)
+from hga_pointing.records import AttitudeRecord, GimbalRecord, NavRecord
+from hga_pointing.sequencing.sequencer import IssueCommand, RequestJump, SequencerConfig
 from hga_pointing.sim import seeds
-from hga_pointing.sim.world import (
-    Navigation,
-    TruthSignal,
-    WorldConfig,
-    make_agc_receivers,
-    make_aps,
-    make_attitude,
-    initial_gimbal_angles,
-    true_z11_offset_dbm,
-    z11_calibration_at,
-)
+from hga_pointing.sim.station import Dss14Station
+from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig, initial_gimbal_angles, make_aps, make_attitude
 
-STEP_S = 1.0
+STEP_S = TELEMETRY_PERIOD_S
 """Sim-time step of the loop = the telemetry period of the graph."""
 NAV_PERIOD_S = 10.0
 """Navigation product period."""
 
 
 def pass_settings(world: WorldConfig, sequencer: SequencerConfig | None = None) -> PassSettings:
-    """The ground's reduction settings from the configuration."""
-    return PassSettings(
-        mounting=world.mounting, noise_sigma_db=world.noise_sigma_db, gate_sigma=world.models.filter.gate_sigma,
-        transient=world.transient_config, sequencer=sequencer or SequencerConfig(),
-        telemetry_period_s=STEP_S,
-        backlash_allowance_rad=(world.models.filter.backlash_allowance_boom_rad,
-                                world.models.filter.backlash_allowance_dish_rad),
-    )
+    """The ground's reduction settings from the configuration (what the ground knows of it)."""
+    return GroundKnowledge.of(world).pass_settings(sequencer)
 
 
 def make_ground(world: WorldConfig, sequencer: SequencerConfig | None = None) -> GroundSegment:
-    return GroundSegment(world.prior_mean, world.prior_cov, pass_settings(world, sequencer),
-                         world.models.flip_flop_reset)
-
-
-def make_sequencer(world: WorldConfig, config: SequencerConfig | None = None) -> CalibrationSequencer:
-    return CalibrationSequencer(world.schedule, world.mounting, config or SequencerConfig(),
-                                compensation_reset(world.models.flip_flop_reset.policy))
+    return GroundKnowledge.of(world).ground_segment(sequencer)
 
 
 def _table(z_si: np.ndarray) -> dict[str, float]:
@@ -237,59 +209,51 @@ ProgressFn = Callable[[str], None]
 
 def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = None,
                 progress: ProgressFn | None = None, max_calibrations: int | None = None) -> CampaignRun:
-    """Run the schedule on the core alone (see the module docstring)."""
+    """Run the schedule on the core alone (see the module docstring).
+
+    Every step of :data:`STEP_S`: the ground loop ticks (on the inputs of the
+    steps before), its commands go to the APS, then the spacecraft and the
+    station step to the tick's time and their records are fed to the loop,
+    which is the order and latency of the node graph.
+    """
     wall0 = time.perf_counter()
     seq_conf = sequencer_config or SequencerConfig()
     trajectory = Trajectory.default()
     navigation = Navigation(world, trajectory)
+    scoring_navigation = Navigation(world, trajectory)
     truth_signal = TruthSignal(world)
-    ground = make_ground(world, seq_conf)
-    sequencer = make_sequencer(world, seq_conf)
-    t = max(0.0, sequencer.window_start_s(0) - seq_conf.lead_s)
-    boom0, dish0 = initial_gimbal_angles(world, navigation.record(0.0))
-    nav = navigation.record(t)
+    loop = GroundLoop(GroundKnowledge.of(world), seq_conf, max_calibrations)
+    station = Dss14Station(world, truth_signal)
+    t = max(0.0, loop.sequencer.window_start_s(0) - seq_conf.lead_s)
+    boom0, dish0 = initial_gimbal_angles(world, scoring_navigation.record(0.0))
     # Both emulators start at launch (as the nodes do), whatever the first sim time.
     aps = make_aps(world, boom0, dish0, 0.0)
-    aps.advance_to(t)
     attitude = make_attitude(world, 0.0)
-    attitude.advance_to(t)
-    restart = 0
-    receivers = make_agc_receivers(world, t, restart)
-    counters = {"attitude": 0, "gimbal": 0, "status": 0, "X": 0, "S": 0}
-    current = None
-    last_gimbal: GimbalRecord | None = None
+    sequence = {"attitude": 0, "gimbal": 0}
+    nav = navigation.record(t)
+    loop.feed_nav(nav)
     reports: list[dict[str, Any]] = []
-    z11_offsets: dict[int | None, float] = {}
     sim_time = 0.0
-    while sequencer.phase is not Phase.DONE:
-        if max_calibrations is not None and len(reports) >= max_calibrations:
-            break
+    while not loop.done:
         if t - nav.time_s >= NAV_PERIOD_S:
             nav = navigation.record(t)
-            if current is not None:
-                current.on_nav(nav)
+            loop.feed_nav(nav)
         jump_to: float | None = None
-        for action in sequencer.tick(t, nav, last_gimbal, ground.estimate(), ground.backlash_rad):
-            if isinstance(action, IssueCommand):
+        for out in loop.tick(t):
+            if isinstance(out, IssueCommand):
                 try:
-                    aps.command(action.command)
+                    aps.command(out.command)
                 except CommandError as exc:
-                    sequencer.command_finished(action.command.axis, False, str(exc))
-            elif isinstance(action, RequestJump):
-                jump_to = action.days_from_launch * SECONDS_PER_DAY
-            elif isinstance(action, CalibrationStarted):
-                current = ground.begin(action.plan, nav)
-                current.on_nav(nav)
-                if progress:
-                    progress(f"calibration {action.plan.number} ({action.plan.index} of {action.plan.total}), "
-                             f"day {action.plan.day_from_launch:g}, {action.plan.solution.value}, "
-                             f"{action.plan.pattern}")
-            elif isinstance(action, CalibrationFinished):
-                assert current is not None
-                current.end(t)
-                result = ground.end(current, action.degraded_points)
-                reports.append(calibration_report(world, truth_signal, result, navigation.record(action.plan.start_time_s)))
-                current = None
+                    loop.command_finished(out.command.axis, False, str(exc))
+            elif isinstance(out, RequestJump):
+                jump_to = out.days_from_launch * SECONDS_PER_DAY
+            elif isinstance(out, PassOpened) and progress:
+                plan = out.plan
+                progress(f"calibration {plan.number} ({plan.index} of {plan.total}), day {plan.day_from_launch:g}, "
+                         f"{plan.solution.value}, {plan.pattern}")
+            elif isinstance(out, PassClosed):
+                start_nav = scoring_navigation.record(out.result.plan.start_time_s)
+                reports.append(calibration_report(world, truth_signal, out.result, start_nav))
                 if progress:
                     rep = reports[-1]
                     progress(f"  calibration {rep['number']} done: {rep['samples_used']} samples used, "
@@ -297,48 +261,29 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
                              f"boresight error {rep['boresight_error_deg']:.3f} deg, NEES {rep['nees']:.1f}")
         if jump_to is not None and jump_to > t + STEP_S:
             t = jump_to
-            aps.advance_to(t)
-            attitude.advance_to(t)
-            restart += 1
-            receivers = make_agc_receivers(world, t, restart)
             nav = navigation.record(t)
+            loop.feed_nav(nav)
             continue
         aps.advance_to(t)
         attitude.advance_to(t)
         for axis in ("boom", "dish"):
-            if sequencer.axis_busy(axis) and not aps.axis(axis).moving:
-                sequencer.command_finished(axis, True)
+            if loop.sequencer.axis_busy(axis) and not aps.axis(axis).moving:
+                loop.command_finished(axis, True)
         truth_att = attitude.true_attitude(nav.beta_s_rad)
-        boom_a, dish_a = aps.antenna_angles_rad()
-        number = z11_calibration_at(world.schedule, t)
-        if number not in z11_offsets:
-            z11_offsets[number] = true_z11_offset_dbm(world, number) if number is not None else 0.0
-        offset = z11_offsets[number]
-        levels = truth_signal.levels_dbm(nav, offset, (truth_att.pitch_rad, truth_att.yaw_rad, truth_att.roll_rad),
-                                         boom_a, dish_a)
-        for band, receiver in receivers.items():
-            sample = receiver.step(levels[band])
-            if sample is not None:
-                counters[band] += 1
-                rec = AgcRecord(sample.time_s, counters[band], band, sample.signal_dbm, receiver.config.averaging_s,
-                                sample.quantisation_step_db, sample.valid, sample.reason)
-                if current is not None:
-                    current.on_agc(rec)
+        for record in station.step(t, nav, (truth_att.pitch_rad, truth_att.yaw_rad, truth_att.roll_rad),
+                                   aps.antenna_angles_rad()).samples:
+            loop.feed_agc(record)
         tm = attitude.attitude_telemetry(nav.beta_s_rad)
-        counters["attitude"] += 1
-        counters["gimbal"] += 1
-        counters["status"] += 1
+        sequence["attitude"] += 1
+        sequence["gimbal"] += 1
         boom, dish = aps.boom, aps.dish
-        last_gimbal = GimbalRecord(t, counters["gimbal"], boom.pot_angle_rad(), dish.pot_angle_rad(),
-                                   boom.moving, dish.moving)
-        if current is not None:
-            current.on_attitude(AttitudeRecord(t, counters["attitude"], tm.pitch_rad, tm.yaw_rad, tm.roll_rad))
-            current.on_gimbal(last_gimbal)
-            current.on_status(sequencer.status(t, counters["status"]))
+        loop.feed_attitude(AttitudeRecord(t, sequence["attitude"], tm.pitch_rad, tm.yaw_rad, tm.roll_rad))
+        loop.feed_gimbal(GimbalRecord(t, sequence["gimbal"], boom.pot_angle_rad(), dish.pot_angle_rad(),
+                                      boom.moving, dish.moving))
         t += STEP_S
         sim_time += STEP_S
-    summary = finish_reports(world, truth_signal, navigation, reports, ground.results)
-    return CampaignRun(world.seed, reports, summary, time.perf_counter() - wall0, sim_time, list(ground.results))
+    summary = finish_reports(world, truth_signal, scoring_navigation, reports, loop.ground.results)
+    return CampaignRun(world.seed, reports, summary, time.perf_counter() - wall0, sim_time, list(loop.ground.results))
 
 
 # --- Monte Carlo ---------------------------------------------------------------------

@@ -115,12 +115,7 @@ class WorldConfig:
 
     @property
     def transient_config(self) -> TransientConfig:
-        t = self.models.transient_rejection
-        return TransientConfig(
-            averaging_s=self.models.agc.averaging_s, pre_margin_s=t.pre_margin_s, post_margin_s=t.post_margin_s,
-            noise_sigma_db=self.models.measurement_noise.total_db, jump_sigmas=t.jump_sigmas,
-            settle_sigmas=t.settle_sigmas, pre_samples=t.pre_samples, post_samples=t.post_samples,
-        )
+        return transient_config(self.models)
 
     @property
     def limit_cycle_configs(self) -> dict[str, LimitCycleConfig]:
@@ -137,6 +132,16 @@ class WorldConfig:
     @property
     def noise_sigma_db(self) -> float:
         return self.models.measurement_noise.total_db
+
+
+def transient_config(models: cfg.Models) -> TransientConfig:
+    """The transient rejection's settings from models.yaml (what the ground knows)."""
+    t = models.transient_rejection
+    return TransientConfig(
+        averaging_s=models.agc.averaging_s, pre_margin_s=t.pre_margin_s, post_margin_s=t.post_margin_s,
+        noise_sigma_db=models.measurement_noise.total_db, jump_sigmas=t.jump_sigmas,
+        settle_sigmas=t.settle_sigmas, pre_samples=t.pre_samples, post_samples=t.post_samples,
+    )
 
 
 def true_z11_offset_dbm(world: WorldConfig, calibration: int) -> float:

@@ -47,6 +47,7 @@ from hga_msgs.srv import JumpTo  # noqa: E402
 from hga_pointing.constants import INCREMENTAL_MAX_STEPS, SLEW_RATE_HIGH_RAD_PER_S, SLEW_RATE_LOW_RAD_PER_S  # noqa: E402
 from hga_pointing.nodes.common import stamp_from_s  # noqa: E402
 from hga_pointing.sequencing.streams import USABLE  # noqa: E402
+from hga_pointing.sim.world import WorldConfig  # noqa: E402
 
 # The models warn (numpy overflow) when fed inf and 1e308: expected here.
 pytestmark = [pytest.mark.integration, pytest.mark.filterwarnings("ignore::RuntimeWarning")]
@@ -257,15 +258,17 @@ def _open_pass(node: Any) -> float:
     from hga_pointing.sequencing.sequencer import CalibrationPlan
     from hga_pointing.sim.world import Navigation as TrueNavigation
 
-    cal = node.world.schedule.calibrations[0]
+    schedule = node.loop.knowledge.schedule
+    cal = schedule.calibrations[0]
     start_s = cal.time_from_launch_s
-    plan = CalibrationPlan(number=cal.number, index=1, total=len(node.world.schedule.calibrations),
+    plan = CalibrationPlan(number=cal.number, index=1, total=len(schedule.calibrations),
                            day_from_launch=cal.day_from_launch, solution=cal.solution, pattern=cal.pattern.value,
                            start_time_s=start_s, expected_boom_rad=math.nan, expected_dish_rad=math.nan,
                            compensated=True)
-    node.nav = TrueNavigation(node.world).record(start_s)
-    node.current = node.ground.begin(plan, node.nav)
-    node.current.on_nav(node.nav)
+    loop = node.loop
+    loop.nav = TrueNavigation(WorldConfig.load()).record(start_s)
+    loop.current = loop.ground.begin(plan, loop.nav)
+    loop.current.on_nav(loop.nav)
     return start_s
 
 
@@ -340,16 +343,16 @@ def _feed_pass(calibration: Any, inputs: list[tuple[str, float, int, float, bool
         time_s = start_s + offset_s
         if not -2**31 < time_s < 2**31 - 1:
             continue
-        monitor = calibration.current.monitors[name]
-        buffer_before = list(getattr(calibration.current, buffer_name))
+        monitor = calibration.loop.current.monitors[name]
+        buffer_before = list(getattr(calibration.loop.current, buffer_name))
         dropped_before, received_before = monitor.dropped, monitor.received
         getattr(calibration, callback)(make(time_s, sequence, value, flag))
         if monitor.dropped > dropped_before:
             assert monitor.last_problem.strip()
-            assert list(getattr(calibration.current, buffer_name)) == buffer_before, (name, time_s, sequence)
+            assert list(getattr(calibration.loop.current, buffer_name)) == buffer_before, (name, time_s, sequence)
             assert monitor.received == received_before
-    assert all(isinstance(k, str) and k.strip() for k in calibration.current.rejections)
-    for sample in calibration.current.samples:
+    assert all(isinstance(k, str) and k.strip() for k in calibration.loop.current.rejections)
+    for sample in calibration.loop.current.samples:
         observation = sample.observation
         assert all(math.isfinite(v) for v in (observation.signal_dbm, observation.boom_rad, observation.dish_rad,
                                               observation.pitch_rad, observation.yaw_rad, observation.roll_rad))
@@ -373,7 +376,7 @@ def test_calibration_takes_any_navigation_message_without_raising(ros, values, s
         for i, (a, b, c) in enumerate(values):
             calibration._on_nav(_nav_msg(start_s + i, sequence, a, b, c, days))
         if open_pass:
-            assert all(k.strip() for k in calibration.current.rejections)
+            assert all(k.strip() for k in calibration.loop.current.rejections)
 
 
 # --- the calibration node's own last-input state only takes what the stream checks accept -------
@@ -382,8 +385,8 @@ def test_a_stale_gimbal_sample_does_not_replace_the_current_one(ros) -> None:
         start_s = _open_pass(calibration)
         calibration._on_gimbal(_gimbal_msg(start_s + 10.0, 10, 0.1, -0.2))
         calibration._on_gimbal(_gimbal_msg(start_s + 5.0, 5, 2.5, 2.5))  # older: the pass drops it
-        assert calibration.current.monitors["gimbal"].dropped == 1
-        assert calibration.last_gimbal.time_s == start_s + 10.0
+        assert calibration.loop.current.monitors["gimbal"].dropped == 1
+        assert calibration.loop.last_gimbal.time_s == start_s + 10.0
 
 
 def test_a_dropped_agc_sample_does_not_move_the_agc_frontier(ros) -> None:
@@ -391,18 +394,18 @@ def test_a_dropped_agc_sample_does_not_move_the_agc_frontier(ros) -> None:
         start_s = _open_pass(calibration)
         calibration._on_agc(_agc_msg(start_s + 10.0, 2))
         calibration._on_agc(_agc_msg(start_s + 1e7, 2))  # the same sequence again: dropped
-        assert calibration.current.monitors["agc_x"].dropped == 1
-        assert calibration._last_agc_s == start_s + 10.0
+        assert calibration.loop.current.monitors["agc_x"].dropped == 1
+        assert calibration.loop.last_agc_s == start_s + 10.0
 
 
 def test_a_non_finite_navigation_message_is_not_kept(ros) -> None:
     from hga_pointing.sim.world import Navigation as TrueNavigation
 
     with _fresh_calibration() as calibration:
-        good = TrueNavigation(calibration.world).record(1.6e6)
-        calibration.nav = good
+        good = TrueNavigation(WorldConfig.load()).record(1.6e6)
+        calibration.loop.nav = good
         calibration._on_nav(_nav_msg(1.6e6 + 10.0, 3, math.nan, 1e11, -130.0, math.nan))
-        assert calibration.nav is good
+        assert calibration.loop.nav is good
 
 
 def test_a_restarted_gimbal_stream_with_an_older_stamp_does_not_raise(ros) -> None:
@@ -410,7 +413,7 @@ def test_a_restarted_gimbal_stream_with_an_older_stamp_does_not_raise(ros) -> No
         start_s = _open_pass(calibration)
         calibration._on_gimbal(_gimbal_msg(start_s + 100.0, 10, moving=True))
         calibration._on_gimbal(_gimbal_msg(start_s + 50.0, 1, moving=False))  # restart, older stamp
-        assert calibration.current.rejections["stale gimbal telemetry"] == 1
+        assert calibration.loop.current.rejections["stale gimbal telemetry"] == 1
 
 
 def test_dss14_agc_skips_a_sample_it_cannot_compute(ros) -> None:
@@ -431,7 +434,7 @@ def test_dss14_agc_skips_a_sample_it_cannot_compute(ros) -> None:
         attitude.header.stamp = gimbal.header.stamp = _stamp(t)
         node._on_attitude(attitude)
         node._on_gimbal(gimbal)
-        assert node._sequence == {"X": 0, "S": 0}  # nothing computed without navigation
+        assert node.station.sequence == {"X": 0, "S": 0}  # nothing computed without navigation
         # a good product, then a truth sample with a NaN angle: skipped with a reason
         node._on_nav(nav_message(TrueNavigation(node.world).record(t)))
         attitude.pitch_rad = float("nan")

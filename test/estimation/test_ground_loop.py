@@ -1,0 +1,163 @@
+"""Tests of the ground's calibration loop (hga_pointing/estimation/ground_loop.py).
+
+The offline campaign drives one :class:`GroundLoop`; a recording subclass
+captures every call it makes (inputs, ticks, Slew results), so the same
+calls can be replayed into other loops: one built from a world with another
+truth (the ground never sees it), and one saved and restored mid-pass (the
+calibration node's restart).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hga_pointing.config import Truth
+from hga_pointing.estimation import campaign
+from hga_pointing.estimation.ground_loop import EstimateOut, GroundKnowledge, GroundLoop, PassClosed
+from hga_pointing.model.error_model import N_PARAMS
+from hga_pointing.records import StatusRecord
+from hga_pointing.sequencing.sequencer import SequencerConfig
+from hga_pointing.sim.world import WorldConfig
+
+SHORT = SequencerConfig(shortened_points=4, shortened_dwell_s=120.0)
+
+
+class RecordingLoop(GroundLoop):
+    """A GroundLoop that keeps every call made to it, in order."""
+
+    calls: list[tuple[str, tuple[Any, ...]]]
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.calls = []
+        self.outputs: list[Any] = []
+
+    def feed_nav(self, record):  # type: ignore[no-untyped-def]
+        self.calls.append(("feed_nav", (record,)))
+        return super().feed_nav(record)
+
+    def feed_attitude(self, record):  # type: ignore[no-untyped-def]
+        self.calls.append(("feed_attitude", (record,)))
+        super().feed_attitude(record)
+
+    def feed_gimbal(self, record, wall_s=None):  # type: ignore[no-untyped-def]
+        self.calls.append(("feed_gimbal", (record,)))
+        super().feed_gimbal(record, wall_s)
+
+    def feed_agc(self, record, wall_s=None):  # type: ignore[no-untyped-def]
+        self.calls.append(("feed_agc", (record,)))
+        super().feed_agc(record, wall_s)
+
+    def command_finished(self, axis, success, reason=""):  # type: ignore[no-untyped-def]
+        self.calls.append(("command_finished", (axis, success, reason)))
+        super().command_finished(axis, success, reason)
+
+    def tick(self, now_s, **kwargs):  # type: ignore[no-untyped-def]
+        self.calls.append(("tick", (now_s,)))
+        out = super().tick(now_s, **kwargs)
+        self.outputs.extend(out)
+        return out
+
+
+def _replay(loop: GroundLoop, calls: list[tuple[str, tuple[Any, ...]]]) -> list[Any]:
+    outputs: list[Any] = []
+    for name, args in calls:
+        result = getattr(loop, name)(*args)
+        if name == "tick":
+            outputs.extend(result)
+    return outputs
+
+
+@pytest.fixture(scope="module")
+def world() -> WorldConfig:
+    return WorldConfig.load(seed=3)
+
+
+@pytest.fixture(scope="module")
+def recorded(world: WorldConfig) -> tuple[campaign.CampaignRun, RecordingLoop]:
+    """Two shortened calibrations of the offline campaign, every loop call recorded."""
+    made: list[RecordingLoop] = []
+
+    def factory(*args: Any, **kwargs: Any) -> RecordingLoop:
+        made.append(RecordingLoop(*args, **kwargs))
+        return made[-1]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(campaign, "GroundLoop", factory)
+        run = campaign.run_offline(world, SHORT, max_calibrations=2)
+    return run, made[0]
+
+
+def _finals(outputs: list[Any]) -> list[PassClosed]:
+    return [o for o in outputs if isinstance(o, PassClosed)]
+
+
+def test_the_ground_knows_no_truth(world: WorldConfig) -> None:
+    knowledge = GroundKnowledge.of(world)
+    assert {f.name for f in dataclasses.fields(knowledge)} == {"mounting", "prior_mean", "prior_cov", "schedule",
+                                                                "models"}
+    other = world.with_truth(Truth(np.full(N_PARAMS, 1e-3), {}, 1.0)).with_seed(99)
+    assert GroundKnowledge.of(other).mounting == knowledge.mounting
+    assert GroundKnowledge.of(other).schedule == knowledge.schedule
+
+
+def test_the_campaign_reports_what_the_loop_closed(recorded: tuple[campaign.CampaignRun, RecordingLoop]) -> None:
+    run, loop = recorded
+    closed = _finals(loop.outputs)
+    assert [c.result.plan.number for c in closed] == [c["number"] for c in run.calibrations] == [1, 2]
+    for c, rep in zip(closed, run.calibrations, strict=True):
+        assert c.inputs_complete
+        assert c.result.samples_used == rep["samples_used"] >= 3 * SHORT.shortened_points
+    # One status per tick, each the sequencer's, numbered from 1.
+    statuses = [o for o in loop.outputs if isinstance(o, StatusRecord)]
+    assert len(statuses) == sum(1 for name, _ in loop.calls if name == "tick")
+    assert [s.sequence for s in statuses] == list(range(1, len(statuses) + 1))
+    # Every pass publishes its prior (no samples), live estimates, and one final estimate.
+    estimates = [o for o in loop.outputs if isinstance(o, EstimateOut)]
+    for number in (1, 2):
+        mine = [e for e in estimates if e.calibration_number == number]
+        assert mine[0].samples_used == 0 and not mine[0].final
+        assert [e.final for e in mine].count(True) == 1 and mine[-1].final
+        assert len(mine) >= 2 + SHORT.shortened_points - 1
+
+
+def test_the_same_inputs_give_the_same_answer_whatever_the_truth(
+        world: WorldConfig, recorded: tuple[campaign.CampaignRun, RecordingLoop]) -> None:
+    _, loop = recorded
+    other = world.with_truth(Truth(np.zeros(N_PARAMS), {}, 1.0))
+    replayed = _finals(_replay(GroundLoop(GroundKnowledge.of(other), SHORT, 2), loop.calls))
+    for a, b in zip(_finals(loop.outputs), replayed, strict=True):
+        assert np.array_equal(a.result.mean, b.result.mean)
+        assert np.array_equal(a.result.cov, b.result.cov)
+
+
+@pytest.mark.parametrize("fraction", [0.15, 0.5, 0.8])
+def test_a_loop_saved_and_restored_mid_campaign_continues(
+        world: WorldConfig, recorded: tuple[campaign.CampaignRun, RecordingLoop], fraction: float) -> None:
+    """The node's restart: the state file written at a tick, read by a new loop, which is
+    then given the inputs from there on: it gives the uninterrupted answer to the last bit,
+    cut in a pattern or between two calibrations."""
+    _, loop = recorded
+    ticks = [k for k, (name, _) in enumerate(loop.calls) if name == "tick"]
+    cut = ticks[int(fraction * len(ticks))]
+    first = GroundLoop(GroundKnowledge.of(world), SHORT, 2)
+    _replay(first, loop.calls[:cut + 1])
+    now_s = loop.calls[cut][1][0]
+    state = json.loads(json.dumps(first.to_state_dict(now_s)))
+    second = GroundLoop(GroundKnowledge.of(world), SHORT, 2)
+    second.restore(state)
+    finals = _finals(_replay(second, loop.calls[cut + 1:]))
+    straight = _finals(loop.outputs)
+    done_before = first.ground.calibrations_done
+    assert [c.result.plan.number for c in finals] == [c.result.plan.number for c in straight[done_before:]]
+    assert second.ground.calibrations_done == 2
+    for a, b in zip(straight[done_before:], finals, strict=True):
+        # The state holds every accepted and pending sample: nothing differs.
+        assert a.result.samples_used == b.result.samples_used
+        assert np.array_equal(a.result.mean, b.result.mean)
+        assert np.array_equal(a.result.cov, b.result.cov)
