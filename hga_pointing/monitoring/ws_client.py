@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import re
 import struct
 import sys
 from collections import deque
@@ -55,6 +56,8 @@ PLAYBACK_CONTROL_HEADER = struct.Struct("<BBfBQI")
 """opcode u8, command u8, speed f32, has-seek u8, seek time ns u64, request id length u32."""
 PLAYBACK_STATUSES = ("playing", "paused", "buffering", "ended")
 MAX_FRAME_BYTES = 1 << 24
+UNKNOWN_CHANNEL = re.compile(r"Unknown channel ID: (\d+)")
+"""The foxglove-sdk server's status when a subscription names a channel it does not know (yet)."""
 
 
 class ProtocolError(HgaError):
@@ -200,6 +203,9 @@ class FoxgloveClient:
         self._subscriptions: dict[int, int] = {}
         self._next_subscription = 1
         self._inbox: deque[ReceivedMessage] = deque()
+        self._refused: set[int] = set()
+        self.resubscriptions = 0
+        """Subscriptions sent again after the server refused them as to an unknown channel."""
 
     @classmethod
     async def connect(cls, url: str, *, open_timeout_s: float = 10.0,
@@ -238,6 +244,12 @@ class FoxgloveClient:
                 self.channels.pop(int(channel_id), None)
         elif op == "status":
             self.statuses.append(message)
+            refused = UNKNOWN_CHANNEL.search(str(message.get("message", "")))
+            if refused and int(refused.group(1)) in self.channels:
+                # The server advertised the channel before it could take subscriptions to it
+                # (foxglove-sdk advertises a new channel, then registers it): ask again.
+                channel_id = int(refused.group(1))
+                self._refused.update(sub for sub, ch in self._subscriptions.items() if ch == channel_id)
 
     def _on_binary(self, frame: bytes) -> None:
         parsed = parse_binary(frame)
@@ -266,6 +278,11 @@ class FoxgloveClient:
             self._on_text(frame)
         else:
             self._on_binary(frame)
+        if self._refused:
+            again = {sub: self._subscriptions[sub] for sub in sorted(self._refused) if sub in self._subscriptions}
+            self._refused.clear()
+            self.resubscriptions += len(again)
+            await self._connection.send(subscribe_op(again))
         return True
 
     def _deadline(self, timeout_s: float) -> float:

@@ -45,6 +45,11 @@ from monitor_values import build, plain  # noqa: E402
 
 pytestmark = pytest.mark.integration
 TIMEOUT_S = 20.0
+PEER_DURATION_S = f"{5 * TIMEOUT_S:g}"
+"""How long a publisher peer publishes: longer than the bridge's start-up and the client's
+four waits together (each up to TIMEOUT_S), since the peer is stopped when its test ends.
+A 30-s peer could stop publishing before a client on a loaded machine had subscribed, and
+the client then received nothing."""
 LIVE_TOPICS = [t for t in topics.TOPICS if not t.truth]
 
 
@@ -117,7 +122,7 @@ def test_bridge_relays_every_topic_decodable_with_its_advertised_schema(tmp_path
             received = await client.collect(lambda r: {m.topic for m in r} >= names, TIMEOUT_S)
             return info, channels, received, advertised, client.server_time_ns
 
-    with publisher_peer("--latched-once", "--period-s", "0.1", "--duration-s", "55"):
+    with publisher_peer("--latched-once", "--period-s", "0.1", "--duration-s", PEER_DURATION_S):
         with bridge(tmp_path, {}) as url:  # no deny list: the defaults must hide the truth
             info, channels, received, advertised, server_time_ns = asyncio.run(session(url))
 
@@ -157,7 +162,7 @@ def test_bridge_with_sim_time_off_stamps_wall_time_and_serves_no_time(tmp_path: 
             received = await client.collect(lambda r: len(r) >= 3, TIMEOUT_S)
             return info, received, client.server_time_ns
 
-    with publisher_peer("--topics", f"{topics.CLOCK.name},{topics.AGC_X.name}", "--duration-s", "30"):
+    with publisher_peer("--topics", f"{topics.CLOCK.name},{topics.AGC_X.name}", "--duration-s", PEER_DURATION_S):
         with bridge(tmp_path, {"sim_time": False}) as url:
             before_ns = time.time_ns()
             info, received, server_time_ns = asyncio.run(session(url))

@@ -135,3 +135,45 @@ def test_a_client_offering_only_the_old_subprotocol_is_refused() -> None:
             asyncio.run(attempt())
     finally:
         server.stop()
+
+
+class _ScriptedConnection:
+    """A websocket connection that hands out scripted frames and records what is sent."""
+
+    subprotocol = "foxglove.sdk.v1"
+
+    def __init__(self, frames: list[object]) -> None:
+        self.frames = list(frames)
+        self.sent: list[str] = []
+
+    async def recv(self) -> object:
+        if not self.frames:
+            await asyncio.sleep(3600)
+        return self.frames.pop(0)
+
+    async def send(self, text: str) -> None:
+        self.sent.append(text)
+
+
+def test_a_subscription_refused_as_to_an_unknown_channel_is_sent_again() -> None:
+    """foxglove-sdk advertises a new channel, then registers it: a subscription that arrives
+    in between is refused with "Unknown channel ID"; the client asks again, once per refusal."""
+    channel = {"id": 3, "topic": "/ground/agc/x_band", "encoding": "cdr", "schemaName": "hga_msgs/msg/AgcMeasurement",
+               "schemaEncoding": "ros2msg", "schema": ""}
+    connection = _ScriptedConnection([json.dumps({"op": "advertise", "channels": [channel]})])
+
+    async def session() -> list:
+        client = FoxgloveClient(connection)
+        await client.wait_for_topics(["/ground/agc/x_band"], 1.0)
+        subscriptions = await client.subscribe([3])
+        assert subscriptions == {1: 3}
+        connection.frames += [json.dumps({"op": "status", "level": 2, "message": "Unknown channel ID: 3"}),
+                              json.dumps({"op": "status", "level": 2, "message": "Unknown channel ID: 9"}),
+                              message_data_frame(1, 7, b"payload")]
+        received = await client.collect(lambda r: len(r) >= 1, 1.0)
+        assert client.resubscriptions == 1
+        return received
+
+    received = asyncio.run(session())
+    assert [json.loads(text) for text in connection.sent] == [json.loads(subscribe_op({1: 3}))] * 2
+    assert [(m.topic, m.log_time_ns, m.payload) for m in received] == [("/ground/agc/x_band", 7, b"payload")]
