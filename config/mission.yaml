@@ -7,7 +7,7 @@
 # day 135 to 150, each calibration's pair reachable; among those, maximise
 # range margin minus 1 deg per day lost from the (75, 135) both-usable window.
 # Result: both usable from day 81.5 to day 132.8; smallest margin 18.7 deg.
-# Rerun: python -m hga_pointing.model.mounting_search --write
+# Rerun: python -m hga_pointing.cli.mounting --write
 hga:
   clock_alpha_deg: 13.9
   cone_beta_deg: 91.0

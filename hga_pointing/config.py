@@ -50,7 +50,6 @@ from hga_pointing.constants import (
     Z11_PRIOR_VARIANCE_DBM2,
 )
 from hga_pointing.errors import ConfigError
-from hga_pointing.estimation.filter import ResetPolicy  # the one definition of the policies
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, PARAMETERS, Z11
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.mission import CLOCK_KEY, CONE_KEY, HGA_SECTION, MISSION_YAML_NAME
@@ -127,6 +126,25 @@ def default_path(file_name: str) -> Path:
 
 
 # --- strict YAML reading -------------------------------------------------------
+
+
+
+class ResetPolicy(str, enum.Enum):
+    """What the flip-flop throws away (Section V; ambiguous in the memo).
+
+    NONE: nothing.
+    COMPENSATION_ONLY: the filter state is untouched; the caller discards the
+        gimbal compensation extrapolated from the primary solution (Fig. 9).
+    COVARIANCE: chosen parameters get their a priori variances back and lose
+        all correlations with the others.
+    ALL: the whole covariance goes back to the a priori.
+    In every case the mean is kept unless ``reset_mean`` is asked for.
+    """
+
+    NONE = "none"
+    COMPENSATION_ONLY = "compensation_only"
+    COVARIANCE = "covariance"
+    ALL = "all"
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):

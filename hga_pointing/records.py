@@ -1,8 +1,8 @@
 """Plain records of what flows between the segments (the pure twins of hga_msgs).
 
-The ground pipeline consumes these, whether they come from live topics
-(:mod:`hga_pointing.nodes.convert` builds them from messages), from a bag
-(decoded by rosbags, same field names) or from the offline campaign loop.
+The ground pipeline consumes these, whether they come from live topics or
+from a bag (the readers at the end of this module build them from rclpy
+messages and rosbags dataclasses alike) or from the offline campaign loop.
 One record type per message, same fields and units, so the live node, the
 bag reduction and the offline campaign run the same code on the same data.
 """
@@ -133,3 +133,48 @@ class StatusRecord:
     samples_rejected: int = 0
     degraded_points: int = 0
     message: str = ""
+
+
+# --- readers: message -> record -----------------------------------------------------
+# They work by attribute name, so they accept rclpy messages and the dataclasses
+# rosbags decodes from a bag alike (same field names): the live node and the bag
+# reduction build identical records from identical messages.
+
+BAND_NAMES = {0: "S", 1: "X"}
+BAND_CODES = {"S": 0, "X": 1}
+
+
+def stamp_s(header: Any) -> float:
+    """Seconds of a std_msgs/Header stamp."""
+    return float(header.stamp.sec) + float(header.stamp.nanosec) * 1e-9
+
+
+def attitude_record(msg: Any) -> AttitudeRecord:
+    return AttitudeRecord(stamp_s(msg.header), int(msg.sequence), float(msg.pitch_rad), float(msg.yaw_rad),
+                          float(msg.roll_rad))
+
+
+def gimbal_record(msg: Any) -> GimbalRecord:
+    return GimbalRecord(stamp_s(msg.header), int(msg.sequence), float(msg.boom.angle_rad), float(msg.dish.angle_rad),
+                        bool(msg.boom.moving), bool(msg.dish.moving), float(msg.boom.target_rad),
+                        float(msg.dish.target_rad))
+
+
+def agc_record(msg: Any) -> AgcRecord:
+    return AgcRecord(stamp_s(msg.header), int(msg.sequence), BAND_NAMES.get(int(msg.band), "?"),
+                     float(msg.signal_dbm), float(msg.averaging_s), float(msg.quantisation_step_db), bool(msg.valid),
+                     str(msg.invalid_reason))
+
+
+def nav_record(msg: Any) -> NavRecord:
+    return NavRecord(stamp_s(msg.header), int(msg.sequence), float(msg.days_from_launch),
+                     tuple(float(v) for v in msg.earth_unit_a),  # type: ignore[arg-type]
+                     float(msg.beta_s_rad), float(msg.earth_range_m), float(msg.sun_distance_m),
+                     float(msg.earth_cone_rad), float(msg.earth_clock_rad), float(msg.predicted_x_level_dbm))
+
+
+def status_record(msg: Any) -> StatusRecord:
+    return StatusRecord(stamp_s(msg.header), int(msg.sequence), int(msg.phase), int(msg.calibration_number),
+                        int(msg.calibration_index), int(msg.calibrations_total), int(msg.point_index),
+                        int(msg.points_total), int(msg.samples_accepted), int(msg.samples_rejected),
+                        int(msg.degraded_points), str(msg.message))

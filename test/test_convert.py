@@ -17,17 +17,20 @@ import pytest
 from hga_pointing.constants import DEG, SLEW_RATE_HIGH_RAD_PER_S, SLEW_RATE_LOW_RAD_PER_S
 from hga_pointing.errors import CommandError
 from hga_pointing.model.actuator import ApsCommand
-from hga_pointing.nodes.convert import (
+from hga_pointing.nodes.convert import command_from_goal, goal_fields
+from hga_pointing.records import (
+    AgcRecord,
+    AttitudeRecord,
+    GimbalRecord,
+    NavRecord,
+    StatusRecord,
     agc_record,
     attitude_record,
-    command_from_goal,
     gimbal_record,
-    goal_fields,
     nav_record,
     stamp_s,
     status_record,
 )
-from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 GOAL_DEFAULTS = {"axis": 0, "mode": 1, "target_rad": 0.0, "steps": 0, "direction": 0, "rate_rad_per_s": 0.0}

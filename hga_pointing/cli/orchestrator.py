@@ -12,7 +12,7 @@ A campaign is only called done when it measured something: every node it
 started reached its running state and published each of its outputs
 (:func:`node_problems`), and every calibration used samples
 (:func:`~hga_pointing.estimation.summary.unmeasured_calibrations`).
-Otherwise it exits with :data:`~hga_pointing.cli.campaign.EXIT_NOT_MEASURED`,
+Otherwise it exits with :data:`~hga_pointing.cli.campaign_options.EXIT_NOT_MEASURED`,
 one line per problem.
 """
 
@@ -38,7 +38,6 @@ from hga_pointing.estimation.campaign import calibration_report, finish_reports
 from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
 from hga_pointing.errors import ConfigError, HgaError
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
-from hga_pointing.model.pointing import Solution
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
 from hga_pointing.sim.clock import ElapsedSimTime
@@ -160,7 +159,7 @@ def launch_processes(values: dict[str, str]) -> list[Process]:
     Raises:
         ConfigError: for a value hga-campaign would refuse.
     """
-    from hga_pointing.cli.campaign import build_parser, load_world
+    from hga_pointing.cli.campaign_options import build_parser, load_world
 
     argv = ["--seed", values["seed"], "--speedup", values["speedup"], "--bags", values["bags"],
             "--name", values["name"]]
@@ -437,7 +436,7 @@ def run_graph_campaign(args: Any) -> int:
     """Start the graph, follow it, score it; 0 on success."""
     import rclpy
 
-    from hga_pointing.cli.campaign import EXIT_NOT_MEASURED, load_world, write_json
+    from hga_pointing.cli.campaign_options import EXIT_NOT_MEASURED, load_world, write_json
 
     ensure_loopback_dds()
     world = load_world(args)

@@ -28,7 +28,7 @@ import numpy as np
 from hga_pointing import constants as memo
 from hga_pointing.config import SECONDS_PER_DAY, Truth
 from hga_pointing.errors import CommandError
-from hga_pointing.estimation.compensation import gimbal_compensation
+from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.estimation.ground import GroundSegment
 from hga_pointing.estimation.ground_loop import TELEMETRY_PERIOD_S, GroundKnowledge, GroundLoop, PassClosed, PassOpened
 from hga_pointing.estimation.pipeline import PassResult, PassSettings

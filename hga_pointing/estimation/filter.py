@@ -44,6 +44,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
+from hga_pointing.config import ResetPolicy
 from hga_pointing.constants import ALPHA_X_RAD, Z11_PRIOR_VARIANCE_DBM2
 from hga_pointing.errors import ConfigError, MeasurementError
 from hga_pointing.estimation.measurement import (
@@ -85,24 +86,6 @@ class Backend(str, enum.Enum):
 
     FILTERPY = "filterpy"
     NUMPY = "numpy"
-
-
-class ResetPolicy(str, enum.Enum):
-    """What the flip-flop throws away (Section V; ambiguous in the memo).
-
-    NONE: nothing.
-    COMPENSATION_ONLY: the filter state is untouched; the caller discards the
-        gimbal compensation extrapolated from the primary solution (Fig. 9).
-    COVARIANCE: chosen parameters get their a priori variances back and lose
-        all correlations with the others.
-    ALL: the whole covariance goes back to the a priori.
-    In every case the mean is kept unless ``reset_mean`` is asked for.
-    """
-
-    NONE = "none"
-    COMPENSATION_ONLY = "compensation_only"
-    COVARIANCE = "covariance"
-    ALL = "all"
 
 
 @dataclass(frozen=True)

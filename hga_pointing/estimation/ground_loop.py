@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from hga_pointing import config as cfg
 from hga_pointing.estimation.accuracy import calibration_accuracy, earth_pointed_chain
 from hga_pointing.estimation.budget import BudgetGeometry, worst_case_budget
-from hga_pointing.estimation.compensation import gimbal_compensation
+from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.estimation.ground import GroundSegment, compensation_reset
 from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings
 from hga_pointing.estimation.reduction import PassInputs

@@ -41,7 +41,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hga_pointing.constants import (
-    DEG,
     FINE_POT_RESOLUTION_RAD,
     MAIN_LOBE_CALIBRATION_DB,
     POSITION_MODE_RESOLUTION_RAD,

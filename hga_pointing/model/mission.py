@@ -14,7 +14,7 @@ The one reader of the file is :func:`hga_pointing.config.load_mission` (the
 strict loader every other configuration file goes through: duplicated keys,
 types and ranges refused, naming the file and key), and the file is found
 with :func:`hga_pointing.config.default_path`.  This module only names the
-section and keys, which the writer in ``mounting_search`` shares.
+section and keys, which the writer in ``hga_pointing.cli.mounting`` shares.
 """
 
 from __future__ import annotations

@@ -1,55 +1,25 @@
-"""hga_msgs <-> pure records, in one place.
+"""Pure records -> hga_msgs, and the Slew action's goal fields, for the nodes.
 
-The readers work by attribute name, so they accept rclpy messages and the
-dataclasses rosbags decodes from a bag alike (same field names): the live
-node and the bag reduction build identical records from identical messages.
+The readers (message -> record) are in :mod:`hga_pointing.records`, which
+the bag reduction uses too; they are imported here for the nodes.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
-
-BAND_NAMES = {0: "S", 1: "X"}
-BAND_CODES = {"S": 0, "X": 1}
-
-
-def stamp_s(header: Any) -> float:
-    """Seconds of a std_msgs/Header stamp."""
-    return float(header.stamp.sec) + float(header.stamp.nanosec) * 1e-9
-
-
-def attitude_record(msg: Any) -> AttitudeRecord:
-    return AttitudeRecord(stamp_s(msg.header), int(msg.sequence), float(msg.pitch_rad), float(msg.yaw_rad),
-                          float(msg.roll_rad))
-
-
-def gimbal_record(msg: Any) -> GimbalRecord:
-    return GimbalRecord(stamp_s(msg.header), int(msg.sequence), float(msg.boom.angle_rad), float(msg.dish.angle_rad),
-                        bool(msg.boom.moving), bool(msg.dish.moving), float(msg.boom.target_rad),
-                        float(msg.dish.target_rad))
-
-
-def agc_record(msg: Any) -> AgcRecord:
-    return AgcRecord(stamp_s(msg.header), int(msg.sequence), BAND_NAMES.get(int(msg.band), "?"),
-                     float(msg.signal_dbm), float(msg.averaging_s), float(msg.quantisation_step_db), bool(msg.valid),
-                     str(msg.invalid_reason))
-
-
-def nav_record(msg: Any) -> NavRecord:
-    return NavRecord(stamp_s(msg.header), int(msg.sequence), float(msg.days_from_launch),
-                     tuple(float(v) for v in msg.earth_unit_a),  # type: ignore[arg-type]
-                     float(msg.beta_s_rad), float(msg.earth_range_m), float(msg.sun_distance_m),
-                     float(msg.earth_cone_rad), float(msg.earth_clock_rad), float(msg.predicted_x_level_dbm))
-
-
-def status_record(msg: Any) -> StatusRecord:
-    return StatusRecord(stamp_s(msg.header), int(msg.sequence), int(msg.phase), int(msg.calibration_number),
-                        int(msg.calibration_index), int(msg.calibrations_total), int(msg.point_index),
-                        int(msg.points_total), int(msg.samples_accepted), int(msg.samples_rejected),
-                        int(msg.degraded_points), str(msg.message))
-
+from hga_pointing.records import (  # noqa: F401  (the readers, for the nodes)
+    BAND_CODES,
+    BAND_NAMES,
+    NavRecord,
+    StatusRecord,
+    agc_record,
+    attitude_record,
+    gimbal_record,
+    nav_record,
+    stamp_s,
+    status_record,
+)
 
 def fill_header(msg: Any, time_s: float, frame_id: str, sequence: int) -> Any:
     """Set header stamp/frame and sequence of an outgoing message."""

@@ -93,7 +93,7 @@ from hga_pointing.constants import (
     SLEW_RATE_HIGH_RAD_PER_S,
     SLEW_RATE_LOW_RAD_PER_S,
 )
-from hga_pointing.estimation.compensation import compensated_angles
+from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.actuator import RANGE_RAD, ApsCommand
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution, direction_in_n, in_range, nominal_solutions

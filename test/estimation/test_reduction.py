@@ -56,7 +56,7 @@ from hga_pointing.estimation.reduction import (  # noqa: E402
     pass_ends,
     reduce_messages,
 )
-from hga_pointing.nodes.convert import agc_record, attitude_record, gimbal_record, nav_record, status_record  # noqa: E402
+from hga_pointing.records import agc_record, attitude_record, gimbal_record, nav_record, status_record  # noqa: E402
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig  # noqa: E402
 from hga_pointing.sim.world import WorldConfig  # noqa: E402
 

@@ -12,14 +12,13 @@ from hga_pointing.constants import DEG
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.config import default_path, load_mission
+from hga_pointing.cli.mounting import mission_yaml_text, write_mission_yaml
 from hga_pointing.model.mounting_search import (
     PRIMARY_CALIBRATION_DAYS,
     SECONDARY_CALIBRATION_DAYS,
     SearchResult,
-    mission_yaml_text,
     score_mounting,
     search_mounting,
-    write_mission_yaml,
 )
 from hga_pointing.model.pointing import direction_in_n, nominal_solutions
 from hga_pointing.model.trajectory import Trajectory
@@ -39,7 +38,7 @@ def test_default_file_is_the_source_tree_one() -> None:
 
 
 def test_stored_mounting_values(mounting: HgaMounting) -> None:
-    # The values written by `python -m hga_pointing.model.mounting_search --write`.
+    # The values written by `python -m hga_pointing.cli.mounting --write`.
     assert mounting.clock_alpha_rad / DEG == pytest.approx(13.90, abs=1e-9)
     assert mounting.cone_beta_rad / DEG == pytest.approx(91.00, abs=1e-9)
 
@@ -121,7 +120,7 @@ def test_write_keeps_other_sections_and_round_trips(tmp_path: Path, mounting: Hg
     result = SearchResult(mounting=mounting, score=score_mounting(mounting), feasible_coarse_cells=1)
     write_mission_yaml(result, path)
     text = path.read_text(encoding="utf-8")
-    assert "python -m hga_pointing.model.mounting_search" in text
+    assert "python -m hga_pointing.cli.mounting" in text
     parsed = yaml.safe_load(text)
     assert parsed["other"] == {"keep": 3}
     assert parsed["hga"] == {"clock_alpha_deg": 13.9, "cone_beta_deg": 91.0}

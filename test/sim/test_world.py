@@ -11,7 +11,7 @@ import pytest
 from hga_pointing.config import SECONDS_PER_DAY, Truth
 from hga_pointing.constants import DEG
 from hga_pointing.errors import ConfigError
-from hga_pointing.estimation.compensation import compensated_angles
+from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.estimation.measurement import Observation, expected_signal_dbm
 from hga_pointing.model.attitude import null_offsets_rad
 from hga_pointing.model.error_model import Z11

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hga_pointing.estimation.compensation import (
+from hga_pointing.model.compensation import (
     compensated_angles,
     gimbal_compensation,
     residual_cone_angle_rad,
