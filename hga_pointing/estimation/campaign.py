@@ -1,10 +1,10 @@
 """The offline campaign: the memo's whole schedule on the core alone.
 
 The loop below steps the same model objects the emulator nodes wrap
-(attitude control, APS, DSS-14 AGC, navigation) at the graph's telemetry
-rate (1 s of sim time), feeds the same records to the same ground segment
-(sequencer, pipeline, ground state) and scores the result against the
-hidden truth.  It is what ``hga-campaign --offline`` runs, what the Monte
+(attitude control, APS, the DSS-14 station step, navigation) at the graph's
+telemetry rate (1 s of sim time), feeds the same records to the same
+:class:`~hga_pointing.estimation.ground_loop.GroundLoop` the calibration
+node wraps, and scores the result against the hidden truth.  It is what ``hga-campaign --offline`` runs, what the Monte
 Carlo runs repeat, and what the node graph's campaign is compared with.
 
 Results per calibration (JSON keys, Table 3 units): ``number``, ``day``,
