@@ -207,12 +207,14 @@ class GroundLoop:
         self._last_point = 0
         self._finishing: tuple[CalibrationFinished, float] | None = None
         self._finish_progress: tuple[tuple[float, float], float, float | None] | None = None
-        self.rejected_inputs: list[str] = []
+        self.fed = 0
+        """Input records fed so far (every stream, navigation included)."""
 
     # --- inputs -------------------------------------------------------------------------
     def feed_nav(self, record: NavRecord) -> str:
         """A navigation product; returns its problem ("" when usable).  An unusable
         product is never the one a pass opens with; the pass refuses it too."""
+        self.fed += 1
         problem = record.problem()
         if not problem:
             self.nav = record
@@ -220,11 +222,13 @@ class GroundLoop:
         return problem
 
     def feed_attitude(self, record: AttitudeRecord) -> None:
+        self.fed += 1
         self.inputs.feed(self.current, "attitude", record)
 
     def feed_gimbal(self, record: GimbalRecord, wall_s: float | None = None) -> None:
         """APS telemetry.  The sequencer's view of the gimbal only moves forward: a
         stale, duplicate or non-finite sample does not replace it."""
+        self.fed += 1
         self._arrivals[GIMBAL_STREAM] = wall_s
         if (self._gimbal_monitor.check(record.sequence, record.time_s) in USABLE
                 and math.isfinite(record.boom_rad) and math.isfinite(record.dish_rad)):
@@ -234,6 +238,7 @@ class GroundLoop:
     def feed_agc(self, record: AgcRecord, wall_s: float | None = None) -> None:
         """An AGC sample.  Only an X-band sample the stream check accepts moves the
         frontier a finishing pass waits for (a far-future duplicate must not)."""
+        self.fed += 1
         if record.band == "X":
             self._arrivals[AGC_STREAM] = wall_s
             if self._agc_monitor.check(record.sequence, record.time_s) in USABLE:
@@ -397,11 +402,13 @@ class GroundLoop:
         )
 
     # --- persistence -----------------------------------------------------------------------
-    def save_marker(self) -> tuple[Any, ...]:
-        """Changes whenever the state worth saving changes."""
+    def save_marker(self) -> tuple[Any, Any, int]:
+        """What the state worth saving depends on: the sequencer's state, the samples
+        decided, and the inputs the open pass holds (a navigation product counts: a
+        restarted node never gets one it missed, the topic keeps only the newest)."""
         samples = (len(self.current.samples) if self.current else 0) + 1000 * self.ground.calibrations_done
         processed = self.current.processed_agc if self.current else 0
-        return self.sequencer.state_marker(), (samples, processed)
+        return self.sequencer.state_marker(), (samples, processed), self.fed if self.current is not None else 0
 
     def to_state_dict(self, now_s: float) -> dict[str, Any]:
         return {

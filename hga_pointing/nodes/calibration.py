@@ -307,7 +307,7 @@ class CalibrationNode(HgaNode):
         little as possible; what it loses, ``hga-reduce`` recovers from the bag)."""
         if self._state_path is None:
             return
-        markers = (*self.loop.save_marker(), self._input_count() if self.loop.current is not None else 0)
+        markers = self.loop.save_marker()
         wall_s = time.monotonic()
         if not self._save_policy.due(*markers, wall_s):
             return
@@ -316,11 +316,6 @@ class CalibrationNode(HgaNode):
         tmp.write_text(json.dumps(self.loop.to_state_dict(now)))
         os.replace(tmp, self._state_path)
         self._save_policy.saved(*markers, wall_s, time.monotonic() - wall_s)
-
-    def _input_count(self) -> int:
-        """Telemetry and AGC samples received so far (the /diagnostics counts)."""
-        return sum(tracker.count for key in (topics.ATTITUDE_TELEMETRY.name, topics.GIMBAL_TELEMETRY.name,
-                                             topics.AGC_X.name) if (tracker := self._diag_inputs.get(key)))
 
     def _save_between_ticks(self) -> None:
         if self._last_tick_s is not None:

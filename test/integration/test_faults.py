@@ -61,6 +61,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 
 from hga_msgs.msg import (AgcMeasurement, AttitudeTelemetry, CalibrationEstimate, CalibrationStatus,  # noqa: E402
                           GimbalTelemetry)
+from hga_msgs.msg import Navigation as NavigationMsg  # noqa: E402
 from hga_pointing import topics  # noqa: E402
 from hga_pointing.cli.orchestrator import graph_processes, write_params  # noqa: E402
 from hga_pointing.cli.reduce import CHECK_RELATIVE  # noqa: E402
@@ -97,8 +98,8 @@ class Probe:
         self.statuses: list[Any] = []
         self.estimates: list[Any] = []
         self.diagnostics: dict[str, list[DiagnosticStatus]] = {}
-        # The newest telemetry published (sequence) and X-band AGC (time), to tell when the
-        # calibration node has taken every sample of its queue.
+        # The newest telemetry and navigation published (sequence) and X-band AGC (time), to
+        # tell when the calibration node has taken every sample of its queue.
         self.published: dict[str, float] = {}
         self.published_wall_s = time.monotonic()
         self._subscriptions: list[Any] = []
@@ -126,7 +127,8 @@ class Probe:
             create(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics, qos_profile(topics.DIAGNOSTICS.qos)),
             *(create(msg_type, topic.name, lambda m, name=topic.name: self._on_published(name, m), qos_profile(topic.qos))
               for topic, msg_type in ((topics.ATTITUDE_TELEMETRY, AttitudeTelemetry),
-                                      (topics.GIMBAL_TELEMETRY, GimbalTelemetry), (topics.AGC_X, AgcMeasurement))),
+                                      (topics.GIMBAL_TELEMETRY, GimbalTelemetry), (topics.AGC_X, AgcMeasurement),
+                                      (topics.NAVIGATION, NavigationMsg))),
         ]
 
     def _on_published(self, topic: str, msg: Any) -> None:
@@ -364,7 +366,8 @@ def _saved_frontier(graph: Graph) -> dict[str, float]:
     frontier = {}
     for topic, name, key in ((topics.ATTITUDE_TELEMETRY.name, "attitude", "last_sequence"),
                              (topics.GIMBAL_TELEMETRY.name, "gimbal", "last_sequence"),
-                             (topics.AGC_X.name, "agc_x", "last_time_s")):
+                             (topics.AGC_X.name, "agc_x", "last_time_s"),
+                             (topics.NAVIGATION.name, "nav", "last_sequence")):
         value = (monitors.get(name) or {}).get(key)
         frontier[topic] = -1.0 if value is None else float(value)
     return frontier
@@ -377,8 +380,8 @@ def _wait_until_drained(graph: Graph, probe: Probe) -> None:
     had received but not processed dies with it and, the QoS being volatile,
     is never delivered to the restarted process.  That loss is not a state
     bug, so the test lets the queue drain before the kill: until the saved
-    state holds the newest attitude and gimbal sequence and X-band AGC time
-    that were published (the probe's own subscriptions, quiet for 1 s: the
+    state holds the newest attitude, gimbal and navigation sequence and X-band
+    AGC time that were published (the probe's own subscriptions, quiet for 1 s: the
     held clock stops the emulators).  Not a quiet period of the saved state
     alone: a node busy for seconds on one callback looks drained to that.
     """
@@ -387,7 +390,7 @@ def _wait_until_drained(graph: Graph, probe: Probe) -> None:
     while time.monotonic() < deadline:
         probe.spin(0.25)
         saved = _saved_frontier(graph)
-        if (time.monotonic() - probe.published_wall_s >= 1.0 and len(probe.published) == 3
+        if (time.monotonic() - probe.published_wall_s >= 1.0 and len(probe.published) == 4
                 and all(saved.get(t, -1.0) >= v - 1.0e-6 for t, v in probe.published.items())):
             return
     writers = {t: sorted(i.node_name for i in probe.node.get_publishers_info_by_topic(t)) for t in probe.published}
