@@ -166,17 +166,11 @@ class PassClosed:
     frontier_s: float
 
 
-@dataclass(frozen=True)
-class Log:
-    message: str
-    warning: bool = False
-
-
-Output = Union[Action, EstimateOut, CorrectionOut, PassOpened, PassClosed, StatusRecord, Log]
+Output = Union[Action, EstimateOut, CorrectionOut, PassOpened, PassClosed, StatusRecord]
 """What :meth:`GroundLoop.tick` returns: sequencer actions the shell carries out
 (:class:`IssueCommand`, :class:`RequestJump`, :class:`GoalsAbandoned`), messages
 to publish (:class:`EstimateOut`, :class:`CorrectionOut`, the status record),
-and events to log."""
+and events to log (:class:`Notice` among them)."""
 
 
 class GroundLoop:
@@ -339,8 +333,8 @@ class GroundLoop:
             self.sequencer.message = f"reducing calibration {action.plan.number}: waiting for the last samples"
             return
         if not complete:
-            out.append(Log(f"calibration {action.plan.number}: inputs stopped at {frontier:.0f} s, before the end "
-                           f"of the pass ({end_s:.0f} s): reduced without them", warning=True))
+            out.append(Notice(f"calibration {action.plan.number}: inputs stopped at {frontier:.0f} s, before the "
+                              f"end of the pass ({end_s:.0f} s): reduced without them"))
         self._finishing = None
         self._finish_progress = None
         # Stamped with the end of the pass: hga-reduce cuts the recorded pass there.

@@ -33,13 +33,11 @@ answer is ignored.  Also on /diagnostics: ``degraded_points``,
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.action import ActionClient
 from rclpy.clock import Clock, ClockType
@@ -50,7 +48,6 @@ from hga_msgs.msg import (
     AttitudeTelemetry,
     CalibrationEstimate,
     CalibrationStatus,
-    ErrorParameters,
     GimbalTelemetry,
     Navigation,
     PointingCorrection,
@@ -58,22 +55,13 @@ from hga_msgs.msg import (
 from hga_msgs.srv import JumpTo
 from hga_pointing import topics
 from hga_pointing.errors import HgaError
-from hga_pointing.estimation.ground_loop import (
-    CorrectionOut,
-    EstimateOut,
-    GroundKnowledge,
-    GroundLoop,
-    Log,
-    PassClosed,
-    PassOpened,
-)
-from hga_pointing.model.error_model import Z10, Z11
-from hga_pointing.model.pointing import Solution
+from hga_pointing.estimation.ground_loop import CorrectionOut, EstimateOut, GroundKnowledge, GroundLoop, PassClosed, PassOpened
 from hga_pointing.nodes.common import SUBSCRIBER_DEPTH, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import (
     agc_record,
     attitude_record,
-    fill_header,
+    correction_message,
+    estimate_message,
     gimbal_record,
     goal_fields,
     nav_record,
@@ -106,42 +94,6 @@ PARAMS = (
     ParamSpec("link_min_wall_s", 2.0, "... and for at least this long in wall time, s (a stalled node is not an "
                                       "outage)", 0.0, 60.0),
 )
-
-
-def _parameters(z: np.ndarray) -> ErrorParameters:
-    msg = ErrorParameters(z10_per_rad=float(z[Z10]), z11_dbm=float(z[Z11]))
-    msg.z1_to_z9_rad = [float(v) for v in z[:9]]
-    return msg
-
-
-def estimate_message(out: EstimateOut, sequence: int) -> CalibrationEstimate:
-    msg = CalibrationEstimate(
-        calibration_number=out.calibration_number, final=out.final, value=_parameters(out.mean),
-        sigma=_parameters(np.sqrt(np.maximum(np.diag(out.cov), 0.0))), samples_used=out.samples_used,
-        samples_rejected=out.samples_rejected, samples_used_total=out.samples_used_total,
-        mean_nis=out.mean_nis, last_innovation_db=out.last_innovation_db,
-        external_backlash_boom_rad=float(out.backlash_rad[0]), external_backlash_dish_rad=float(out.backlash_rad[1]),
-    )
-    sigma = out.backlash_sigma_rad
-    msg.external_backlash_boom_sigma_rad = math.nan if sigma is None else float(sigma[0])
-    msg.external_backlash_dish_sigma_rad = math.nan if sigma is None else float(sigma[1])
-    msg.covariance = [float(v) for v in out.cov.ravel()]
-    return fill_header(msg, out.time_s, "ground", sequence)
-
-
-def correction_message(out: CorrectionOut, sequence: int) -> PointingCorrection:
-    msg = PointingCorrection(
-        calibration_number=out.calibration_number, days_from_launch=out.days_from_launch,
-        solution=PointingCorrection.SOLUTION_PRIMARY if out.solution is Solution.PRIMARY
-        else PointingCorrection.SOLUTION_SECONDARY,
-        boom_compensation_rad=out.boom_compensation_rad, dish_compensation_rad=out.dish_compensation_rad,
-        sigma_dish_rad=out.sigma_dish_rad, sigma_cross_dish_rad=out.sigma_cross_dish_rad,
-        ellipse_semimajor_1sigma_rad=out.ellipse_semimajor_1sigma_rad,
-        ellipse_semiminor_1sigma_rad=out.ellipse_semiminor_1sigma_rad,
-        ellipse_orientation_rad=out.ellipse_orientation_rad,
-        worst_case_x_rad=out.worst_case_x_rad, worst_case_s_rad=out.worst_case_s_rad,
-    )
-    return fill_header(msg, out.time_s, "ground", sequence)
 
 
 class CalibrationNode(HgaNode):
@@ -234,7 +186,7 @@ class CalibrationNode(HgaNode):
                         f"sequence paused at {now:.1f} s")
         elif isinstance(out, LinkRestored):
             log.info(f"{out.message}; degraded points so far {self.loop.sequencer.degraded}")
-        elif isinstance(out, (Notice, Log)):
+        elif isinstance(out, Notice):
             # rclpy refuses one call site logging at two severities: one line each.
             if out.warning:
                 log.warning(out.message)

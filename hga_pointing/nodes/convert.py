@@ -6,8 +6,13 @@ the bag reduction uses too; they are imported here for the nodes.
 
 from __future__ import annotations
 
-from typing import Any
+import math
+from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from hga_pointing.model.error_model import Z10, Z11
+from hga_pointing.model.pointing import Solution
 from hga_pointing.records import (  # noqa: F401  (the readers, for the nodes)
     BAND_CODES,
     BAND_NAMES,
@@ -20,6 +25,9 @@ from hga_pointing.records import (  # noqa: F401  (the readers, for the nodes)
     stamp_s,
     status_record,
 )
+
+if TYPE_CHECKING:
+    from hga_pointing.estimation.ground_loop import CorrectionOut, EstimateOut
 
 def fill_header(msg: Any, time_s: float, frame_id: str, sequence: int) -> Any:
     """Set header stamp/frame and sequence of an outgoing message."""
@@ -51,6 +59,51 @@ def status_message(rec: StatusRecord) -> Any:
                             samples_accepted=rec.samples_accepted, samples_rejected=rec.samples_rejected,
                             degraded_points=rec.degraded_points, message=rec.message)
     return fill_header(msg, rec.time_s, "ground", rec.sequence)
+
+
+def parameters_message(z: Any, z11_dbm: float | None = None) -> Any:
+    """ErrorParameters from z1..z11 (SI); ``z11_dbm`` in place of z[10] when given."""
+    from hga_msgs.msg import ErrorParameters
+
+    msg = ErrorParameters(z10_per_rad=float(z[Z10]), z11_dbm=float(z[Z11] if z11_dbm is None else z11_dbm))
+    msg.z1_to_z9_rad = [float(v) for v in z[:9]]
+    return msg
+
+
+def estimate_message(out: EstimateOut, sequence: int) -> Any:
+    """CalibrationEstimate from the ground loop's :class:`~hga_pointing.estimation.ground_loop.EstimateOut`."""
+    from hga_msgs.msg import CalibrationEstimate
+
+    msg = CalibrationEstimate(
+        calibration_number=out.calibration_number, final=out.final, value=parameters_message(out.mean),
+        sigma=parameters_message(np.sqrt(np.maximum(np.diag(out.cov), 0.0))), samples_used=out.samples_used,
+        samples_rejected=out.samples_rejected, samples_used_total=out.samples_used_total,
+        mean_nis=out.mean_nis, last_innovation_db=out.last_innovation_db,
+        external_backlash_boom_rad=float(out.backlash_rad[0]), external_backlash_dish_rad=float(out.backlash_rad[1]),
+    )
+    sigma = out.backlash_sigma_rad
+    msg.external_backlash_boom_sigma_rad = math.nan if sigma is None else float(sigma[0])
+    msg.external_backlash_dish_sigma_rad = math.nan if sigma is None else float(sigma[1])
+    msg.covariance = [float(v) for v in out.cov.ravel()]
+    return fill_header(msg, out.time_s, "ground", sequence)
+
+
+def correction_message(out: CorrectionOut, sequence: int) -> Any:
+    """PointingCorrection from the ground loop's :class:`~hga_pointing.estimation.ground_loop.CorrectionOut`."""
+    from hga_msgs.msg import PointingCorrection
+
+    msg = PointingCorrection(
+        calibration_number=out.calibration_number, days_from_launch=out.days_from_launch,
+        solution=PointingCorrection.SOLUTION_PRIMARY if out.solution is Solution.PRIMARY
+        else PointingCorrection.SOLUTION_SECONDARY,
+        boom_compensation_rad=out.boom_compensation_rad, dish_compensation_rad=out.dish_compensation_rad,
+        sigma_dish_rad=out.sigma_dish_rad, sigma_cross_dish_rad=out.sigma_cross_dish_rad,
+        ellipse_semimajor_1sigma_rad=out.ellipse_semimajor_1sigma_rad,
+        ellipse_semiminor_1sigma_rad=out.ellipse_semiminor_1sigma_rad,
+        ellipse_orientation_rad=out.ellipse_orientation_rad,
+        worst_case_x_rad=out.worst_case_x_rad, worst_case_s_rad=out.worst_case_s_rad,
+    )
+    return fill_header(msg, out.time_s, "ground", sequence)
 
 
 # --- Slew action <-> ApsCommand ----------------------------------------------------

@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import math
 
-from hga_msgs.msg import AgcMeasurement, AttitudeTruth, ErrorParameters, GimbalTruth, Navigation, TruthParameters
+from hga_msgs.msg import AgcMeasurement, AttitudeTruth, GimbalTruth, Navigation, TruthParameters
 from hga_pointing import topics
 from hga_pointing.errors import MeasurementError
-from hga_pointing.model.error_model import Z10
 from hga_pointing.nodes.common import SUBSCRIBER_DEPTH, HgaNode, qos_profile, run_node
-from hga_pointing.nodes.convert import BAND_CODES, fill_header, nav_record, stamp_s
+from hga_pointing.nodes.convert import BAND_CODES, fill_header, nav_record, parameters_message, stamp_s
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.sim.station import STATION, Dss14Station
 
@@ -96,10 +95,8 @@ class Dss14AgcNode(HgaNode):
             self.mark_running(f"5-s averages from {rec.time_s:.1f} s")
 
     def _publish_truth(self, t: float, number: int | None) -> None:
-        z = self.world.truth.z_si
-        value = ErrorParameters(z10_per_rad=float(z[Z10]))
-        value.z1_to_z9_rad = [float(v) for v in z[:9]]
-        value.z11_dbm = float(self._nav.predicted_x_level_dbm + self.station.z11_offset_dbm) if self._nav else math.nan
+        z11_dbm = self._nav.predicted_x_level_dbm + self.station.z11_offset_dbm if self._nav else math.nan
+        value = parameters_message(self.world.truth.z_si, z11_dbm)
         msg = TruthParameters(calibration_number=int(number or 0), value=value)
         self._truth_pub.publish(fill_header(msg, t, "truth", int(number or 0)))
 
