@@ -48,9 +48,9 @@ test: setup
 	$(WITH_ENV) python -m pytest test $(PYTEST_ARGS)
 
 CAMPAIGN_NAME ?= campaign_seed0
-# 60x: at higher speed-ups the Slew round trips land late in their slots and the
-# graph accepts fewer samples than the offline campaign (README, "Graph versus offline").
-CAMPAIGN_ARGS ?= --seed 0 --name $(CAMPAIGN_NAME) --speedup 60
+# Lockstep time, as fast as the graph runs: the offline campaign's answer, bit for bit
+# (README, "Graph versus offline").
+CAMPAIGN_ARGS ?= --seed 0 --name $(CAMPAIGN_NAME)
 BENCH_ARGS ?=
 
 campaign: setup

@@ -23,6 +23,8 @@ set(msg_files
   "msg/CalibrationStatus.msg"
   "msg/PointingCorrection.msg"
   "msg/TruthParameters.msg"
+  "msg/LockstepStep.msg"
+  "msg/LockstepAck.msg"
 )
 set(srv_files
   "srv/JumpTo.srv"

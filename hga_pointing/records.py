@@ -9,6 +9,7 @@ bag reduction and the offline campaign run the same code on the same data.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from dataclasses import dataclass, fields
@@ -144,9 +145,35 @@ BAND_NAMES = {0: "S", 1: "X"}
 BAND_CODES = {"S": 0, "X": 1}
 
 
+def stamp_parts(time_s: float) -> tuple[int, int]:
+    """builtin_interfaces/Time (sec, nanosec) of a sim time in seconds: the
+    nanoseconds rounded to nearest, carried into the seconds at 1e9."""
+    sec = math.floor(time_s)
+    nanosec = int(round((time_s - sec) * 1e9))
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return int(sec), nanosec
+
+
+def seconds_of(sec: int, nanosec: int) -> float:
+    """Seconds of a builtin_interfaces/Time."""
+    return float(sec) + float(nanosec) * 1e-9
+
+
+def wire_time_s(time_s: float) -> float:
+    """A sim time as a reader gets it from a message stamp (to the nanosecond)."""
+    return seconds_of(*stamp_parts(time_s))
+
+
+def on_the_wire(record: Any) -> Any:
+    """A record as its reader gets it from the message: the stamp to the nanosecond
+    (every other field is float64 on the wire, unchanged)."""
+    return dataclasses.replace(record, time_s=wire_time_s(record.time_s))
+
+
 def stamp_s(header: Any) -> float:
     """Seconds of a std_msgs/Header stamp."""
-    return float(header.stamp.sec) + float(header.stamp.nanosec) * 1e-9
+    return seconds_of(header.stamp.sec, header.stamp.nanosec)
 
 
 def attitude_record(msg: Any) -> AttitudeRecord:

@@ -75,10 +75,14 @@ TRUTH_PARAMETERS = Topic("/truth/parameters", "hga_msgs/msg/TruthParameters", Qo
                          "dss14_agc", "once per calibration", "SI", truth=True)
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", Qos.DIAGNOSTICS,
                     "every node", "1 Hz wall", "-")
+LOCKSTEP_STEP = Topic("/lockstep/step", "hga_msgs/msg/LockstepStep", Qos.LATCHED, "mission_clock (lockstep)",
+                      "one per step, as fast as the participants answer", "s, message counts")
+LOCKSTEP_ACK = Topic("/lockstep/ack", "hga_msgs/msg/LockstepAck", Qos.LATCHED, "every lockstep participant",
+                     "one per participant per step", "s, message counts")
 
 TOPICS: tuple[Topic, ...] = (
     CLOCK, NAVIGATION, ATTITUDE_TELEMETRY, GIMBAL_TELEMETRY, AGC_X, AGC_S, ESTIMATE, STATUS,
-    CORRECTION, ATTITUDE_TRUTH, GIMBAL_TRUTH, TRUTH_PARAMETERS, DIAGNOSTICS,
+    CORRECTION, ATTITUDE_TRUTH, GIMBAL_TRUTH, TRUTH_PARAMETERS, DIAGNOSTICS, LOCKSTEP_STEP, LOCKSTEP_ACK,
 )
 
 SLEW_ACTION = "/spacecraft/aps/slew"

@@ -260,6 +260,8 @@ def bench_offline(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
         calibrations = len(run.calibrations)
     samples_used = [c["samples_used"] for c in run.calibrations]
     ctx["offline_samples_used"] = samples_used
+    ctx["offline_wall_time_s"] = spread(walls)
+    ctx["offline_estimates"] = [c["estimate"] for c in run.calibrations]
     return {
         "configuration": {"seed": 0, "calibrations": calibrations,
                           "max_calibrations": cfg.offline_max_calibrations,
@@ -383,7 +385,7 @@ def run_graph_campaign(cfg: BenchConfig, work: Path, name: str, executor: str, t
         result["calibrations"] = len(calibrations)
         # Fidelity beside speed: a fast graph that loses samples is not faster, it is wrong.
         result["per_calibration"] = [{k: c.get(k) for k in ("number", "samples_used", "samples_rejected", "nees",
-                                                            "residual_calibration_error_deg")}
+                                                            "residual_calibration_error_deg", "estimate")}
                                      for c in calibrations]
     else:
         result["log_tail"] = log_path.read_text()[-1500:]
@@ -410,9 +412,19 @@ def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any
     breakdown = [r.get("wall_breakdown_s") or {} for r in runs]
     wall = spread([r["wall_time_s"] for r in runs])
     rtf = spread([r["real_time_factor"] for r in runs])
+    offline_estimates = ctx.get("offline_estimates") if not (cfg.graph_short or cfg.graph_max_calibrations) else None
+
+    def worst_relative_difference(run: dict[str, Any]) -> float | None:
+        if not offline_estimates or len(run["per_calibration"]) != len(offline_estimates):
+            return None
+        return max(abs(c["estimate"][k] - o[k]) / max(abs(o[k]), 1e-300)
+                   for c, o in zip(run["per_calibration"], offline_estimates, strict=True) for k in o)
+
     out = {"configuration": {"executor": "single", "short_points": cfg.graph_short,
-                             "max_calibrations": cfg.graph_max_calibrations, "speedup_requested": 360.0,
-                             "seed": 0, "recorder": True},
+                             "max_calibrations": cfg.graph_max_calibrations, "lockstep": True,
+                             "speedup_requested": "as fast as the graph runs", "seed": 0, "recorder": True},
+           "offline_wall_time_s": ctx.get("offline_wall_time_s"),
+           "estimate_vs_offline_max_relative_difference": [worst_relative_difference(r) for r in runs],
            "repeats": len(runs), "calibrations": runs[0].get("calibrations"), "sim_time_s": runs[0]["sim_time_s"],
            "wall_time": wall, "real_time_factor_spread": rtf,
            "startup_wall_s": spread([b["startup"] for b in breakdown if "startup" in b]),
@@ -427,7 +439,8 @@ def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any
                                    default=math.nan) for r in runs]),
            "nodes": nodes, "graph_cpu_s": spread([sum(n["cpu_s"] for n in r["nodes"].values()) for r in runs]),
            "runs": runs,
-           "what": "hga-campaign (every node its own process, recorder on) as a child process; real-time factor = "
+           "what": "hga-campaign in lockstep as fast as the graph runs (every node its own process, recorder on) "
+                   "as a child process, beside the offline campaign of the same run; real-time factor = "
                    "calibration sim time / process wall time (start-up and stop included); clock_running = from "
                    "starting mission_clock to the last final estimate",
            "targets": {"wall_time_s": TARGETS["graph_campaign_wall_s"],

@@ -42,7 +42,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--short-dwell", type=float, default=60.0, help="dwell of a shortened pattern's points, s")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     # graph-only options
-    parser.add_argument("--speedup", type=float, default=360.0, help="graph: sim seconds per wall second")
+    parser.add_argument("--speedup", type=float, default=0.0,
+                        help="graph: sim seconds per wall second, at most (lockstep; 0, the default: as fast as "
+                             "the graph runs) or exactly (--free-running, which needs > 0)")
+    parser.add_argument("--free-running", action="store_true",
+                        help="graph: sim time runs against the wall clock at --speedup instead of in lockstep "
+                             "(hardware or a human in the loop); the result then depends on the machine's speed")
     parser.add_argument("--bags", type=Path, default=Path("bags"), help="graph: where to record the campaign bag")
     parser.add_argument("--name", default=None, help="graph: campaign (bag directory) name")
     parser.add_argument("--report", type=Path, default=None, help="write the figures and report.md here")

@@ -33,14 +33,13 @@ import numpy as np
 import yaml
 
 from hga_pointing import topics
-from hga_pointing.config import SECONDS_PER_DAY
 from hga_pointing.estimation.campaign import calibration_report, finish_reports
 from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
 from hga_pointing.errors import ConfigError, HgaError
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
-from hga_pointing.sim.clock import ElapsedSimTime
+from hga_pointing.sim.clock import ElapsedSimTime, campaign_end_days, campaign_start_days
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
 
 NODE_EXECUTABLES = ("mission_clock", "navigation", "attitude_control", "aps_emulator", "dss14_agc", "calibration")
@@ -73,27 +72,33 @@ def graph_processes(args: Any, world: WorldConfig, out_dir: Path, record: bool =
         if value:
             common[key] = str(Path(value).resolve())
     seq = SequencerConfig()
-    first = world.schedule.calibrations[0].time_from_launch_s
-    start_days = max(0.0, (first - seq.lead_s) / SECONDS_PER_DAY)
-    last_day = world.schedule.calibrations[-1].day_from_launch
+    start_days = campaign_start_days(world.schedule.calibrations[0].time_from_launch_s, seq.lead_s)
+    end_days = campaign_end_days(world.schedule.calibrations[-1].day_from_launch)
+    lockstep = not getattr(args, "free_running", False)
+    if not lockstep and float(args.speedup) <= 0.0:
+        raise ConfigError(f"--free-running needs --speedup > 0 (sim seconds per wall second), got {args.speedup}")
+    participant = {**common, "lockstep": lockstep}
     processes = [
-        Process("mission_clock", {"start_days_from_launch": start_days, "end_days_from_launch": float(last_day + 12.0),
-                                  "speedup": float(args.speedup), "step_s": 1.0}),
-        Process("navigation", dict(common)),
-        Process("attitude_control", dict(common)),
-        Process("aps_emulator", dict(common)),
-        Process("dss14_agc", dict(common)),
-        Process("calibration", {**common, "short_points": int(args.short or 0),
+        Process("mission_clock", {"start_days_from_launch": start_days, "end_days_from_launch": end_days,
+                                  "speedup": float(args.speedup), "step_s": 1.0, "lockstep": lockstep}),
+        Process("navigation", dict(participant)),
+        Process("attitude_control", dict(participant)),
+        Process("aps_emulator", dict(participant)),
+        Process("dss14_agc", dict(participant)),
+        Process("calibration", {**participant, "short_points": int(args.short or 0),
                                 "short_dwell_s": float(args.short_dwell),
                                 "max_calibrations": int(args.max_calibrations or 0),
                                 "state_file": str(out_dir / "calibration_state.json"), "resume": False}),
     ]
     if record:
+        # The lockstep handshake is the clock's business, not the campaign's data (/clock has the time).
         processes.insert(0, Process("recorder", {"output_dir": str(Path(args.bags).resolve()),
-                                                 "campaign": out_dir.name}))
-    # Every node hears the first tick: the clock holds until it has matched them all.
+                                                 "campaign": out_dir.name, "exclude": "/lockstep/*"}))
+    # Every node hears the first step: the clock holds until each participant has answered it
+    # (lockstep) or it has matched every node's /clock subscription (free-running).
     processes[[p.executable for p in processes].index("mission_clock")].parameters["wait_for_nodes"] = ",".join(
-        p.executable for p in processes if p.executable != "mission_clock")
+        p.executable for p in processes if p.executable != "mission_clock"
+        and (not lockstep or p.executable != "recorder"))
     by_name = {p.executable: p for p in processes}
     for node, name, value in (parse_node_param(text) for text in getattr(args, "node_param", None) or ()):
         if node not in by_name:
@@ -138,7 +143,9 @@ def launch_file_text(processes: list[Process], params_name: str) -> str:
 
 
 LAUNCH_ARGUMENTS: tuple[tuple[str, str, str], ...] = (
-    ("speedup", "60.0", "sim seconds per wall second"),
+    ("speedup", "0.0", "sim seconds per wall second: at most (lockstep; 0 = as fast as the graph runs) or exactly "
+                       "(lockstep:=false)"),
+    ("lockstep", "true", "lockstep time (false: sim time against the wall clock at speedup)"),
     ("seed", "0", "campaign seed"),
     ("truth", "", "truth YAML ('' = the shipped config/truth.yaml)"),
     ("schedule", "", "schedule YAML ('' = the shipped config/schedule.yaml)"),
@@ -168,6 +175,8 @@ def launch_processes(values: dict[str, str]) -> list[Process]:
             argv += [f"--{key}", values[key]]
     if int(values.get("max_calibrations") or 0) > 0:
         argv += ["--max-calibrations", values["max_calibrations"]]
+    if str(values.get("lockstep", "true")).lower() in ("false", "0", "no"):
+        argv.append("--free-running")
     try:
         args = build_parser().parse_args(argv)
     except SystemExit:
@@ -398,7 +407,7 @@ def required_subscriptions(processes: list[Process]) -> dict[str, tuple[str, ...
     required: dict[str, tuple[str, ...]] = {
         "calibration": (topics.NAVIGATION.name, topics.ATTITUDE_TELEMETRY.name, topics.GIMBAL_TELEMETRY.name,
                         topics.AGC_X.name),
-        "dss14_agc": (topics.ATTITUDE_TRUTH.name, topics.GIMBAL_TRUTH.name, topics.NAVIGATION.name),
+        "dss14_agc": (topics.ATTITUDE_TRUTH.name, topics.GIMBAL_TRUTH.name),
     }
     if "recorder" in started:
         required["recorder"] = tuple(t.name for t in topics.TOPICS
@@ -450,7 +459,10 @@ def run_graph_campaign(args: Any) -> int:
     (out_dir / "launch.py").write_text(launch_file_text(processes, params_path.name))
     expected = len(world.schedule.calibrations) if not args.max_calibrations else min(
         args.max_calibrations, len(world.schedule.calibrations))
-    print(f"campaign {name}: {expected} calibration(s), seed {args.seed}, x{args.speedup:g}; "
+    lockstep = not getattr(args, "free_running", False)
+    pace = (("lockstep, " + (f"at most x{args.speedup:g}" if args.speedup > 0 else "as fast as the graph runs"))
+            if lockstep else f"free-running x{args.speedup:g}")
+    print(f"campaign {name}: {expected} calibration(s), seed {args.seed}, {pace}; "
           f"bags and logs in {out_dir}", flush=True)
     env = dict(os.environ)
     env[PARENT_PID_VAR] = str(os.getpid())  # every node ends with us, even if we are SIGKILLed
@@ -495,11 +507,17 @@ def run_graph_campaign(args: Any) -> int:
         clock_started = watcher.wall0 = time.perf_counter()
         timeout_s = float(getattr(args, "timeout_s", 0) or 3600.0)
         all_running = False
+        clock_said = ""
         while len(watcher.finals) < expected:
             watcher.spin(0.5)
+            clock = watcher.health.get("mission_clock")
+            waiting = clock.message if clock is not None and "waiting for" in clock.message else ""
             if not args.quiet:
                 for line in watcher.drain_lines():
                     print(line, flush=True)
+                if waiting and waiting.split(" for ")[1] != clock_said:
+                    print(f"  clock holds: {waiting}", flush=True)
+            clock_said = waiting.split(" for ")[1] if waiting else ""
             alive()
             if not all_running:
                 waiting = watcher.not_running(list(procs))
@@ -550,14 +568,14 @@ def run_graph_campaign(args: Any) -> int:
                    "final_estimate_after_clock_start": {
                        str(n): t - clock_started for n, t in sorted(watcher.final_wall_s.items())}},
                "clock_running_real_time_factor": sim_s / running_s if running_s > 0 else math.nan,
-               "speedup_requested": float(args.speedup),
+               "speedup_requested": float(args.speedup), "lockstep": lockstep,
                "sources": world.sources, "bag": str(out_dir), "node_exit_codes": codes, "problems": problems}
     for line in summary_lines(payload):
         print(line)
     print(f"graph campaign: {sim_s:.0f} s of calibration sim time in {wall:.1f} s wall "
           f"(real-time factor {payload['real_time_factor']:.0f}; start-up {clock_started - wall0:.1f} s, "
           f"{running_s:.1f} s with the clock running at x{payload['clock_running_real_time_factor']:.0f} "
-          f"of x{args.speedup:g} requested)")
+          f"{'; ' + pace})")
     if args.json:
         write_json(args.json, payload)
         print(f"wrote {args.json}")

@@ -36,16 +36,17 @@ from hga_pointing.estimation.scoring import accuracy_at, boresight_error, budget
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, covariance_to_table_units, to_table_units
 from hga_pointing.model.pointing import Solution
 from hga_pointing.model.trajectory import Trajectory
-from hga_pointing.records import AttitudeRecord, GimbalRecord, NavRecord
+from hga_pointing.records import AttitudeRecord, GimbalRecord, NavRecord, on_the_wire, wire_time_s
 from hga_pointing.sequencing.sequencer import IssueCommand, RequestJump, SequencerConfig
 from hga_pointing.sim import seeds
+from hga_pointing.sim.clock import campaign_end_days, campaign_start_days
+from hga_pointing.sim.lockstep import bin_start_due, next_step_time
 from hga_pointing.sim.station import Dss14Station
-from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig, initial_gimbal_angles, make_aps, make_attitude
+from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation, TruthSignal, WorldConfig, initial_gimbal_angles, make_aps, make_attitude
 
 STEP_S = TELEMETRY_PERIOD_S
 """Sim-time step of the loop = the telemetry period of the graph."""
-NAV_PERIOD_S = 10.0
-"""Navigation product period."""
+
 
 
 def pass_settings(world: WorldConfig, sequencer: SequencerConfig | None = None) -> PassSettings:
@@ -211,40 +212,42 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
                 progress: ProgressFn | None = None, max_calibrations: int | None = None) -> CampaignRun:
     """Run the schedule on the core alone (see the module docstring).
 
-    Every step of :data:`STEP_S`: the ground loop ticks (on the inputs of the
-    steps before), its commands go to the APS, then the spacecraft and the
-    station step to the tick's time and their records are fed to the loop,
-    which is the order and latency of the node graph.
+    One step at sim time ``t`` is the node graph's lockstep step
+    (:mod:`hga_pointing.sim.lockstep`): the ground loop ticks on the records
+    stamped before ``t``; the navigation product of ``t``'s 10-s bin is made;
+    the APS applies the goals of the previous tick and advances to ``t`` with
+    the attitude control; the station steps on the truth of ``t``; the
+    records of ``t`` go to the loop for its next tick.  The next step is
+    ``t + 1 s``, or the jump the tick asked for.
     """
     wall0 = time.perf_counter()
     seq_conf = sequencer_config or SequencerConfig()
     trajectory = Trajectory.default()
     navigation = Navigation(world, trajectory)
     scoring_navigation = Navigation(world, trajectory)
+    station_navigation = Navigation(world, trajectory)
     truth_signal = TruthSignal(world)
     loop = GroundLoop(GroundKnowledge.of(world), seq_conf, max_calibrations)
     station = Dss14Station(world, truth_signal)
-    t = max(0.0, loop.sequencer.window_start_s(0) - seq_conf.lead_s)
+    t = campaign_start_days(loop.sequencer.window_start_s(0), seq_conf.lead_s) * SECONDS_PER_DAY
+    end_s = campaign_end_days(world.schedule.calibrations[-1].day_from_launch) * SECONDS_PER_DAY
     boom0, dish0 = initial_gimbal_angles(world, scoring_navigation.record(0.0))
     # Both emulators start at launch (as the nodes do), whatever the first sim time.
     aps = make_aps(world, boom0, dish0, 0.0)
     attitude = make_attitude(world, 0.0)
     sequence = {"attitude": 0, "gimbal": 0}
-    nav = navigation.record(t)
-    loop.feed_nav(nav)
+    nav: NavRecord | None = None
+    station_nav: NavRecord | None = None
+    goals: list[IssueCommand] = []
+    moving: list[str] = []
     reports: list[dict[str, Any]] = []
     sim_time = 0.0
     while not loop.done:
-        if t - nav.time_s >= NAV_PERIOD_S:
-            nav = navigation.record(t)
-            loop.feed_nav(nav)
         jump_to: float | None = None
+        sent: list[IssueCommand] = []
         for out in loop.tick(t):
             if isinstance(out, IssueCommand):
-                try:
-                    aps.command(out.command)
-                except CommandError as exc:
-                    loop.command_finished(out.command.axis, False, str(exc))
+                sent.append(out)
             elif isinstance(out, RequestJump):
                 jump_to = out.days_from_launch * SECONDS_PER_DAY
             elif isinstance(out, PassOpened) and progress:
@@ -259,31 +262,53 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
                     progress(f"  calibration {rep['number']} done: {rep['samples_used']} samples used, "
                              f"3-sigma ellipse {rep['ellipse_3sigma_semimajor_arcmin']:.1f} arcmin, "
                              f"boresight error {rep['boresight_error_deg']:.3f} deg, NEES {rep['nees']:.1f}")
-        if jump_to is not None and jump_to > t + STEP_S:
-            t = jump_to
+        if nav is None or bin_start_due(t, nav.time_s, NAVIGATION_PERIOD_S):
             nav = navigation.record(t)
-            loop.feed_nav(nav)
-            continue
+            loop.feed_nav(on_the_wire(nav))
+        # The goals of the previous tick reach the APS now, in the order sent.
+        for goal in goals:
+            try:
+                aps.command(goal.command)
+            except CommandError as exc:
+                loop.command_finished(goal.command.axis, False, str(exc))
+            else:
+                moving.append(goal.command.axis)
+        goals = sent
         aps.advance_to(t)
         attitude.advance_to(t)
-        for axis in ("boom", "dish"):
-            if loop.sequencer.axis_busy(axis) and not aps.axis(axis).moving:
-                loop.command_finished(axis, True)
-        truth_att = attitude.true_attitude(nav.beta_s_rad)
-        for record in station.step(t, nav, (truth_att.pitch_rad, truth_att.yaw_rad, truth_att.roll_rad),
-                                   aps.antenna_angles_rad()).samples:
-            loop.feed_agc(record)
+        for axis in [a for a in moving if not aps.axis(a).moving]:
+            moving.remove(axis)
+            loop.command_finished(axis, True)
+        # What the nodes publish at t, as their readers get it (stamps to the nanosecond).
+        stamp_s = wire_time_s(t)
         tm = attitude.attitude_telemetry(nav.beta_s_rad)
+        truth_att = attitude.true_attitude(nav.beta_s_rad)
+        # The station steps on the truth's stamp, with the true geometry of its bin.
+        if station_nav is None or bin_start_due(stamp_s, station_nav.time_s, NAVIGATION_PERIOD_S):
+            station_nav = station_navigation.record(stamp_s)
+        for record in station.step(stamp_s, station_nav, (truth_att.pitch_rad, truth_att.yaw_rad, truth_att.roll_rad),
+                                   aps.antenna_angles_rad()).samples:
+            if record.band == "X":  # the calibration node hears the X band only
+                loop.feed_agc(on_the_wire(record))
         sequence["attitude"] += 1
         sequence["gimbal"] += 1
         boom, dish = aps.boom, aps.dish
-        loop.feed_attitude(AttitudeRecord(t, sequence["attitude"], tm.pitch_rad, tm.yaw_rad, tm.roll_rad))
-        loop.feed_gimbal(GimbalRecord(t, sequence["gimbal"], boom.pot_angle_rad(), dish.pot_angle_rad(),
-                                      boom.moving, dish.moving))
-        t += STEP_S
-        sim_time += STEP_S
+        loop.feed_attitude(AttitudeRecord(stamp_s, sequence["attitude"], tm.pitch_rad, tm.yaw_rad, tm.roll_rad))
+        loop.feed_gimbal(GimbalRecord(stamp_s, sequence["gimbal"], boom.pot_angle_rad(), dish.pot_angle_rad(),
+                                      boom.moving, dish.moving, _target(boom), _target(dish)))
+        following = next_step_time(t, STEP_S, jump_to, end_s)
+        if following <= t:
+            break  # the end of the mission window
+        if following - t <= STEP_S:
+            sim_time += following - t
+        t = following
     summary = finish_reports(world, truth_signal, scoring_navigation, reports, loop.ground.results)
     return CampaignRun(world.seed, reports, summary, time.perf_counter() - wall0, sim_time, list(loop.ground.results))
+
+
+def _target(axis: Any) -> float:
+    target = axis.commanded_target_rad
+    return math.nan if target is None else float(target)
 
 
 # --- Monte Carlo ---------------------------------------------------------------------

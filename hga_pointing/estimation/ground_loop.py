@@ -22,6 +22,7 @@ mounting, the Table 3 prior, the schedule and the models, never the truth.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Union
@@ -38,7 +39,7 @@ from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSe
 from hga_pointing.estimation.reduction import PassInputs
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution
-from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord, wire_time_s
 from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
 from hga_pointing.sequencing.sequencer import (
     Action,
@@ -203,41 +204,63 @@ class GroundLoop:
         self._finish_progress: tuple[tuple[float, float], float, float | None] | None = None
         self.fed = 0
         """Input records fed so far (every stream, navigation included)."""
+        self._held: list[tuple[str, Any, float | None]] = []
 
     # --- inputs -------------------------------------------------------------------------
+    # A record is held until the first tick later than its stamp, then fed in a fixed
+    # order (stamp, stream, sequence): the graph delivers the streams of one step in
+    # any order, and a tick at t must see the records stamped before t, all of them
+    # and no other, whatever the speed (the node graph's lockstep and the offline
+    # campaign then feed the loop the same way).
     def feed_nav(self, record: NavRecord) -> str:
         """A navigation product; returns its problem ("" when usable).  An unusable
         product is never the one a pass opens with; the pass refuses it too."""
-        self.fed += 1
-        problem = record.problem()
-        if not problem:
-            self.nav = record
-        self.inputs.feed(self.current, "nav", record)
-        return problem
+        self._hold("nav", record, None)
+        return record.problem()
 
     def feed_attitude(self, record: AttitudeRecord) -> None:
-        self.fed += 1
-        self.inputs.feed(self.current, "attitude", record)
+        self._hold("attitude", record, None)
 
     def feed_gimbal(self, record: GimbalRecord, wall_s: float | None = None) -> None:
         """APS telemetry.  The sequencer's view of the gimbal only moves forward: a
         stale, duplicate or non-finite sample does not replace it."""
-        self.fed += 1
-        self._arrivals[GIMBAL_STREAM] = wall_s
-        if (self._gimbal_monitor.check(record.sequence, record.time_s) in USABLE
-                and math.isfinite(record.boom_rad) and math.isfinite(record.dish_rad)):
-            self.last_gimbal = record
-        self.inputs.feed(self.current, "gimbal", record)
+        self._hold("gimbal", record, wall_s)
 
     def feed_agc(self, record: AgcRecord, wall_s: float | None = None) -> None:
         """An AGC sample.  Only an X-band sample the stream check accepts moves the
         frontier a finishing pass waits for (a far-future duplicate must not)."""
-        self.fed += 1
-        if record.band == "X":
-            self._arrivals[AGC_STREAM] = wall_s
-            if self._agc_monitor.check(record.sequence, record.time_s) in USABLE:
-                self.last_agc_s = record.time_s
-        self.inputs.feed(self.current, "agc", record)
+        self._hold("agc", record, wall_s)
+
+    def _hold(self, kind: str, record: Any, wall_s: float | None) -> None:
+        self._held.append((kind, record, wall_s))
+
+    def take_inputs(self, until_s: float) -> None:
+        """Feed the held records stamped before ``until_s`` (and any unstamped one), in
+        order; every tick starts with it."""
+        if not self._held:
+            return
+        # Stamps are to the nanosecond: compare like with like.
+        cut_s = wire_time_s(until_s) if math.isfinite(until_s) else until_s
+        due = [h for h in self._held if not h[1].time_s >= cut_s]
+        if not due:
+            return
+        self._held = [h for h in self._held if h[1].time_s >= cut_s]
+        due.sort(key=_feed_order)
+        for kind, record, wall_s in due:
+            self.fed += 1
+            if kind == "nav":
+                if not record.problem():
+                    self.nav = record
+            elif kind == "gimbal":
+                self._arrivals[GIMBAL_STREAM] = wall_s
+                if (self._gimbal_monitor.check(record.sequence, record.time_s) in USABLE
+                        and math.isfinite(record.boom_rad) and math.isfinite(record.dish_rad)):
+                    self.last_gimbal = record
+            elif kind == "agc" and record.band == "X":
+                self._arrivals[AGC_STREAM] = wall_s
+                if self._agc_monitor.check(record.sequence, record.time_s) in USABLE:
+                    self.last_agc_s = record.time_s
+            self.inputs.feed(self.current, kind, record)
 
     def command_finished(self, axis: str, success: bool, reason: str = "") -> None:
         """The Slew result (or refusal) of the command on ``axis``."""
@@ -260,6 +283,7 @@ class GroundLoop:
             actuator_ready: the APS Slew server is there.
         """
         out: list[Output] = []
+        self.take_inputs(now_s)
         for stream, arrived_wall_s in self._arrivals.items():
             self.sequencer.note_link_sample(stream, now_s, arrived_wall_s)
         self._arrivals.clear()
@@ -402,11 +426,13 @@ class GroundLoop:
         restarted node never gets one it missed, the topic keeps only the newest)."""
         samples = (len(self.current.samples) if self.current else 0) + 1000 * self.ground.calibrations_done
         processed = self.current.processed_agc if self.current else 0
-        return self.sequencer.state_marker(), (samples, processed), self.fed if self.current is not None else 0
+        return (self.sequencer.state_marker(), (samples, processed),
+                self.fed + len(self._held) if self.current is not None else 0)
 
     def to_state_dict(self, now_s: float) -> dict[str, Any]:
         return {
             "time_s": now_s, "sequencer": self.sequencer.to_state_dict(), "ground": self.ground.to_state_dict(),
+            "held": [[kind, dataclasses.asdict(record)] for kind, record, _ in self._held],
             "pass": None if self.current is None else {
                 **self.current.to_state_dict(),
                 "prior_mean": self.current.prior_mean.tolist(), "prior_cov": self.current.prior_cov.tolist(),
@@ -417,6 +443,7 @@ class GroundLoop:
         """Continue from :meth:`to_state_dict`; a pass that was waiting for its last
         inputs when the state was saved is finished at the next tick."""
         self.ground.restore(state["ground"])
+        self._held = [(kind, _record_from_dict(kind, fields), None) for kind, fields in state.get("held", [])]
         self.sequencer.restore(state["sequencer"], float(state["time_s"]))
         saved = state.get("pass")
         if saved is not None and self.sequencer.plan is not None and self.sequencer.phase is not Phase.WAITING:
@@ -428,3 +455,18 @@ class GroundLoop:
                 end_s = self.sequencer.previous_end_s
                 self.current.end(end_s)
                 self._finishing = (CalibrationFinished(self.sequencer.plan, tuple(self.sequencer.degraded)), end_s)
+
+
+_STREAM_ORDER = {"nav": 0, "attitude": 1, "gimbal": 2, "agc": 3}
+_RECORD_TYPES = {"nav": NavRecord, "attitude": AttitudeRecord, "gimbal": GimbalRecord, "agc": AgcRecord}
+
+
+def _feed_order(held: tuple[str, Any, float | None]) -> tuple[float, int, str, int]:
+    kind, record, _ = held
+    stamp = record.time_s if math.isfinite(record.time_s) else -math.inf
+    return stamp, _STREAM_ORDER[kind], getattr(record, "band", ""), int(record.sequence)
+
+
+def _record_from_dict(kind: str, fields: dict[str, Any]) -> Any:
+    """A held record from its saved fields (JSON turned its tuples into lists)."""
+    return _RECORD_TYPES[kind](**{k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()})

@@ -6,7 +6,9 @@ actuator model (:mod:`hga_pointing.model.actuator`), and publishes the pot
 telemetry on /spacecraft/aps/telemetry and the true drive chain on
 /truth/aps every ``period_s`` of sim time.
 
-Command policy: a goal is always accepted, then executed or ABORTED with
+Command policy: a goal is always accepted; it takes effect at the next
+step of sim time (from the time of the previous one, as the offline
+campaign applies commands), and is then executed or ABORTED with
 ``success=false`` and the reason (an action rejection carries no reason):
 out of range, more than 1023 steps, unknown mode, axis, direction or rate,
 NaN/inf, or a slew already running on that axis ("busy": no queueing; the
@@ -45,14 +47,16 @@ from hga_msgs.msg import GimbalAxisTelemetry, GimbalAxisTruth, GimbalTelemetry, 
 from hga_pointing import topics
 from hga_pointing.errors import CommandError
 from hga_pointing.model.actuator import Aps, ApsAxis
-from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import command_from_goal, fill_header
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
+from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT
 from hga_pointing.sim.world import Navigation, initial_gimbal_angles, make_aps
 
 PARAMS = (
     *WORLD_PARAMS,
-    ParamSpec("period_s", 1.0, "telemetry period, s of sim time", 0.1, 60.0),
+    LOCKSTEP_PARAM,
+    ParamSpec("period_s", 1.0, "telemetry period, s of sim time (free-running; in lockstep one per step)", 0.1, 60.0),
     ParamSpec("state_file", "", "where the APS keeps the physical state of its axes, so that a restart "
                                 "resumes there (empty: a restart boots at the launch angles)"),
 )
@@ -102,6 +106,9 @@ class ApsEmulatorNode(HgaNode):
         self._accepted = 0
         self._rejected = 0
         self._waiting: dict[str, Future] = {}
+        self._queued: list[tuple[Any, Future, int]] = []
+        """Goals waiting for the next step: (goal, its outcome, the steps run when it came)."""
+        self._applied = 0
         self._tm_pub = self.create_publisher(GimbalTelemetry, topics.GIMBAL_TELEMETRY.name,
                                              qos_profile(topics.GIMBAL_TELEMETRY.qos))
         self._truth_pub = self.create_publisher(GimbalTruth, topics.GIMBAL_TRUTH.name,
@@ -112,22 +119,30 @@ class ApsEmulatorNode(HgaNode):
                                     # Results expire on the node's clock, which is sim time
                                     # running hundreds of times faster than wall time.
                                     result_timeout=RESULT_TIMEOUT_S)
-        self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
-        self.get_logger().info("waiting for /clock; Slew action on " + topics.SLEW_ACTION)
+        if self.param("lockstep"):
+            self.join_lockstep(consumes=(SLEW_GOAL,), on_step=self._on_tick)
+            self.get_logger().info("waiting for /lockstep/step; Slew action on " + topics.SLEW_ACTION)
+        else:
+            self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
+            self.get_logger().info("waiting for /clock; Slew action on " + topics.SLEW_ACTION)
 
     def _advance(self) -> float:
         """The model's time: the last sim-time tick (commands start there)."""
         return self.aps.time_s
 
     def _on_tick(self, now: float) -> None:
+        """One step at ``now``: the goals received since the last step take effect
+        (from the model's time, the last step), the axes move to ``now``, the
+        telemetry goes out and the slews that have ended return their results."""
         if self.boot_time_s is None:
             self._boot(now)
+        self._apply_goals()
         if now > self.aps.time_s:
             self.aps.advance_to(now)
         self._save()
         for name, future in list(self._waiting.items()):
             if not self.aps.axis(name).moving and not future.done():
-                future.set_result(now)
+                self._finish(future, (True, "", now))
                 del self._waiting[name]
         self._sequence += 1
         tm = GimbalTelemetry(boom=_axis_telemetry(self.aps.boom), dish=_axis_telemetry(self.aps.dish),
@@ -138,32 +153,60 @@ class ApsEmulatorNode(HgaNode):
         self.note_sample(topics.GIMBAL_TELEMETRY.name)
         self.mark_running(f"telemetry from {now:.1f} s")
 
+    def _apply_goals(self, count: int | None = None) -> None:
+        """The first ``count`` queued goals, in the order received; by default, in
+        lockstep those the ground sent before this step (the step announces how
+        many), else all."""
+        if count is None:
+            gate = getattr(self, "lockstep", None)
+            if gate is None:
+                count = len(self._queued)
+            else:
+                # A goal from outside lockstep (a user's own commander) is counted by no
+                # step: it takes effect once it has waited one whole step.
+                stale = next((k for k, (_, _, step) in enumerate(self._queued) if step >= gate.steps - 1),
+                             len(self._queued))
+                count = max(gate.due(SLEW_GOAL) - self._applied, stale, 0)
+        for goal, future, _ in self._queued[:count]:
+            self._applied += 1
+            try:
+                command = command_from_goal(int(goal.axis), int(goal.mode), goal.target_rad, int(goal.steps),
+                                            int(goal.direction), goal.rate_rad_per_s)
+                self.aps.command(command)
+            except CommandError as exc:
+                self._rejected += 1
+                reason = str(exc)
+                self.health.reject(reason)
+                self.get_logger().warning(f"Slew refused: {reason}")
+                self._finish(future, (False, reason, self.aps.time_s))
+                continue
+            self._accepted += 1
+            self._waiting[command.axis] = future
+        del self._queued[:count]
+
+    def _finish(self, future: Future, outcome: tuple[bool, str, float]) -> None:
+        future.set_result(outcome)
+        self.lockstep_sent(SLEW_RESULT)
+
     async def _execute(self, goal_handle):  # type: ignore[no-untyped-def]
+        """A goal waits for the next step (commands take effect at a step, as the
+        offline campaign applies them), then for the end of its slew."""
         goal = goal_handle.request
         start = self._advance()
+        done = Future()
+        gate = getattr(self, "lockstep", None)
+        self._queued.append((goal, done, gate.steps if gate is not None else 0))
+        self.lockstep_received(SLEW_GOAL)
+        success, reason, end = await done
         result = Slew.Result()
-        try:
-            command = command_from_goal(int(goal.axis), int(goal.mode), goal.target_rad, int(goal.steps),
-                                        int(goal.direction), goal.rate_rad_per_s)
-            self.aps.command(command)
-        except CommandError as exc:
-            self._rejected += 1
-            reason = str(exc)
-            self.health.reject(reason)
-            self.get_logger().warning(f"Slew refused: {reason}")
+        axis = {0: self.aps.boom, 1: self.aps.dish}.get(int(goal.axis))
+        result.final_angle_rad = axis.pot_angle_rad() if axis is not None else float("nan")
+        if not success:
             goal_handle.abort()
             result.success = False
             result.reason = reason
-            axis = {0: self.aps.boom, 1: self.aps.dish}.get(int(goal.axis))
-            result.final_angle_rad = axis.pot_angle_rad() if axis is not None else float("nan")
             return result
-        self._accepted += 1
-        axis = self.aps.axis(command.axis)
-        done = Future()
-        self._waiting[command.axis] = done
-        end = await done
         result.success = True
-        result.final_angle_rad = axis.pot_angle_rad()
         result.duration_s = float(end - start)
         goal_handle.succeed()
         return result

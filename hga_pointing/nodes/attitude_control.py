@@ -13,16 +13,17 @@ from __future__ import annotations
 from hga_msgs.msg import AttitudeTelemetry, AttitudeTruth
 from hga_pointing import topics
 from hga_pointing.constants import PITCH_YAW_TELEMETRY_RESOLUTION_RAD, ROLL_TELEMETRY_RESOLUTION_RAD
-from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import fill_header
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
-from hga_pointing.sim.world import Navigation, make_attitude
+from hga_pointing.sim.lockstep import bin_start_due
+from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation, make_attitude
 
 PARAMS = (
     *WORLD_PARAMS,
-    ParamSpec("period_s", 1.0, "telemetry period, s of sim time", 0.1, 60.0),
+    LOCKSTEP_PARAM,
+    ParamSpec("period_s", 1.0, "telemetry period, s of sim time (free-running; in lockstep one per step)", 0.1, 60.0),
 )
-NAV_REFRESH_S = 10.0
 
 
 class AttitudeControlNode(HgaNode):
@@ -37,8 +38,12 @@ class AttitudeControlNode(HgaNode):
                                              qos_profile(topics.ATTITUDE_TELEMETRY.qos))
         self._truth_pub = self.create_publisher(AttitudeTruth, topics.ATTITUDE_TRUTH.name,
                                                 qos_profile(topics.ATTITUDE_TRUTH.qos))
-        self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
-        self.get_logger().info("waiting for /clock")
+        if self.param("lockstep"):
+            self.join_lockstep(on_step=self._on_tick)
+            self.get_logger().info("waiting for /lockstep/step")
+        else:
+            self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
+            self.get_logger().info("waiting for /clock")
 
     def _on_tick(self, now: float) -> None:
         if self.attitude is None:
@@ -46,7 +51,7 @@ class AttitudeControlNode(HgaNode):
             # any sim time is the same whenever the node starts.
             self.attitude = make_attitude(self.world, 0.0)
             self.mark_running(f"limit cycle and telemetry from {now:.1f} s")
-        if self._nav is None or abs(now - self._nav.time_s) >= NAV_REFRESH_S:
+        if self._nav is None or bin_start_due(now, self._nav.time_s, NAVIGATION_PERIOD_S):
             self._nav = self.navigation.record(now)
         self.attitude.advance_to(now)
         beta_s = self._nav.beta_s_rad

@@ -56,7 +56,7 @@ from hga_msgs.srv import JumpTo
 from hga_pointing import topics
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.ground_loop import CorrectionOut, EstimateOut, GroundKnowledge, GroundLoop, PassClosed, PassOpened
-from hga_pointing.nodes.common import SUBSCRIBER_DEPTH, HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, SUBSCRIBER_DEPTH, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import (
     agc_record,
     attitude_record,
@@ -71,6 +71,7 @@ from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.records import StatusRecord
 from hga_pointing.sequencing.link import LinkLost, LinkRestored
 from hga_pointing.sequencing.save_policy import SAVE_PERIOD_WALL_S, SavePolicy
+from hga_pointing.sim.lockstep import JUMP_REQUEST, SLEW_GOAL, SLEW_RESULT
 from hga_pointing.sequencing.sequencer import (
     CalibrationFinished,
     GoalsAbandoned,
@@ -83,6 +84,7 @@ from hga_pointing.sequencing.sequencer import (
 
 PARAMS = (
     *WORLD_PARAMS,
+    LOCKSTEP_PARAM,
     ParamSpec("period_s", 1.0, "sequencer tick and status period, s of sim time", 0.1, 60.0),
     ParamSpec("short_points", 0, "shortened patterns with this many points (0 = the full patterns)", 0, 20),
     ParamSpec("short_dwell_s", 60.0, "dwell of a shortened pattern's points, s", 20.0, 600.0),
@@ -94,6 +96,9 @@ PARAMS = (
     ParamSpec("link_min_wall_s", 2.0, "... and for at least this long in wall time, s (a stalled node is not an "
                                       "outage)", 0.0, 60.0),
 )
+SERVER_WAIT_S = 30.0
+"""In lockstep a step that sends a goal or a jump request waits this long (wall) for the
+APS Slew server or the clock's jump service to be discovered before it gives up on it."""
 
 
 class CalibrationNode(HgaNode):
@@ -110,6 +115,7 @@ class CalibrationNode(HgaNode):
         self._save_policy = SavePolicy()
         self._last_tick_s: float | None = None
         self._goal_tokens: dict[str, int] = {}
+        self._results_applied = 0
         self._next_goal_token = 0
         self._state_path = Path(self.param("state_file")) if self.param("state_file") else None
         self._est_pub = self.create_publisher(CalibrationEstimate, topics.ESTIMATE.name, qos_profile(topics.ESTIMATE.qos))
@@ -132,35 +138,64 @@ class CalibrationNode(HgaNode):
                 # The file is left as it is: nothing of the campaign is lost by refusing it.
                 raise HgaError(f"state file {self._state_path}: cannot resume from it ({type(exc).__name__}: {exc}); "
                                "move it aside to start afresh") from exc
-        self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
+        self._results: list[tuple[str, int, bool, str]] = []
+        """Slew results received, waiting for the tick that may see them (lockstep)."""
+        if self.param("lockstep"):
+            self.join_lockstep(consumes=(topics.NAVIGATION.name, topics.ATTITUDE_TELEMETRY.name,
+                                         topics.GIMBAL_TELEMETRY.name, topics.AGC_X.name, SLEW_RESULT),
+                               on_step=self._on_tick)
+        else:
+            self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
         self.create_timer(SAVE_PERIOD_WALL_S, self._save_between_ticks, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info("waiting for /clock, /ground/navigation and /spacecraft/aps/telemetry")
 
     # --- inputs: message -> record -> the loop --------------------------------------
+    # In lockstep the loop is fed no wall time: it then decides on sim time alone, as offline.
+    @property
+    def _lockstep(self) -> bool:
+        return getattr(self, "lockstep", None) is not None
+
+    def _arrival_wall_s(self) -> float | None:
+        return None if self._lockstep else self._diag_wall_now_s()
+
     def _on_nav(self, msg: Navigation) -> None:
         problem = self.loop.feed_nav(nav_record(msg))
         if problem:
             self.health.reject(problem)
+        self.lockstep_received(topics.NAVIGATION.name)
 
     def _on_attitude(self, msg: AttitudeTelemetry) -> None:
         self.note_sample(topics.ATTITUDE_TELEMETRY.name)
         self.loop.feed_attitude(attitude_record(msg))
+        self.lockstep_received(topics.ATTITUDE_TELEMETRY.name)
 
     def _on_gimbal(self, msg: GimbalTelemetry) -> None:
         self.note_sample(topics.GIMBAL_TELEMETRY.name)
-        self.loop.feed_gimbal(gimbal_record(msg), self._diag_wall_now_s())
+        self.loop.feed_gimbal(gimbal_record(msg), self._arrival_wall_s())
+        self.lockstep_received(topics.GIMBAL_TELEMETRY.name)
 
     def _on_agc(self, msg: AgcMeasurement) -> None:
         self.note_sample(topics.AGC_X.name)
-        self.loop.feed_agc(agc_record(msg), self._diag_wall_now_s())
+        self.loop.feed_agc(agc_record(msg), self._arrival_wall_s())
+        self.lockstep_received(topics.AGC_X.name)
 
     # --- the tick: the loop's outputs -> publishers, the Slew client, the log ------------
     def _on_tick(self, now: float) -> None:
         self._last_tick_s = now
         self.mark_running(f"sequencer ticking from {now:.1f} s")
-        lagging = self.sim_now_s() - now > 2.0 * float(self.param("period_s"))
-        for out in self.loop.tick(now, wall_s=self._diag_wall_now_s(), lagging=lagging,
-                                  actuator_ready=self._slew.server_is_ready()):
+        if self._lockstep:
+            # The results the APS sent before this step, in the order they came.
+            due = self.lockstep.due(SLEW_RESULT) - self._results_applied
+            for axis, token, success, reason in self._results[:due]:
+                self._apply_result(axis, token, success, reason)
+            del self._results[:due]
+            self._results_applied += due
+            outputs = self.loop.tick(now)
+        else:
+            lagging = self.sim_now_s() - now > 2.0 * float(self.param("period_s"))
+            outputs = self.loop.tick(now, wall_s=self._diag_wall_now_s(), lagging=lagging,
+                                     actuator_ready=self._slew.server_is_ready())
+        for out in outputs:
             self._carry_out(out, now)
         self._save(now)
 
@@ -209,6 +244,9 @@ class CalibrationNode(HgaNode):
     # --- the Slew action client -----------------------------------------------------------
     def _send(self, action: IssueCommand) -> None:
         axis = action.command.axis
+        if self._lockstep and not self._slew.server_is_ready():
+            # The step waits (the clock shows it): in lockstep a goal is never lost to discovery.
+            self._slew.wait_for_server(timeout_sec=SERVER_WAIT_S)
         if not self._slew.server_is_ready():
             self.loop.command_finished(axis, False, "APS Slew action server not available")
             return
@@ -220,6 +258,7 @@ class CalibrationNode(HgaNode):
         token = self._next_goal_token
         self._goal_tokens[axis] = token
         future = self._slew.send_goal_async(goal)
+        self.lockstep_sent(SLEW_GOAL)
         future.add_done_callback(lambda f, axis=axis, token=token: self._goal_sent(f, axis, token))
 
     def _current_goal(self, axis: str, token: int) -> bool:
@@ -236,20 +275,30 @@ class CalibrationNode(HgaNode):
         handle.get_result_async().add_done_callback(lambda f, axis=axis, token=token: self._goal_done(f, axis, token))
 
     def _goal_done(self, future: Any, axis: str, token: int) -> None:
+        result = future.result().result
+        if self._lockstep:
+            self._results.append((axis, token, bool(result.success), str(result.reason)))
+            self.lockstep_received(SLEW_RESULT)
+            return
+        self._apply_result(axis, token, bool(result.success), str(result.reason))
+
+    def _apply_result(self, axis: str, token: int, success: bool, reason: str) -> None:
         if not self._current_goal(axis, token):
             return
         self._goal_tokens.pop(axis, None)
-        result = future.result().result
-        if not result.success:
-            self.health.reject(f"{axis}: {result.reason}")
-            self.get_logger().warning(f"APS refused a {axis} slew: {result.reason}")
-        self.loop.command_finished(axis, bool(result.success), str(result.reason))
+        if not success:
+            self.health.reject(f"{axis}: {reason}")
+            self.get_logger().warning(f"APS refused a {axis} slew: {reason}")
+        self.loop.command_finished(axis, success, reason)
 
     def _request_jump(self, days: float) -> None:
+        if self._lockstep and not self._jump.service_is_ready():
+            self._jump.wait_for_service(timeout_sec=SERVER_WAIT_S)
         if not self._jump.service_is_ready():
             self.get_logger().info(f"mission clock has no {topics.JUMP_SERVICE}: waiting for day {days:.3f}")
             return
         self._jump.call_async(JumpTo.Request(days_from_launch=float(days)))
+        self.lockstep_sent(JUMP_REQUEST)
 
     # --- persistence ------------------------------------------------------------------
     def _save(self, now: float) -> None:

@@ -47,8 +47,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from hga_pointing import topics
 from hga_pointing.monitoring.health import SampleRate, stream_values
+from hga_pointing.records import seconds_of, stamp_parts
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, exit_with_parent, stop_on_sigint
 from hga_pointing.sequencing.streams import StreamMonitor
+from hga_pointing.sim.lockstep import Step, StepGate
 
 
 SUBSCRIBER_DEPTH = 50000
@@ -100,6 +102,13 @@ class ParamSpec:
                 descriptor.floating_point_range = [FloatingPointRange(from_value=float(self.min_value),
                                                                       to_value=float(self.max_value), step=0.0)]
         return descriptor
+
+
+LOST_MESSAGE_WAIT_S = 30.0
+"""Wall seconds a lockstep step waits for a message announced as sent before it runs without it."""
+LOCKSTEP_PARAM = ParamSpec("lockstep", True, "take part in lockstep sim time: run each step of the mission "
+                                              "clock's /lockstep/step and answer it (false: follow /clock as it runs)",
+                           read_only=True)
 
 
 @dataclass
@@ -281,6 +290,8 @@ class HgaNode(Node):
         for topic, count in self._published.items():
             values[f"{topic}.published"] = str(count[0])
         values["running"] = "true" if self.running else "false"
+        if getattr(self, "lockstep", None) is not None:
+            values.update(self.lockstep_values())
         if stale and level == DiagnosticStatus.OK:
             level, message = DiagnosticStatus.WARN, "; ".join([message, *stale])
         status = DiagnosticStatus(
@@ -296,6 +307,100 @@ class HgaNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(array)
+
+    # -- lockstep ---------------------------------------------------------------
+    def join_lockstep(self, consumes: Sequence[str] = (), on_step: Callable[[float], None] | None = None) -> None:
+        """Take part in lockstep time (:mod:`hga_pointing.sim.lockstep`).
+
+        ``on_step(t)`` runs once per step of the mission clock, at its exact sim
+        time, once every message sent before the step on the ``consumes``
+        channels has arrived (count them with :meth:`lockstep_received`); the
+        node then answers the step.  A node without ``on_step`` answers by
+        itself when it has done a step (:meth:`lockstep_answer`).
+        """
+        from hga_msgs.msg import LockstepAck, LockstepStep
+
+        self.lockstep = StepGate(consumes)
+        self._on_lockstep_step = on_step
+        self._lockstep_sent: dict[str, int] = {}
+        self._lockstep_instance = f"{os.getpid()}-{time.monotonic_ns()}"
+        self._lockstep_stamps: dict[int, Any] = {}
+        self._ack_type = LockstepAck
+        self._ack_pub = self.create_publisher(LockstepAck, topics.LOCKSTEP_ACK.name,
+                                              qos_profile(topics.LOCKSTEP_ACK.qos))
+        self.create_subscription(LockstepStep, topics.LOCKSTEP_STEP.name, self._on_lockstep,
+                                 qos_profile(topics.LOCKSTEP_STEP.qos, 10))
+        self._step_since_wall_s = 0.0
+        self.create_timer(1.0, self._check_lockstep_wait, clock=self._wall)
+
+    def _on_lockstep(self, msg: Any) -> None:
+        step = Step(int(msg.index), float(msg.time_s), dict(zip(msg.channels, (int(n) for n in msg.sent),
+                                                                strict=True)))
+        if self.lockstep.announce(step):
+            self._lockstep_stamps[step.index] = msg.stamp
+            self._step_since_wall_s = time.monotonic()
+            self._run_lockstep()
+
+    def _check_lockstep_wait(self) -> None:
+        """A message that never comes (its sender died before it left) must not hold
+        the graph for ever: after :data:`LOST_MESSAGE_WAIT_S` the step runs without it."""
+        gate = self.lockstep
+        if gate.pending is None or gate.ready() or self._on_lockstep_step is None:
+            return
+        if time.monotonic() - self._step_since_wall_s < LOST_MESSAGE_WAIT_S:
+            return
+        lost = gate.forgive()
+        self.get_logger().warning(
+            f"lockstep step at {gate.pending.time_s:.1f} s: gave up after {LOST_MESSAGE_WAIT_S:g} s (wall) on "
+            + ", ".join(f"{n} message(s) on {c}" for c, n in lost.items()) + " that never arrived")
+        self._run_lockstep()
+
+    def lockstep_received(self, channel: str) -> None:
+        """One message arrived on ``channel`` (a step waiting for it may now run)."""
+        gate = getattr(self, "lockstep", None)
+        if gate is not None:
+            gate.receive(channel)
+            if gate.pending is not None:
+                self._run_lockstep()
+
+    def lockstep_sent(self, channel: str) -> None:
+        """One message sent on a channel that is not a topic (a goal, a request)."""
+        if getattr(self, "lockstep", None) is not None:
+            self._lockstep_sent[channel] = self._lockstep_sent.get(channel, 0) + 1
+
+    def _run_lockstep(self) -> None:
+        gate = self.lockstep
+        while gate.ready() and self._on_lockstep_step is not None:
+            step = gate.take()
+            self._on_lockstep_step(step.time_s)
+            self.lockstep_answer(self._lockstep_stamps.pop(step.index))
+
+    def lockstep_answer(self, stamp: Any, leaving: bool = False) -> None:
+        """Answer the step stamped ``stamp``: done, with everything sent so far."""
+        sent = {topic: count[0] for topic, count in self._published.items()
+                if topic not in (topics.LOCKSTEP_ACK.name, topics.LOCKSTEP_STEP.name)}
+        sent.update(self._lockstep_sent)
+        msg = self._ack_type(node=self.get_fully_qualified_name(), instance=self._lockstep_instance,
+                             leaving=leaving, channels=list(sent), sent=[int(n) for n in sent.values()])
+        msg.stamp = stamp
+        self._ack_pub.publish(msg)
+
+    def leave_lockstep(self) -> None:
+        """A clean stop: the clock stops waiting for this node."""
+        if getattr(self, "lockstep", None) is not None and rclpy.ok():
+            from builtin_interfaces.msg import Time
+
+            self.lockstep_answer(Time(), leaving=True)
+
+    def lockstep_values(self) -> dict[str, str]:
+        """The participant's side on /diagnostics."""
+        gate = getattr(self, "lockstep", None)
+        if gate is None:
+            return {"lockstep": "false"}
+        missing = gate.missing()
+        return {"lockstep": "true", "lockstep.steps": str(gate.steps),
+                "lockstep.waiting_for": ", ".join(f"{n} on {c}" for c, n in missing.items()),
+                "lockstep.given_up": ", ".join(f"{n} on {c}" for c, n in sorted(gate.forgiven.items()))}
 
     # -- helpers ----------------------------------------------------------------
     def sim_now_s(self) -> float:
@@ -350,16 +455,16 @@ class SimTicker:
 
 
 def stamp_from_s(time_s: float) -> Any:
-    """builtin_interfaces/Time for a sim time in seconds."""
+    """builtin_interfaces/Time for a sim time in seconds (:func:`~hga_pointing.records.stamp_parts`)."""
     from builtin_interfaces.msg import Time
 
-    sec = math.floor(time_s)
-    return Time(sec=int(sec), nanosec=int(round((time_s - sec) * 1e9)) % 1_000_000_000)
+    sec, nanosec = stamp_parts(time_s)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def stamp_to_s(stamp: Any) -> float:
     """Seconds from a builtin_interfaces/Time."""
-    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
+    return seconds_of(stamp.sec, stamp.nanosec)
 
 
 def make_executor(kind: str) -> Any:
@@ -452,6 +557,12 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
         return 0
     finally:
         if node is not None:
+            leave = getattr(node, "leave_lockstep", None)
+            if callable(leave):
+                try:
+                    leave()
+                except Exception:  # noqa: BLE001 - a context already shut down: the clock sees the node go
+                    pass
             close = getattr(node, "close", None)
             if callable(close):
                 close()

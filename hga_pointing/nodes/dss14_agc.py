@@ -2,8 +2,10 @@
 
 Pairs the true geometry (/truth/attitude, /truth/aps) by stamp, steps
 :class:`hga_pointing.sim.station.Dss14Station` once per truth sample with
-the latest navigation product (the true X- and S-band levels through the
-receiver model, the step the offline campaign calls too) and publishes the
+the true spacecraft-Earth geometry of its 10-s bin (the true X- and S-band
+levels through the receiver model, the step the offline campaign calls too;
+the station sees the true signal, not the ground's navigation product) and
+publishes the
 samples on /ground/agc/x_band and /ground/agc/s_band.  Invalid samples (out of lock)
 are published too, flagged.  The receivers restart after a gap in the truth
 stream (the clock jumped over the cruise).  The hidden parameters of the
@@ -14,20 +16,23 @@ from __future__ import annotations
 
 import math
 
-from hga_msgs.msg import AgcMeasurement, AttitudeTruth, GimbalTruth, Navigation, TruthParameters
+from hga_msgs.msg import AgcMeasurement, AttitudeTruth, GimbalTruth, TruthParameters
 from hga_pointing import topics
 from hga_pointing.errors import MeasurementError
-from hga_pointing.nodes.common import SUBSCRIBER_DEPTH, HgaNode, qos_profile, run_node
-from hga_pointing.nodes.convert import BAND_CODES, fill_header, nav_record, parameters_message, stamp_s
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, SUBSCRIBER_DEPTH, HgaNode, qos_profile, run_node
+from hga_pointing.nodes.convert import BAND_CODES, fill_header, parameters_message, stamp_s
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
+from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.station import STATION, Dss14Station
+from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation
 
 
 class Dss14AgcNode(HgaNode):
     def __init__(self) -> None:
-        super().__init__("dss14_agc", "ground", WORLD_PARAMS)
+        super().__init__("dss14_agc", "ground", (*WORLD_PARAMS, LOCKSTEP_PARAM))
         self.world = world_from_node(self)
         self.station = Dss14Station(self.world)
+        self.navigation = Navigation(self.world)
         self._nav = None
         self._pending: dict[float, dict] = {}
         self._last_t: float | None = None
@@ -41,42 +46,37 @@ class Dss14AgcNode(HgaNode):
                                  qos_profile(topics.ATTITUDE_TRUTH.qos, SUBSCRIBER_DEPTH))
         self.create_subscription(GimbalTruth, topics.GIMBAL_TRUTH.name, self._on_gimbal,
                                  qos_profile(topics.GIMBAL_TRUTH.qos, SUBSCRIBER_DEPTH))
-        self.create_subscription(Navigation, topics.NAVIGATION.name, self._on_nav, qos_profile(topics.NAVIGATION.qos))
-        self.get_logger().info("waiting for /truth/attitude, /truth/aps and /ground/navigation")
-
-    def _on_nav(self, msg: Navigation) -> None:
-        record = nav_record(msg)
-        problem = record.problem()
-        if problem:
-            # Keep the last good product; the message stays in the bag.
-            self.health.reject(problem)
-            self.get_logger().warning(f"ignored: {problem}")
-            return
-        self._nav = record
+        if self.param("lockstep"):
+            # A step is done once its truth is in: the station answers each step by itself.
+            self.join_lockstep()
+        self.get_logger().info("waiting for /truth/attitude and /truth/aps")
 
     def _on_attitude(self, msg: AttitudeTruth) -> None:
-        self._pending.setdefault(stamp_s(msg.header), {})["attitude"] = (msg.pitch_rad, msg.yaw_rad, msg.roll_rad)
+        parts = self._pending.setdefault(stamp_s(msg.header), {"stamp": msg.header.stamp})
+        parts["attitude"] = (msg.pitch_rad, msg.yaw_rad, msg.roll_rad)
         self._process()
 
     def _on_gimbal(self, msg: GimbalTruth) -> None:
-        self._pending.setdefault(stamp_s(msg.header), {})["antenna"] = (msg.boom.antenna_rad, msg.dish.antenna_rad)
+        parts = self._pending.setdefault(stamp_s(msg.header), {"stamp": msg.header.stamp})
+        parts["antenna"] = (msg.boom.antenna_rad, msg.dish.antenna_rad)
         self._process()
 
     def _process(self) -> None:
-        if self._nav is None:
-            return
-        complete = sorted(t for t, parts in self._pending.items() if len(parts) == 2)
+        complete = sorted(t for t, parts in self._pending.items() if len(parts) == 3)
         for t in complete:
             parts = self._pending.pop(t)
-            if self._last_t is not None and t <= self._last_t:
-                continue
-            self._step(t, parts["attitude"], parts["antenna"])
+            if self._last_t is None or t > self._last_t:
+                self._step(t, parts["attitude"], parts["antenna"])
+            if getattr(self, "lockstep", None) is not None:
+                self.lockstep_answer(parts["stamp"])
         if complete:
             for t in [t for t in self._pending if t < complete[-1]]:
                 del self._pending[t]
 
     def _step(self, t: float, attitude: tuple[float, float, float], antenna: tuple[float, float]) -> None:
         self._last_t = t
+        if self._nav is None or bin_start_due(t, self._nav.time_s, NAVIGATION_PERIOD_S):
+            self._nav = self.navigation.record(t)
         try:
             step = self.station.step(t, self._nav, attitude, antenna)
         except MeasurementError as exc:
@@ -101,7 +101,7 @@ class Dss14AgcNode(HgaNode):
         self._truth_pub.publish(fill_header(msg, t, "truth", int(number or 0)))
 
     def fill_diagnostics(self, health) -> None:  # type: ignore[no-untyped-def]
-        health.message = "waiting for truth and navigation" if self._last_t is None else "sampling"
+        health.message = "waiting for the truth" if self._last_t is None else "sampling"
         st = self.station
         health.values.update({"samples_x": str(st.sequence["X"]), "samples_s": str(st.sequence["S"]),
                               "invalid_samples": str(st.invalid), "receiver_restarts": str(max(st.restarts, 0))})

@@ -11,14 +11,17 @@ from __future__ import annotations
 
 from hga_msgs.msg import Navigation as NavigationMsg
 from hga_pointing import topics
-from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import nav_message
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
-from hga_pointing.sim.world import Navigation
+from hga_pointing.sim.lockstep import bin_start_due
+from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation
 
 PARAMS = (
     *WORLD_PARAMS,
-    ParamSpec("period_s", 10.0, "publication period, s of sim time", 1.0, 3600.0),
+    LOCKSTEP_PARAM,
+    ParamSpec("period_s", NAVIGATION_PERIOD_S, "publication period, s of sim time (one product per bin of this "
+                                               "length, at its first step)", 1.0, 3600.0),
 )
 
 
@@ -28,8 +31,16 @@ class NavigationNode(HgaNode):
         self.navigation = Navigation(world_from_node(self))
         self._pub = self.create_publisher(NavigationMsg, topics.NAVIGATION.name, qos_profile(topics.NAVIGATION.qos))
         self._last = None
-        self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick, max_catch_up_s=600.0)
-        self.get_logger().info("waiting for /clock to publish the navigation product")
+        if self.param("lockstep"):
+            self.join_lockstep(on_step=self._on_step)
+            self.get_logger().info("waiting for /lockstep/step to publish the navigation product")
+        else:
+            self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick, max_catch_up_s=600.0)
+            self.get_logger().info("waiting for /clock to publish the navigation product")
+
+    def _on_step(self, now: float) -> None:
+        if self._last is None or bin_start_due(now, self._last.time_s, float(self.param("period_s"))):
+            self._on_tick(now)
 
     def _on_tick(self, now: float) -> None:
         self._last = self.navigation.record(now)

@@ -17,6 +17,22 @@ from hga_pointing.errors import CommandError
 SECONDS_PER_DAY = 86400.0
 
 
+def campaign_start_days(first_window_s: float, lead_s: float) -> float:
+    """Where a campaign's clock starts: ``lead_s`` before the first calibration
+    window, in days from launch (the mission clock's start parameter; sim time
+    is then ``days * SECONDS_PER_DAY``, the same float offline and in the graph)."""
+    return max(0.0, (first_window_s - lead_s) / SECONDS_PER_DAY)
+
+
+END_MARGIN_DAYS = 12.0
+"""A campaign's mission window ends this long after its last calibration's day."""
+
+
+def campaign_end_days(last_calibration_day: float) -> float:
+    """Where a campaign's clock stops, days from launch."""
+    return last_calibration_day + END_MARGIN_DAYS
+
+
 @dataclass
 class MissionClock:
     """Stepped sim time.

@@ -239,6 +239,11 @@ class TruthSignal:
         return {"X": float(self.x_band.signal_dbm(xi, x_level)), "S": float(self.s_band.signal_dbm(xi, s_level))}
 
 
+NAVIGATION_PERIOD_S = 10.0
+"""The navigation product is made once per 10-s bin of sim time (the navigation
+node's ``period_s``); the emulators that need the geometry refresh it on the same bins."""
+
+
 class Navigation:
     """Ground orbit determination: the trajectory sampled at sim times."""
 

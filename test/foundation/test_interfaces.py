@@ -60,7 +60,8 @@ def test_the_interface_set_is_the_designed_one() -> None:
     assert _interface_names("msg") == sorted([
         "AgcMeasurement", "AttitudeTelemetry", "AttitudeTruth", "CalibrationEstimate",
         "CalibrationStatus", "ErrorParameters", "GimbalAxisTelemetry", "GimbalAxisTruth",
-        "GimbalTelemetry", "GimbalTruth", "Navigation", "PointingCorrection", "TruthParameters",
+        "GimbalTelemetry", "GimbalTruth", "LockstepAck", "LockstepStep", "Navigation", "PointingCorrection",
+        "TruthParameters",
     ])
     assert _interface_names("srv") == ["JumpTo"]
     assert _interface_names("action") == ["Slew"]

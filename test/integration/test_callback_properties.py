@@ -129,10 +129,13 @@ class FakeGoalHandle:
 
 
 def _execute(node: Any, goal: Any) -> tuple[FakeGoalHandle, Any, Any]:
-    """Run the execute coroutine until it returns (refused) or waits for the slew (accepted)."""
+    """Run the execute coroutine until it returns (refused) or waits for the slew (accepted):
+    the goal is queued, the next step applies it."""
     handle = FakeGoalHandle(goal)
     coroutine = node._execute(handle)
     try:
+        coroutine.send(None)  # queued for the next step
+        node._apply_goals(len(node._queued))
         coroutine.send(None)
     except StopIteration as stop:
         return handle, stop.value, None
@@ -212,16 +215,20 @@ def test_a_busy_axis_refuses_any_second_goal_without_disturbing_the_slew(aps, se
 @PROPERTY
 @given(days=st.one_of(st.floats(-10.0, 500.0), WILD_FLOATS))
 def test_jump_moves_the_clock_forward_or_is_refused_with_a_reason(clock, days: float) -> None:
+    """In lockstep (the default) an accepted jump is the clock's next step: it is held
+    until the step that asked for it is done; a refused one leaves nothing held."""
     clock.clock.now_s = 10.0 * 86400.0  # day 10, well inside the default window
+    clock._jump_to_s = None
     before_s, refused = clock.clock.now_s, clock.health.rejected
     response = clock._on_jump(JumpTo.Request(days_from_launch=days), JumpTo.Response())
+    assert clock.clock.now_s == before_s  # no participant has answered: the clock holds
     if response.success:
-        assert math.isfinite(days) and clock.clock.now_s > before_s
-        assert clock.clock.now_s <= clock.clock.end_s
+        assert math.isfinite(days) and clock._jump_to_s > before_s
+        assert clock._jump_to_s <= clock.clock.end_s
         assert response.reason == ""
     else:
         assert response.reason.strip(), days
-        assert clock.clock.now_s == before_s
+        assert clock._jump_to_s is None
         assert clock.health.rejected == refused + 1 and clock.health.last_rejection == response.reason
     assert response.now_days_from_launch == pytest.approx(clock.clock.now_s / 86400.0)
 
@@ -347,6 +354,7 @@ def _feed_pass(calibration: Any, inputs: list[tuple[str, float, int, float, bool
         buffer_before = list(getattr(calibration.loop.current, buffer_name))
         dropped_before, received_before = monitor.dropped, monitor.received
         getattr(calibration, callback)(make(time_s, sequence, value, flag))
+        calibration.loop.take_inputs(math.inf)  # what the next tick does first
         if monitor.dropped > dropped_before:
             assert monitor.last_problem.strip()
             assert list(getattr(calibration.loop.current, buffer_name)) == buffer_before, (name, time_s, sequence)
@@ -375,6 +383,7 @@ def test_calibration_takes_any_navigation_message_without_raising(ros, values, s
         start_s = _open_pass(calibration) if open_pass else 1.6e6
         for i, (a, b, c) in enumerate(values):
             calibration._on_nav(_nav_msg(start_s + i, sequence, a, b, c, days))
+            calibration.loop.take_inputs(math.inf)
         if open_pass:
             assert all(k.strip() for k in calibration.loop.current.rejections)
 
@@ -384,7 +393,9 @@ def test_a_stale_gimbal_sample_does_not_replace_the_current_one(ros) -> None:
     with _fresh_calibration() as calibration:
         start_s = _open_pass(calibration)
         calibration._on_gimbal(_gimbal_msg(start_s + 10.0, 10, 0.1, -0.2))
+        calibration.loop.take_inputs(math.inf)  # a tick between the two (one tick sorts by stamp)
         calibration._on_gimbal(_gimbal_msg(start_s + 5.0, 5, 2.5, 2.5))  # older: the pass drops it
+        calibration.loop.take_inputs(math.inf)
         assert calibration.loop.current.monitors["gimbal"].dropped == 1
         assert calibration.loop.last_gimbal.time_s == start_s + 10.0
 
@@ -393,7 +404,9 @@ def test_a_dropped_agc_sample_does_not_move_the_agc_frontier(ros) -> None:
     with _fresh_calibration() as calibration:
         start_s = _open_pass(calibration)
         calibration._on_agc(_agc_msg(start_s + 10.0, 2))
+        calibration.loop.take_inputs(math.inf)  # a tick between the two (one tick sorts by stamp)
         calibration._on_agc(_agc_msg(start_s + 1e7, 2))  # the same sequence again: dropped
+        calibration.loop.take_inputs(math.inf)
         assert calibration.loop.current.monitors["agc_x"].dropped == 1
         assert calibration.loop.last_agc_s == start_s + 10.0
 
@@ -405,6 +418,7 @@ def test_a_non_finite_navigation_message_is_not_kept(ros) -> None:
         good = TrueNavigation(WorldConfig.load()).record(1.6e6)
         calibration.loop.nav = good
         calibration._on_nav(_nav_msg(1.6e6 + 10.0, 3, math.nan, 1e11, -130.0, math.nan))
+        calibration.loop.take_inputs(math.inf)
         assert calibration.loop.nav is good
 
 
@@ -412,36 +426,30 @@ def test_a_restarted_gimbal_stream_with_an_older_stamp_does_not_raise(ros) -> No
     with _fresh_calibration() as calibration:
         start_s = _open_pass(calibration)
         calibration._on_gimbal(_gimbal_msg(start_s + 100.0, 10, moving=True))
+        calibration.loop.take_inputs(math.inf)  # a tick between the two (one tick sorts by stamp)
         calibration._on_gimbal(_gimbal_msg(start_s + 50.0, 1, moving=False))  # restart, older stamp
+        calibration.loop.take_inputs(math.inf)
         assert calibration.loop.current.rejections["stale gimbal telemetry"] == 1
 
 
 def test_dss14_agc_skips_a_sample_it_cannot_compute(ros) -> None:
     from hga_msgs.msg import AttitudeTruth, GimbalTruth
     from hga_pointing.nodes.dss14_agc import Dss14AgcNode
-    from hga_pointing.nodes.convert import nav_message
-    from hga_pointing.sim.world import Navigation as TrueNavigation
 
     node = Dss14AgcNode()
     try:
         t = 1.6e6
-        nav = nav_message(TrueNavigation(node.world).record(t))
-        nav.earth_range_m = 0.0  # a broken navigation product
-        node._on_nav(nav)
-        assert node._nav is None, "a broken navigation product was kept"
-        assert node.health.rejected == 1 and "earth_range_m" in node.health.last_rejection
         attitude, gimbal = AttitudeTruth(), GimbalTruth()
         attitude.header.stamp = gimbal.header.stamp = _stamp(t)
         node._on_attitude(attitude)
         node._on_gimbal(gimbal)
-        assert node.station.sequence == {"X": 0, "S": 0}  # nothing computed without navigation
-        # a good product, then a truth sample with a NaN angle: skipped with a reason
-        node._on_nav(nav_message(TrueNavigation(node.world).record(t)))
+        assert node.health.rejected == 0 and node._last_t == t
+        # a truth sample with a NaN angle: skipped with a reason
         attitude.pitch_rad = float("nan")
         attitude.header.stamp = gimbal.header.stamp = _stamp(t + 1.0)
         node._on_attitude(attitude)
         node._on_gimbal(gimbal)
-        assert node.health.rejected == 2 and "skipped" in node.health.last_rejection
+        assert node.health.rejected == 1 and "skipped" in node.health.last_rejection
     finally:
         node.destroy_node()
 

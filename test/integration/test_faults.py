@@ -186,6 +186,9 @@ class Graph:
         self.world = WorldConfig.load(seed=SEED)
         args = SimpleNamespace(seed=SEED, truth=None, schedule=None, prior=None, models=None, mission=None,
                                short=POINTS, short_dwell=DWELL_S, max_calibrations=1, speedup=SPEEDUP,
+                               # Free-running: these faults are wall-clock ones (in lockstep a
+                               # lost node holds the clock instead).
+                               free_running=True,
                                bags=str(out / "bags"))
         campaign = out / "bags" / "faults"
         campaign.mkdir(parents=True, exist_ok=True)

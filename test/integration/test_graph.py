@@ -1,13 +1,14 @@
-"""The node graph as separate processes on real Fast DDS (issue: node graph).
+"""The node graph as separate processes on real Fast DDS .
 
 - every executable starts alone, comes up (its /diagnostics status), publishes
   and stops cleanly on SIGINT (exit 0), and refuses a bad parameter naming it;
 - graph introspection proves the calibration node subscribes to no /truth/...
   topic while the emulators publish there;
 - a shortened two-calibration campaign through the real multi-process graph
-  moves the estimate toward the truth with a shrinking covariance, and
-  agrees with the offline campaign (estimates and sigmas) within the reported 1-sigma (at 60x, the
-  speed-up make campaign uses; README "Graph versus offline").
+  moves the estimate toward the truth with a shrinking covariance, and, in
+  lockstep, gives the offline campaign's samples, estimate and covariance to
+  1e-9 (bit for bit in fact), as fast as it runs with a CPU hog on every core
+  and capped at x360; the two runs' JSON is identical (README "Graph versus offline").
 """
 
 from __future__ import annotations
@@ -128,10 +129,10 @@ def test_sigint_stops_a_node_started_with_sigint_ignored(when: str, tmp_path: Pa
             time.sleep(0.3)  # well inside the imports (rclpy, numpy, the ephemeris take seconds)
         else:
             deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-            while "waiting for /clock" not in log.read_text() and time.monotonic() < deadline:
+            while "waiting for /" not in log.read_text() and time.monotonic() < deadline:
                 assert proc.poll() is None, log.read_text()
                 time.sleep(0.1)
-            assert "waiting for /clock" in log.read_text()
+            assert "waiting for /" in log.read_text()  # /lockstep/step (the default) or /clock
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=STOP_TIMEOUT_S)
     finally:
@@ -253,18 +254,37 @@ def test_diagnostics_count_matched_endpoints_and_a_reconnect_as_a_new_match(ros,
             ros.destroy_subscription(diag)
 
 
-@pytest.fixture(scope="module")
-def graph_campaign(tmp_path_factory) -> dict:
-    out = tmp_path_factory.mktemp("graph_campaign")
+CAMPAIGN_ARGS = ["--short", "6", "--short-dwell", "150", "--max-calibrations", "2", "--seed", "3", "--no-record",
+                 "--quiet", "--timeout-s", "600"]
+
+
+def _campaign(out: Path, *extra: str) -> dict:
     result = out / "graph.json"
-    cmd = [str(EXE_DIR / "hga-campaign"), "--short", "6", "--short-dwell", "150", "--max-calibrations", "2",
-           "--speedup", "60", "--seed", "3", "--bags", str(out), "--name", "short", "--json", str(result),
-           "--no-record", "--quiet", "--timeout-s", "600"]
+    cmd = [str(EXE_DIR / "hga-campaign"), *CAMPAIGN_ARGS, "--bags", str(out), "--name", "short",
+           "--json", str(result), *extra]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=700, env=dict(os.environ))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     payload = json.loads(result.read_text())
     payload["stdout"] = proc.stdout
     return payload
+
+
+@pytest.fixture(scope="module")
+def graph_campaign(tmp_path_factory) -> dict:
+    """Lockstep as fast as the graph runs, with both cores kept busy by a CPU hog."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 2)]
+    try:
+        return _campaign(tmp_path_factory.mktemp("graph_campaign"))
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+
+
+@pytest.fixture(scope="module")
+def capped_campaign(tmp_path_factory) -> dict:
+    """Lockstep held to at most 360 sim seconds per wall second."""
+    return _campaign(tmp_path_factory.mktemp("capped_campaign"), "--speedup", "360")
 
 
 def test_shortened_campaign_moves_estimate_toward_truth(graph_campaign: dict) -> None:
@@ -284,38 +304,45 @@ def test_shortened_campaign_moves_estimate_toward_truth(graph_campaign: dict) ->
     assert graph_campaign["problems"] == []
 
 
-DIFFERENCE_SIGMAS = 4.5
-"""Bound on |graph - offline| in units of sqrt(sigma_graph^2 + sigma_offline^2), from this model of
-the scatter.  Same seed and truth, but the free-running graph's AGC receivers start at the first
-truth sample they see and its slews land where the goal round trips put them, so its 5-s windows
-and noise draws are not the offline run's: the two estimates are two estimates of one truth from
-(close to) independent noise, and their difference has a variance of at most the sum of the two
-variances (the shared prior and shared samples only make it smaller).  16 comparisons per run at
-a two-sided normal tail of 6.8e-6 each: a false alarm in fewer than 1 run in 9,000.  (The earlier
-bounds of 1 and 2 sigma of the offline run alone had a chance of 0.16 and 0.05 per comparison:
-they failed by chance, as seen in CI.)"""
+EXACT_RTOL = 1e-9
+"""Graph and offline compute the same thing (the same ground loop on the same records in the same
+order, lockstep time): they agree to the last bit, and to 1e-9 relative in any case."""
 
 
-def test_graph_agrees_with_offline_within_the_scatter_of_two_runs(graph_campaign: dict) -> None:
+def _offline_short():  # type: ignore[no-untyped-def]
     from hga_pointing.estimation.campaign import run_offline
     from hga_pointing.sequencing.sequencer import SequencerConfig
     from hga_pointing.sim.world import WorldConfig
 
-    offline = run_offline(WorldConfig.load(seed=3), SequencerConfig(shortened_points=6, shortened_dwell_s=150.0),
-                          max_calibrations=2)
-    for graph_cal, off_cal in zip(graph_campaign["calibrations"], offline.calibrations, strict=True):
-        assert graph_cal["samples_used"] > 30 and off_cal["samples_used"] > 30
-        for key in ("z4", "z5", "z6", "z7", "z8", "z9", "z10", "z11"):
-            diff = abs(graph_cal["estimate"][key] - off_cal["estimate"][key])
-            scale = math.hypot(graph_cal["sigma"][key], off_cal["sigma"][key])
-            assert diff <= DIFFERENCE_SIGMAS * scale, (graph_cal["number"], key, diff / scale)
-        # Timing costs the graph a few samples at the slews (66 against 68 seen): a pass that lost
-        # 40 % of them would point at a fault, not at timing.
-        assert abs(graph_cal["samples_used"] - off_cal["samples_used"]) <= 0.4 * off_cal["samples_used"]
-        # The covariances agree too: a data-dominated sigma scales as 1/sqrt(samples), so within
-        # 40 % of the samples every z4..z11 sigma is within [0.77, 1.29] of the offline one.
-        for key in ("z4", "z5", "z6", "z7", "z8", "z9", "z10", "z11"):
-            ratio = graph_cal["sigma"][key] / off_cal["sigma"][key]
-            assert 0.7 <= ratio <= 1.3, (graph_cal["number"], key, ratio)
-    np.testing.assert_allclose(
-        [c["truth"]["z7"] for c in graph_campaign["calibrations"]], [c["truth"]["z7"] for c in offline.calibrations])
+    return run_offline(WorldConfig.load(seed=3), SequencerConfig(shortened_points=6, shortened_dwell_s=150.0),
+                       max_calibrations=2)
+
+
+@pytest.mark.parametrize("which", ["graph_campaign", "capped_campaign"])
+def test_the_graph_in_lockstep_gives_the_offline_answer_at_any_speed_and_load(which: str, request) -> None:
+    graph = request.getfixturevalue(which)
+    assert graph["lockstep"] is True
+    offline = _offline_short()
+    assert [c["number"] for c in graph["calibrations"]] == [c["number"] for c in offline.calibrations] == [1, 2]
+    for graph_cal, off_cal in zip(graph["calibrations"], offline.calibrations, strict=True):
+        assert graph_cal["samples_used"] == off_cal["samples_used"] > 30
+        assert graph_cal["samples_rejected"] == off_cal["samples_rejected"]
+        keys = list(off_cal["estimate"])
+        np.testing.assert_allclose([graph_cal["estimate"][k] for k in keys], [off_cal["estimate"][k] for k in keys],
+                                   rtol=EXACT_RTOL, atol=0.0)
+        np.testing.assert_allclose(graph_cal["covariance_table_units"], off_cal["covariance_table_units"],
+                                   rtol=EXACT_RTOL, atol=EXACT_RTOL * np.max(np.abs(off_cal["covariance_table_units"])))
+        assert graph_cal["nees"] == pytest.approx(off_cal["nees"], rel=EXACT_RTOL)
+
+
+WALL_KEYS = {"wall_time_s", "real_time_factor", "wall_breakdown_s", "clock_running_real_time_factor",
+             "speedup_requested", "bag", "stdout", "node_exit_codes", "sim_time_s"}
+"""Fields of the wall clock or of the run's place (``sim_time_s`` is the orchestrator's reckoning
+from the status messages it happened to receive, a follower's measurement)."""
+
+
+def test_two_lockstep_runs_give_identical_campaign_json(graph_campaign: dict, capped_campaign: dict) -> None:
+    def strip(payload: dict) -> dict:
+        return {k: v for k, v in payload.items() if k not in WALL_KEYS}
+
+    assert json.dumps(strip(graph_campaign), sort_keys=True) == json.dumps(strip(capped_campaign), sort_keys=True)

@@ -37,6 +37,8 @@ pytestmark = pytest.mark.integration
 GRAPH_NODES = ("mission_clock", "navigation", "attitude_control", "aps_emulator", "dss14_agc", "calibration")
 """The executables of the graph; each node is named like its executable."""
 NODE_ARGS: dict[str, list[str]] = {name: [] for name in GRAPH_NODES}
+# Lockstep at most 360x (the default is as fast as the graph runs), a pace the bridge follows.
+NODE_ARGS["mission_clock"] = ["--ros-args", "-p", "speedup:=360.0"]
 SEGMENTS = {"spacecraft", "ground", "infrastructure"}
 TIMEOUT_S = 25.0
 STATUS_ABORTED = 6

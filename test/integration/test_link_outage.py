@@ -233,6 +233,9 @@ def _campaign_params(tmp_path: Path) -> Path:
 
     args = SimpleNamespace(seed=3, truth=None, schedule=None, prior=None, models=None, mission=None,
                            short=SHORT_POINTS, short_dwell=SHORT_DWELL_S, max_calibrations=1, speedup=SPEEDUP,
+                               # Free-running: these faults are wall-clock ones (in lockstep a
+                               # lost node holds the clock instead).
+                               free_running=True,
                            bags=str(tmp_path / "bags"))
     out_dir = tmp_path / "bags" / "outage"
     out_dir.mkdir(parents=True)

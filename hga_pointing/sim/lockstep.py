@@ -1,0 +1,198 @@
+"""Lockstep sim time: the clock's barrier and a participant's gate, pure Python.
+
+In lockstep the mission clock publishes one step at a time and every node
+that takes part answers it.  The next step goes out only when each
+participant has answered the current one and, through the counts the step
+carries, every message any of them sent before it has reached its reader.
+A step is then a causal cut of the graph: whatever runs at step ``t`` sees
+exactly the messages sent in the steps before ``t``, whatever the speed or
+the load of the machine.  The order within a step is fixed by the data:
+the spacecraft emulators and the ground tick at ``t`` side by side, the
+station steps once the truth of ``t`` is in, the APS applies at ``t`` the
+goals the ground sent at ``t - step``, and the ground sees the telemetry of
+``t`` at its tick of ``t + step`` (the offline campaign keeps that order).
+
+:class:`StepGate` is a participant's side (its received counts and when a
+step may run), :class:`LockstepBarrier` the clock's (the participants it has
+heard of, the channel totals, who it waits for), and :func:`next_step_time`
+the clock's rule for the next step, shared with the offline campaign.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+SLEW_GOAL = "/spacecraft/aps/slew/goal"
+"""Channel of the Slew goals the ground sends (counted when the APS queues them)."""
+SLEW_RESULT = "/spacecraft/aps/slew/result"
+"""Channel of the Slew results (counted when the APS finishes a goal, when the ground gets it)."""
+JUMP_REQUEST = "/mission_clock/jump_to/request"
+"""Channel of the ground's jump requests to the mission clock."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step as a participant sees it: index, sim time (s) and the channel totals
+    sent before it."""
+
+    index: int
+    time_s: float
+    sent: Mapping[str, int]
+
+
+class StepGate:
+    """A participant's side of the barrier.
+
+    It counts the messages the node receives on the channels it consumes.  A
+    step may run once every count has reached the total the step announces,
+    less what the node missed before it joined (a node that joins, or
+    restarts, starts even with the graph at its first step).
+
+    Args:
+        consumes: the channels whose messages a step must have received.
+    """
+
+    def __init__(self, consumes: Iterable[str]) -> None:
+        self.received: dict[str, int] = {c: 0 for c in consumes}
+        self._offset: dict[str, int] | None = None
+        self.pending: Step | None = None
+        self.current: Step | None = None
+        """The step being run, or the last one run."""
+        self.last_index: int | None = None
+        self.steps = 0
+        self.forgiven: dict[str, int] = {}
+        """Messages given up on, per channel (:meth:`forgive`)."""
+
+    def receive(self, channel: str, count: int = 1) -> None:
+        """``count`` messages arrived on ``channel``."""
+        if channel in self.received:
+            self.received[channel] += count
+
+    def announce(self, step: Step) -> bool:
+        """A step arrived; False when it is one already run or announced."""
+        if self.last_index is not None and step.index <= self.last_index:
+            return False
+        if self.pending is not None and step.index <= self.pending.index:
+            return False
+        if self._offset is None:
+            self._offset = {c: max(0, int(step.sent.get(c, 0)) - n) for c, n in self.received.items()}
+        self.pending = step
+        return True
+
+    def due(self, channel: str) -> int:
+        """Messages on ``channel`` sent before the pending step (before the current
+        one while it runs); 0 before the first step."""
+        step = self.pending or self.current
+        if step is None or self._offset is None:
+            return 0
+        return max(0, int(step.sent.get(channel, 0)) - self._offset.get(channel, 0))
+
+    def missing(self) -> dict[str, int]:
+        """Per channel, the messages the pending step still waits for."""
+        if self.pending is None:
+            return {}
+        return {c: self.due(c) - n for c, n in self.received.items() if n < self.due(c)}
+
+    def forgive(self) -> dict[str, int]:
+        """Stop waiting for the messages the pending step still misses (their sender
+        died before they left it); returns what was given up, per channel."""
+        missing = self.missing()
+        if self._offset is not None:
+            for channel, n in missing.items():
+                self._offset[channel] = self._offset.get(channel, 0) + n
+        self.forgiven = _add(self.forgiven, missing)
+        return missing
+
+    def ready(self) -> bool:
+        """A step is pending and every message sent before it has arrived."""
+        return self.pending is not None and not self.missing()
+
+    def take(self) -> Step:
+        """The pending step, now run (call when :meth:`ready`)."""
+        step = self.pending
+        assert step is not None
+        self.pending = None
+        self.current = step
+        self.last_index = step.index
+        self.steps += 1
+        return step
+
+
+def _add(a: Mapping[str, int], b: Mapping[str, int]) -> dict[str, int]:
+    return {c: a.get(c, 0) + b.get(c, 0) for c in {*a, *b}}
+
+
+@dataclass
+class Participant:
+    """What the clock knows of one participant."""
+
+    instance: str
+    sent: dict[str, int] = field(default_factory=dict)
+    answered_s: float | None = None
+
+
+class LockstepBarrier:
+    """The clock's side: the participants it has heard of and the channel totals.
+
+    Args:
+        required: nodes that must have answered the first step before the
+            second one goes out (the launcher names the graph it started).
+    """
+
+    def __init__(self, required: Iterable[str] = ()) -> None:
+        self.required = {n.lstrip("/") for n in required}
+        self.participants: dict[str, Participant] = {}
+        self.totals: dict[str, int] = {}
+        self.restarts = 0
+
+    def answer(self, node: str, instance: str, time_s: float, sent: Mapping[str, int], leaving: bool = False) -> None:
+        """A participant's answer to the step at ``time_s``.
+
+        A node's counts grow by what it sent since its last answer; a node
+        that restarted (a new ``instance``) counts from zero again.
+        """
+        node = node.lstrip("/")
+        known = self.participants.get(node)
+        if known is None or known.instance != instance:
+            if known is not None:
+                self.restarts += 1
+            known = self.participants[node] = Participant(instance)
+        for channel, count in sent.items():
+            delta = int(count) - known.sent.get(channel, 0)
+            if delta > 0:
+                self.totals[channel] = self.totals.get(channel, 0) + delta
+            known.sent[channel] = int(count)
+        known.answered_s = time_s
+        if leaving:
+            del self.participants[node]
+            self.required.discard(node)
+
+    def waiting_for(self, time_s: float) -> list[str]:
+        """The nodes that have not answered the step at ``time_s`` (required ones
+        not heard of yet included), sorted."""
+        late = {n for n, p in self.participants.items() if p.answered_s != time_s}
+        return sorted(late | (self.required - set(self.participants)))
+
+    def complete(self, time_s: float, received: Mapping[str, int]) -> bool:
+        """Every participant has answered the step at ``time_s`` and the clock has
+        received every message sent to it (``received``: its own counts)."""
+        if not self.participants or self.waiting_for(time_s):
+            return False
+        return all(n >= self.totals.get(channel, 0) for channel, n in received.items())
+
+
+def next_step_time(now_s: float, step_s: float, jump_to_s: float | None, end_s: float) -> float:
+    """The sim time after a step at ``now_s``: a requested jump when it lands beyond
+    the next step, else ``now_s + step_s``; never past ``end_s``."""
+    if jump_to_s is not None and math.isfinite(jump_to_s) and jump_to_s > now_s + step_s:
+        return min(jump_to_s, end_s)
+    return min(now_s + step_s, end_s)
+
+
+def bin_start_due(now_s: float, last_s: float | None, period_s: float) -> bool:
+    """A product made once per ``period_s`` bin of sim time (the navigation product,
+    the attitude emulator's view of the Sun-Canopus geometry): due at the first
+    step of each bin, whenever the node started, jumps included."""
+    return last_s is None or math.floor(now_s / period_s) != math.floor(last_s / period_s)

@@ -1,0 +1,106 @@
+"""Lockstep time's two sides (hga_pointing/sim/lockstep.py): a participant's gate and the clock's barrier."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from hga_pointing.sim.lockstep import (
+    JUMP_REQUEST,
+    SLEW_GOAL,
+    LockstepBarrier,
+    Step,
+    StepGate,
+    bin_start_due,
+    next_step_time,
+)
+
+TM = "/spacecraft/aps/telemetry"
+
+
+def test_a_step_runs_only_once_every_message_sent_before_it_has_arrived() -> None:
+    gate = StepGate([TM, SLEW_GOAL])
+    assert gate.announce(Step(1, 100.0, {}))
+    assert gate.ready()
+    assert gate.take().time_s == 100.0
+    # Step 2 announces 1 telemetry message and 2 goals sent during step 1.
+    assert gate.announce(Step(2, 101.0, {TM: 1, SLEW_GOAL: 2}))
+    assert not gate.ready() and gate.missing() == {TM: 1, SLEW_GOAL: 2}
+    gate.receive(TM)
+    gate.receive(SLEW_GOAL)
+    assert gate.missing() == {SLEW_GOAL: 1}
+    gate.receive("/not/consumed")
+    assert not gate.ready()
+    gate.receive(SLEW_GOAL)
+    assert gate.ready()
+    step = gate.take()
+    # While it runs, what was due is still known (the APS applies that many goals).
+    assert step.index == 2 and gate.due(SLEW_GOAL) == 2 and gate.current == step
+    # A step seen again (the latched topic redelivered) does not run twice.
+    assert not gate.announce(Step(2, 101.0, {TM: 1, SLEW_GOAL: 2}))
+    assert gate.steps == 2
+
+
+def test_a_node_that_joins_late_starts_even_with_the_graph() -> None:
+    gate = StepGate([TM])
+    gate.receive(TM)  # one message that arrived before its first step
+    assert gate.announce(Step(40, 140.0, {TM: 39}))
+    assert gate.ready()  # it cannot wait for the 38 messages sent before it started
+    gate.take()
+    gate.announce(Step(41, 141.0, {TM: 40}))
+    assert gate.missing() == {TM: 1}
+    gate.receive(TM)
+    assert gate.ready()
+
+
+def test_the_clock_waits_for_every_participant_and_every_message_sent_to_it() -> None:
+    barrier = LockstepBarrier(required=["aps_emulator", "calibration"])
+    assert not barrier.complete(1, {})  # nobody yet
+    barrier.answer("/aps_emulator", "a", 1, {TM: 1})
+    assert barrier.waiting_for(1) == ["calibration"]
+    barrier.answer("/calibration", "c", 1, {SLEW_GOAL: 1, JUMP_REQUEST: 1})
+    assert barrier.waiting_for(1) == []
+    # The jump request the calibration sent has not reached the clock yet.
+    assert not barrier.complete(1, {JUMP_REQUEST: 0})
+    assert barrier.complete(1, {JUMP_REQUEST: 1})
+    assert barrier.totals == {TM: 1, SLEW_GOAL: 1, JUMP_REQUEST: 1}
+    # Counts grow by what each node sent since its last answer.
+    barrier.answer("/aps_emulator", "a", 2, {TM: 2})
+    assert barrier.totals[TM] == 2 and barrier.waiting_for(2) == ["calibration"]
+
+
+def test_a_restarted_participant_counts_afresh_and_a_leaving_one_is_not_waited_for() -> None:
+    barrier = LockstepBarrier()
+    barrier.answer("aps_emulator", "first", 5, {TM: 100})
+    barrier.answer("aps_emulator", "second", 6, {TM: 1})  # restarted: its counter began at 0
+    assert barrier.totals[TM] == 101 and barrier.restarts == 1
+    barrier.answer("navigation", "n", 6, {})
+    barrier.answer("navigation", "n", 0, {}, leaving=True)
+    assert barrier.waiting_for(7) == ["aps_emulator"]
+    assert list(barrier.participants) == ["aps_emulator"]
+
+
+@pytest.mark.parametrize(("jump", "expected"), [(None, 101.0), (100.5, 101.0), (101.0, 101.0), (5000.0, 5000.0),
+                                                (math.nan, 101.0), (1e9, 9000.0)])
+def test_the_next_step_is_a_jump_only_beyond_the_next_second(jump: float | None, expected: float) -> None:
+    assert next_step_time(100.0, 1.0, jump, 9000.0) == expected
+
+
+def test_a_binned_product_is_due_at_the_first_step_of_each_bin_whenever_the_node_started() -> None:
+    starts = [95.0, 96.0, 99.5, 100.0, 101.0, 109.9, 110.2, 5000.3]
+    due = [t for k, t in enumerate(starts) if bin_start_due(t, starts[k - 1] if k else None, 10.0)]
+    assert due == [95.0, 100.0, 110.2, 5000.3]
+
+
+def test_a_step_can_give_up_on_messages_that_never_come() -> None:
+    gate = StepGate([TM])
+    gate.announce(Step(1, 1.0, {}))
+    gate.take()
+    gate.announce(Step(2, 2.0, {TM: 3}))
+    gate.receive(TM)
+    assert gate.forgive() == {TM: 2}
+    assert gate.ready() and gate.forgiven == {TM: 2}
+    gate.take()
+    gate.announce(Step(3, 3.0, {TM: 4}))
+    assert gate.missing() == {TM: 1}  # the next message is waited for again
