@@ -181,14 +181,14 @@ def _stamp(msg: Any) -> float:
 class Graph:
     """The orchestrated graph of one shortened calibration, node by node."""
 
-    def __init__(self, out: Path, record: bool = False) -> None:
+    def __init__(self, out: Path, record: bool = False, free_running: bool = True) -> None:
         self.out = out
         self.world = WorldConfig.load(seed=SEED)
         args = SimpleNamespace(seed=SEED, truth=None, schedule=None, prior=None, models=None, mission=None,
                                short=POINTS, short_dwell=DWELL_S, max_calibrations=1, speedup=SPEEDUP,
-                               # Free-running: these faults are wall-clock ones (in lockstep a
-                               # lost node holds the clock instead).
-                               free_running=True,
+                               # Free-running for the wall-clock faults (in lockstep a lost
+                               # node holds the clock instead); the APS restart runs in lockstep.
+                               free_running=free_running,
                                bags=str(out / "bags"))
         campaign = out / "bags" / "faults"
         campaign.mkdir(parents=True, exist_ok=True)
@@ -259,7 +259,8 @@ def probe():
 @pytest.fixture
 def graph(tmp_path: Path, probe: Probe, request):
     probe.reset()  # module-scoped: nothing of the previous test's graph may count in this one
-    g = Graph(tmp_path, record=getattr(request, "param", False))
+    g = Graph(tmp_path, record=getattr(request, "param", False),
+              free_running=not request.node.name.startswith("test_aps_restart"))
     wall0 = time.monotonic()
     try:
         yield g
@@ -363,16 +364,25 @@ def _saved_frontier(graph: Graph) -> dict[str, float]:
     """What the saved state has taken of each input: the last telemetry sequence, the last AGC time
     (its stream monitors, which see every message the node takes)."""
     try:
-        monitors = ((json.loads(graph.state_file.read_text()).get("pass")) or {}).get("monitors") or {}
+        state = json.loads(graph.state_file.read_text())
+        monitors = (state.get("pass") or {}).get("monitors") or {}
     except (OSError, ValueError):
         return {}
+    # Records the node holds for its next tick are saved with it (and restored) too.
+    held = {"attitude": (topics.ATTITUDE_TELEMETRY.name, "sequence"), "gimbal": (topics.GIMBAL_TELEMETRY.name, "sequence"),
+            "nav": (topics.NAVIGATION.name, "sequence"), "agc": (topics.AGC_X.name, "time_s")}
+    newest_held: dict[str, float] = {}
+    for kind, fields in state.get("held") or []:
+        if kind in held and (kind != "agc" or fields.get("band") == "X"):
+            topic, key = held[kind]
+            newest_held[topic] = max(newest_held.get(topic, -1.0), float(fields[key]))
     frontier = {}
     for topic, name, key in ((topics.ATTITUDE_TELEMETRY.name, "attitude", "last_sequence"),
                              (topics.GIMBAL_TELEMETRY.name, "gimbal", "last_sequence"),
                              (topics.AGC_X.name, "agc_x", "last_time_s"),
                              (topics.NAVIGATION.name, "nav", "last_sequence")):
         value = (monitors.get(name) or {}).get(key)
-        frontier[topic] = -1.0 if value is None else float(value)
+        frontier[topic] = max(-1.0 if value is None else float(value), newest_held.get(topic, -1.0))
     return frontier
 
 
