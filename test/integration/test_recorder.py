@@ -154,13 +154,20 @@ def on_disk_sequences(campaign_dir: Path, topic: str) -> set[int]:
     return found
 
 
+SIGKILL_TICKS = 2000
+"""The SIGKILL test's stream: pass 1 from 5.0 s to 11.25 s after "ticking", so that the
+recorder, killed 0.5 s into it, is back before the pass ends: the check of the killed bag
+and the restart take about 3 s of start-up (more on a loaded machine), and with 1,200 ticks
+(pass 1 ending 3.25 s after the kill) a restart that came late began the next segment instead."""
+
+
 def test_sigkill_keeps_everything_up_to_the_last_flush_and_a_restart_continues(tmp_path: Path) -> None:
     campaign_dir = tmp_path / CAMPAIGN
     recorder = NodeProcess("recorder", recorder_args(tmp_path), log_dir=tmp_path)
-    peer = start_publisher(TICKS, TICK_RATE_HZ)  # pass 1 from 3.0 s to 6.75 s after "ticking"
+    peer = start_publisher(SIGKILL_TICKS, TICK_RATE_HZ)
     restarted: NodeProcess | None = None
     try:
-        time.sleep(3.5)
+        time.sleep(0.2 * SIGKILL_TICKS / TICK_RATE_HZ + 0.5)  # 0.5 s into pass 1
         killed_at_s = time.time()
         recorder.kill()  # SIGKILL
         killed_segment = campaign_dir / passes.load_index(campaign_dir).segments[-1].name
@@ -196,7 +203,7 @@ def test_sigkill_keeps_everything_up_to_the_last_flush_and_a_restart_continues(t
     final = on_disk_sequences(campaign_dir, topics.ATTITUDE_TELEMETRY.name)
     # The restarted recorder records the rest of the stream (how soon after the restart it is
     # subscribed again depends on the machine's load, so only the end is required).
-    assert TICKS in final and final - after_kill
+    assert SIGKILL_TICKS in final and final - after_kill
 
 
 def test_a_publisher_with_weaker_qos_joining_later_is_recorded_too(tmp_path: Path) -> None:
