@@ -9,10 +9,9 @@ bag reduction and the offline campaign run the same code on the same data.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -168,7 +167,7 @@ def wire_time_s(time_s: float) -> float:
 def on_the_wire(record: Any) -> Any:
     """A record as its reader gets it from the message: the stamp to the nanosecond
     (every other field is float64 on the wire, unchanged)."""
-    return dataclasses.replace(record, time_s=wire_time_s(record.time_s))
+    return replace(record, time_s=wire_time_s(record.time_s))
 
 
 def stamp_s(header: Any) -> float:

@@ -13,6 +13,10 @@ string instance
 builtin_interfaces/Time stamp
 # true: the node leaves lockstep (a clean stop); the clock stops waiting for it.
 bool leaving
+# The sim time, s since launch, the node asks the next step to jump to (the
+# ground, over the cruise); NaN: none.  A jump to no later than the next step
+# is not one.
+float64 jump_to_s
 # Per channel, the messages this node has sent on it since it started
 # (see LockstepStep.channels).
 string[] channels

@@ -507,17 +507,18 @@ def run_graph_campaign(args: Any) -> int:
         clock_started = watcher.wall0 = time.perf_counter()
         timeout_s = float(getattr(args, "timeout_s", 0) or 3600.0)
         all_running = False
-        clock_said = ""
+        held_for = ""
         while len(watcher.finals) < expected:
             watcher.spin(0.5)
             clock = watcher.health.get("mission_clock")
-            waiting = clock.message if clock is not None and "waiting for" in clock.message else ""
+            # The clock's WARN of a lockstep wait names the nodes it waits for (its diagnostics).
+            holding = clock.values.get("waiting_for", "") if clock and clock.message.startswith("lockstep: waiting") else ""
             if not args.quiet:
                 for line in watcher.drain_lines():
                     print(line, flush=True)
-                if waiting and waiting.split(" for ")[1] != clock_said:
-                    print(f"  clock holds: {waiting}", flush=True)
-            clock_said = waiting.split(" for ")[1] if waiting else ""
+                if holding and holding != held_for:
+                    print(f"  clock holds: {clock.message}", flush=True)
+            held_for = holding
             alive()
             if not all_running:
                 waiting = watcher.not_running(list(procs))

@@ -39,14 +39,13 @@ from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.records import AttitudeRecord, GimbalRecord, NavRecord, on_the_wire, wire_time_s
 from hga_pointing.sequencing.sequencer import IssueCommand, RequestJump, SequencerConfig
 from hga_pointing.sim import seeds
-from hga_pointing.sim.clock import campaign_end_days, campaign_start_days
-from hga_pointing.sim.lockstep import bin_start_due, next_step_time
+from hga_pointing.sim.clock import MissionClock, campaign_end_days, campaign_start_days
+from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.station import Dss14Station
 from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation, TruthSignal, WorldConfig, initial_gimbal_angles, make_aps, make_attitude
 
 STEP_S = TELEMETRY_PERIOD_S
 """Sim-time step of the loop = the telemetry period of the graph."""
-
 
 
 def pass_settings(world: WorldConfig, sequencer: SequencerConfig | None = None) -> PassSettings:
@@ -225,24 +224,24 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
     trajectory = Trajectory.default()
     navigation = Navigation(world, trajectory)
     scoring_navigation = Navigation(world, trajectory)
-    station_navigation = Navigation(world, trajectory)
     truth_signal = TruthSignal(world)
     loop = GroundLoop(GroundKnowledge.of(world), seq_conf, max_calibrations)
-    station = Dss14Station(world, truth_signal)
-    t = campaign_start_days(loop.sequencer.window_start_s(0), seq_conf.lead_s) * SECONDS_PER_DAY
-    end_s = campaign_end_days(world.schedule.calibrations[-1].day_from_launch) * SECONDS_PER_DAY
+    station = Dss14Station(world, truth_signal, Navigation(world, trajectory))
+    clock = MissionClock(
+        now_s=campaign_start_days(loop.sequencer.window_start_s(0), seq_conf.lead_s) * SECONDS_PER_DAY,
+        step_s=STEP_S, end_s=campaign_end_days(world.schedule.calibrations[-1].day_from_launch) * SECONDS_PER_DAY)
     boom0, dish0 = initial_gimbal_angles(world, scoring_navigation.record(0.0))
     # Both emulators start at launch (as the nodes do), whatever the first sim time.
     aps = make_aps(world, boom0, dish0, 0.0)
     attitude = make_attitude(world, 0.0)
     sequence = {"attitude": 0, "gimbal": 0}
     nav: NavRecord | None = None
-    station_nav: NavRecord | None = None
     goals: list[IssueCommand] = []
     moving: list[str] = []
     reports: list[dict[str, Any]] = []
     sim_time = 0.0
     while not loop.done:
+        t = clock.now_s
         jump_to: float | None = None
         sent: list[IssueCommand] = []
         for out in loop.tick(t):
@@ -283,10 +282,8 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
         stamp_s = wire_time_s(t)
         tm = attitude.attitude_telemetry(nav.beta_s_rad)
         truth_att = attitude.true_attitude(nav.beta_s_rad)
-        # The station steps on the truth's stamp, with the true geometry of its bin.
-        if station_nav is None or bin_start_due(stamp_s, station_nav.time_s, NAVIGATION_PERIOD_S):
-            station_nav = station_navigation.record(stamp_s)
-        for record in station.step(stamp_s, station_nav, (truth_att.pitch_rad, truth_att.yaw_rad, truth_att.roll_rad),
+        # The station steps on the truth's stamp, as the dss14_agc node gets it.
+        for record in station.step(stamp_s, (truth_att.pitch_rad, truth_att.yaw_rad, truth_att.roll_rad),
                                    aps.antenna_angles_rad()).samples:
             if record.band == "X":  # the calibration node hears the X band only
                 loop.feed_agc(on_the_wire(record))
@@ -295,20 +292,14 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
         boom, dish = aps.boom, aps.dish
         loop.feed_attitude(AttitudeRecord(stamp_s, sequence["attitude"], tm.pitch_rad, tm.yaw_rad, tm.roll_rad))
         loop.feed_gimbal(GimbalRecord(stamp_s, sequence["gimbal"], boom.pot_angle_rad(), dish.pot_angle_rad(),
-                                      boom.moving, dish.moving, _target(boom), _target(dish)))
-        following = next_step_time(t, STEP_S, jump_to, end_s)
-        if following <= t:
+                                      boom.moving, dish.moving, boom.telemetered_target_rad,
+                                      dish.telemetered_target_rad))
+        if clock.finished:
             break  # the end of the mission window
-        if following - t <= STEP_S:
-            sim_time += following - t
-        t = following
+        if not clock.advance(jump_to):
+            sim_time += clock.now_s - t
     summary = finish_reports(world, truth_signal, scoring_navigation, reports, loop.ground.results)
     return CampaignRun(world.seed, reports, summary, time.perf_counter() - wall0, sim_time, list(loop.ground.results))
-
-
-def _target(axis: Any) -> float:
-    target = axis.commanded_target_rad
-    return math.nan if target is None else float(target)
 
 
 # --- Monte Carlo ---------------------------------------------------------------------

@@ -436,6 +436,12 @@ class ApsAxis:
         return self._commanded_target_rad
 
     @property
+    def telemetered_target_rad(self) -> float:
+        """:attr:`commanded_target_rad` as the telemetry carries it: NaN before any command."""
+        target = self._commanded_target_rad
+        return math.nan if target is None else float(target)
+
+    @property
     def remaining_rad(self) -> float:
         """Motor travel left in the current slew (0 when idle)."""
         return abs(self._motor_target_rad - self._motor_rad) if self._moving else 0.0

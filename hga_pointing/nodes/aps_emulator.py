@@ -69,10 +69,9 @@ MODE_CODE = {"idle": GimbalAxisTelemetry.MODE_IDLE, "position": GimbalAxisTeleme
 
 def _axis_telemetry(axis: ApsAxis) -> GimbalAxisTelemetry:
     tm = axis.telemetry()
-    target = axis.commanded_target_rad
     return GimbalAxisTelemetry(coarse_rad=tm.coarse_rad, fine_rad=tm.fine_rad, angle_rad=tm.angle_rad,
                                mode=MODE_CODE.get(axis.mode, GimbalAxisTelemetry.MODE_IDLE), moving=axis.moving,
-                               target_rad=float("nan") if target is None else float(target))
+                               target_rad=axis.telemetered_target_rad)
 
 
 def _axis_truth(axis: ApsAxis) -> GimbalAxisTruth:
@@ -158,7 +157,7 @@ class ApsEmulatorNode(HgaNode):
         lockstep those the ground sent before this step (the step announces how
         many), else all."""
         if count is None:
-            gate = getattr(self, "lockstep", None)
+            gate = self.lockstep
             if gate is None:
                 count = len(self._queued)
             else:
@@ -194,8 +193,7 @@ class ApsEmulatorNode(HgaNode):
         goal = goal_handle.request
         start = self._advance()
         done = Future()
-        gate = getattr(self, "lockstep", None)
-        self._queued.append((goal, done, gate.steps if gate is not None else 0))
+        self._queued.append((goal, done, self.lockstep.steps if self.lockstep is not None else 0))
         self.lockstep_received(SLEW_GOAL)
         success, reason, end = await done
         result = Slew.Result()

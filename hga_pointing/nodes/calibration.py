@@ -3,8 +3,10 @@
 A thin shell over :class:`~hga_pointing.estimation.ground_loop.GroundLoop`
 (the same loop the offline campaign drives): telemetry, AGC and navigation
 messages become records fed to the loop; every ``period_s`` of sim time the
-loop ticks, and its outputs go to the publishers, the Slew action client
-(the APS) and the mission clock's jump service.  It publishes:
+loop ticks (in lockstep, at each step of the mission clock), and its outputs
+go to the publishers, the Slew action client (the APS) and the mission
+clock (a jump: with the step's answer in lockstep, else its jump service).
+It publishes:
 
 - /ground/calibration/status every second of sim time (latched);
 - /ground/calibration/estimate at the start of a pass (its prior), after
@@ -71,7 +73,8 @@ from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.records import StatusRecord
 from hga_pointing.sequencing.link import LinkLost, LinkRestored
 from hga_pointing.sequencing.save_policy import SAVE_PERIOD_WALL_S, SavePolicy
-from hga_pointing.sim.lockstep import JUMP_REQUEST, SLEW_GOAL, SLEW_RESULT
+from hga_pointing.sim.clock import SECONDS_PER_DAY
+from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT
 from hga_pointing.sequencing.sequencer import (
     CalibrationFinished,
     GoalsAbandoned,
@@ -97,8 +100,8 @@ PARAMS = (
                                       "outage)", 0.0, 60.0),
 )
 SERVER_WAIT_S = 30.0
-"""In lockstep a step that sends a goal or a jump request waits this long (wall) for the
-APS Slew server or the clock's jump service to be discovered before it gives up on it."""
+"""In lockstep a step that sends a goal waits this long (wall) for the APS Slew server to be
+discovered before it gives up on it."""
 
 
 class CalibrationNode(HgaNode):
@@ -153,7 +156,7 @@ class CalibrationNode(HgaNode):
     # In lockstep the loop is fed no wall time: it then decides on sim time alone, as offline.
     @property
     def _lockstep(self) -> bool:
-        return getattr(self, "lockstep", None) is not None
+        return self.lockstep is not None
 
     def _arrival_wall_s(self) -> float | None:
         return None if self._lockstep else self._diag_wall_now_s()
@@ -185,6 +188,7 @@ class CalibrationNode(HgaNode):
         self.mark_running(f"sequencer ticking from {now:.1f} s")
         if self._lockstep:
             # The results the APS sent before this step, in the order they came.
+            assert self.lockstep is not None
             due = self.lockstep.due(SLEW_RESULT) - self._results_applied
             for axis, token, success, reason in self._results[:due]:
                 self._apply_result(axis, token, success, reason)
@@ -292,13 +296,13 @@ class CalibrationNode(HgaNode):
         self.loop.command_finished(axis, success, reason)
 
     def _request_jump(self, days: float) -> None:
-        if self._lockstep and not self._jump.service_is_ready():
-            self._jump.wait_for_service(timeout_sec=SERVER_WAIT_S)
+        if self._lockstep:
+            self.lockstep_jump_to_s = float(days) * SECONDS_PER_DAY  # it goes with this step's answer
+            return
         if not self._jump.service_is_ready():
             self.get_logger().info(f"mission clock has no {topics.JUMP_SERVICE}: waiting for day {days:.3f}")
             return
         self._jump.call_async(JumpTo.Request(days_from_launch=float(days)))
-        self.lockstep_sent(JUMP_REQUEST)
 
     # --- persistence ------------------------------------------------------------------
     def _save(self, now: float) -> None:

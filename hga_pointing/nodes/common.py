@@ -161,6 +161,8 @@ class HgaNode(Node):
         overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
         self._matches: dict[str, list[MatchCount]] = {}  # before super(): rclpy may create endpoints
         self._published: dict[str, list[int]] = {}
+        self.lockstep: StepGate | None = None
+        """This node's side of lockstep time, once it has joined (:meth:`join_lockstep`)."""
         super().__init__(name, parameter_overrides=overrides, **kwargs)
         self.segment = segment
         self.health = Health()
@@ -290,7 +292,7 @@ class HgaNode(Node):
         for topic, count in self._published.items():
             values[f"{topic}.published"] = str(count[0])
         values["running"] = "true" if self.running else "false"
-        if getattr(self, "lockstep", None) is not None:
+        if self.lockstep is not None:
             values.update(self.lockstep_values())
         if stale and level == DiagnosticStatus.OK:
             level, message = DiagnosticStatus.WARN, "; ".join([message, *stale])
@@ -325,6 +327,8 @@ class HgaNode(Node):
         self._lockstep_sent: dict[str, int] = {}
         self._lockstep_instance = f"{os.getpid()}-{time.monotonic_ns()}"
         self._lockstep_stamps: dict[int, Any] = {}
+        self.lockstep_jump_to_s = math.nan
+        """A jump the next answer asks the clock for, s since launch (NaN: none)."""
         self._ack_type = LockstepAck
         self._ack_pub = self.create_publisher(LockstepAck, topics.LOCKSTEP_ACK.name,
                                               qos_profile(topics.LOCKSTEP_ACK.qos))
@@ -334,6 +338,7 @@ class HgaNode(Node):
         self.create_timer(1.0, self._check_lockstep_wait, clock=self._wall)
 
     def _on_lockstep(self, msg: Any) -> None:
+        assert self.lockstep is not None
         step = Step(int(msg.index), float(msg.time_s), dict(zip(msg.channels, (int(n) for n in msg.sent),
                                                                 strict=True)))
         if self.lockstep.announce(step):
@@ -345,6 +350,7 @@ class HgaNode(Node):
         """A message that never comes (its sender died before it left) must not hold
         the graph for ever: after :data:`LOST_MESSAGE_WAIT_S` the step runs without it."""
         gate = self.lockstep
+        assert gate is not None
         if gate.pending is None or gate.ready() or self._on_lockstep_step is None:
             return
         if time.monotonic() - self._step_since_wall_s < LOST_MESSAGE_WAIT_S:
@@ -357,7 +363,7 @@ class HgaNode(Node):
 
     def lockstep_received(self, channel: str) -> None:
         """One message arrived on ``channel`` (a step waiting for it may now run)."""
-        gate = getattr(self, "lockstep", None)
+        gate = self.lockstep
         if gate is not None:
             gate.receive(channel)
             if gate.pending is not None:
@@ -365,11 +371,12 @@ class HgaNode(Node):
 
     def lockstep_sent(self, channel: str) -> None:
         """One message sent on a channel that is not a topic (a goal, a request)."""
-        if getattr(self, "lockstep", None) is not None:
+        if self.lockstep is not None:
             self._lockstep_sent[channel] = self._lockstep_sent.get(channel, 0) + 1
 
     def _run_lockstep(self) -> None:
         gate = self.lockstep
+        assert gate is not None
         while gate.ready() and self._on_lockstep_step is not None:
             step = gate.take()
             self._on_lockstep_step(step.time_s)
@@ -381,20 +388,22 @@ class HgaNode(Node):
                 if topic not in (topics.LOCKSTEP_ACK.name, topics.LOCKSTEP_STEP.name)}
         sent.update(self._lockstep_sent)
         msg = self._ack_type(node=self.get_fully_qualified_name(), instance=self._lockstep_instance,
-                             leaving=leaving, channels=list(sent), sent=[int(n) for n in sent.values()])
+                             leaving=leaving, channels=list(sent), sent=[int(n) for n in sent.values()],
+                             jump_to_s=float(self.lockstep_jump_to_s))
+        self.lockstep_jump_to_s = math.nan
         msg.stamp = stamp
         self._ack_pub.publish(msg)
 
     def leave_lockstep(self) -> None:
         """A clean stop: the clock stops waiting for this node."""
-        if getattr(self, "lockstep", None) is not None and rclpy.ok():
+        if self.lockstep is not None and rclpy.ok():
             from builtin_interfaces.msg import Time
 
             self.lockstep_answer(Time(), leaving=True)
 
     def lockstep_values(self) -> dict[str, str]:
         """The participant's side on /diagnostics."""
-        gate = getattr(self, "lockstep", None)
+        gate = self.lockstep
         if gate is None:
             return {"lockstep": "false"}
         missing = gate.missing()

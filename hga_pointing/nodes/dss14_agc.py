@@ -22,9 +22,7 @@ from hga_pointing.errors import MeasurementError
 from hga_pointing.nodes.common import LOCKSTEP_PARAM, SUBSCRIBER_DEPTH, HgaNode, qos_profile, run_node
 from hga_pointing.nodes.convert import BAND_CODES, fill_header, parameters_message, stamp_s
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
-from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.station import STATION, Dss14Station
-from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation
 
 
 class Dss14AgcNode(HgaNode):
@@ -32,8 +30,6 @@ class Dss14AgcNode(HgaNode):
         super().__init__("dss14_agc", "ground", (*WORLD_PARAMS, LOCKSTEP_PARAM))
         self.world = world_from_node(self)
         self.station = Dss14Station(self.world)
-        self.navigation = Navigation(self.world)
-        self._nav = None
         self._pending: dict[float, dict] = {}
         self._last_t: float | None = None
         self._pubs = {
@@ -62,12 +58,12 @@ class Dss14AgcNode(HgaNode):
         self._process()
 
     def _process(self) -> None:
-        complete = sorted(t for t, parts in self._pending.items() if len(parts) == 3)
+        complete = sorted(t for t, parts in self._pending.items() if "attitude" in parts and "antenna" in parts)
         for t in complete:
             parts = self._pending.pop(t)
             if self._last_t is None or t > self._last_t:
                 self._step(t, parts["attitude"], parts["antenna"])
-            if getattr(self, "lockstep", None) is not None:
+            if self.lockstep is not None:
                 self.lockstep_answer(parts["stamp"])
         if complete:
             for t in [t for t in self._pending if t < complete[-1]]:
@@ -75,10 +71,8 @@ class Dss14AgcNode(HgaNode):
 
     def _step(self, t: float, attitude: tuple[float, float, float], antenna: tuple[float, float]) -> None:
         self._last_t = t
-        if self._nav is None or bin_start_due(t, self._nav.time_s, NAVIGATION_PERIOD_S):
-            self._nav = self.navigation.record(t)
         try:
-            step = self.station.step(t, self._nav, attitude, antenna)
+            step = self.station.step(t, attitude, antenna)
         except MeasurementError as exc:
             # A truth sample the model cannot evaluate (NaN angle): no level
             # this step; the receivers restart after the gap.
@@ -95,7 +89,8 @@ class Dss14AgcNode(HgaNode):
             self.mark_running(f"5-s averages from {rec.time_s:.1f} s")
 
     def _publish_truth(self, t: float, number: int | None) -> None:
-        z11_dbm = self._nav.predicted_x_level_dbm + self.station.z11_offset_dbm if self._nav else math.nan
+        nav = self.station.nav
+        z11_dbm = nav.predicted_x_level_dbm + self.station.z11_offset_dbm if nav else math.nan
         value = parameters_message(self.world.truth.z_si, z11_dbm)
         msg = TruthParameters(calibration_number=int(number or 0), value=value)
         self._truth_pub.publish(fill_header(msg, t, "truth", int(number or 0)))

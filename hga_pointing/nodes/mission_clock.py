@@ -36,7 +36,7 @@ from hga_pointing import topics
 from hga_pointing.errors import CommandError
 from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node, stamp_from_s
 from hga_pointing.sim.clock import SECONDS_PER_DAY, MissionClock
-from hga_pointing.sim.lockstep import JUMP_REQUEST, LockstepBarrier, next_step_time
+from hga_pointing.sim.lockstep import LockstepBarrier
 
 PARAMS = (
     ParamSpec("start_days_from_launch", 0.0, "sim time at start, days from launch", 0.0, 400.0),
@@ -73,7 +73,6 @@ class MissionClockNode(HgaNode):
             self.barrier = LockstepBarrier(self._waiting_for)
             self._index = 1
             self._jump_to_s: float | None = None
-            self._jumps_received = 0
             self._step_wall_s = time.monotonic()
             self._min_period_s = self.param("step_s") / speedup if speedup > 0.0 else 0.0
             self._step_pub = self.create_publisher(LockstepStep, topics.LOCKSTEP_STEP.name,
@@ -112,20 +111,22 @@ class MissionClockNode(HgaNode):
     def _on_ack(self, msg: LockstepAck) -> None:
         self.barrier.answer(msg.node, msg.instance, _ns(msg.stamp), dict(zip(msg.channels, msg.sent, strict=True)),
                             bool(msg.leaving))
+        if math.isfinite(msg.jump_to_s):
+            # The ground's jump comes with its answer, so it is never lost to discovery; the
+            # next step takes it as the offline campaign does (MissionClock.advance).
+            self._jump_to_s = float(msg.jump_to_s)
         self._try_advance()
 
     def _try_advance(self) -> None:
-        if self.clock.finished or not self.barrier.complete(self._stamp_ns(), {JUMP_REQUEST: self._jumps_received}):
+        if self.clock.finished or not self.barrier.complete(self._stamp_ns()):
             return
         now_wall = time.monotonic()
         if now_wall - self._step_wall_s < self._min_period_s:
             return  # the speed cap: the timer comes back
-        following = next_step_time(self.clock.now_s, self.clock.step_s, self._jump_to_s, self.clock.end_s)
-        if self._jump_to_s is not None and following != self.clock.now_s + self.clock.step_s:
+        if self.clock.advance(self._jump_to_s):
             self._jumps += 1
-            self.get_logger().info(f"jumped to day {following / SECONDS_PER_DAY:.4f}")
+            self.get_logger().info(f"jumped to day {self.clock.days_from_launch:.4f}")
         self._jump_to_s = None
-        self.clock.now_s = following
         self._index += 1
         self._steps += 1
         self._step_wall_s = now_wall
@@ -184,8 +185,7 @@ class MissionClockNode(HgaNode):
         return response
 
     def _on_lockstep_jump(self, request: JumpTo.Request, response: JumpTo.Response) -> JumpTo.Response:
-        """In lockstep the jump is the next step (once the step that asked for it is done)."""
-        self._jumps_received += 1
+        """A user's jump in lockstep: the next step (the ground asks in its answer instead)."""
         target_s = float(request.days_from_launch) * SECONDS_PER_DAY
         problem = ("days_from_launch must be finite" if not math.isfinite(target_s) else
                    "not later than now" if target_s <= self.clock.now_s else

@@ -68,6 +68,16 @@ class MissionClock:
         self.now_s = min(self.now_s + self.step_s, self.end_s)
         return self.now_s
 
+    def advance(self, jump_to_s: float | None = None) -> bool:
+        """One lockstep step: to ``jump_to_s`` (a jump the ground asked for during
+        the step) when it lands beyond the next step, else by ``step_s``; never
+        past the end.  Returns True for a jump.  The offline campaign steps the
+        same way."""
+        following = self.now_s + self.step_s
+        jumped = jump_to_s is not None and math.isfinite(jump_to_s) and jump_to_s > following
+        self.now_s = min(jump_to_s if jumped else following, self.end_s)  # type: ignore[type-var]
+        return jumped
+
     def jump_to_days(self, days_from_launch: float) -> float:
         """Jump forward to a later time.
 

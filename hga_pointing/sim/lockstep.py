@@ -14,8 +14,9 @@ goals the ground sent at ``t - step``, and the ground sees the telemetry of
 
 :class:`StepGate` is a participant's side (its received counts and when a
 step may run), :class:`LockstepBarrier` the clock's (the participants it has
-heard of, the channel totals, who it waits for), and :func:`next_step_time`
-the clock's rule for the next step, shared with the offline campaign.
+heard of, the channel totals, who it waits for); the step after a step is
+:meth:`hga_pointing.sim.clock.MissionClock.advance`, which the offline
+campaign steps with too.
 """
 
 from __future__ import annotations
@@ -28,8 +29,6 @@ SLEW_GOAL = "/spacecraft/aps/slew/goal"
 """Channel of the Slew goals the ground sends (counted when the APS queues them)."""
 SLEW_RESULT = "/spacecraft/aps/slew/result"
 """Channel of the Slew results (counted when the APS finishes a goal, when the ground gets it)."""
-JUMP_REQUEST = "/mission_clock/jump_to/request"
-"""Channel of the ground's jump requests to the mission clock."""
 
 
 @dataclass(frozen=True)
@@ -130,7 +129,8 @@ class Participant:
 
     instance: str
     sent: dict[str, int] = field(default_factory=dict)
-    answered_s: float | None = None
+    answered_ns: int | None = None
+    """Stamp of the last step answered, ns since launch."""
 
 
 class LockstepBarrier:
@@ -147,8 +147,9 @@ class LockstepBarrier:
         self.totals: dict[str, int] = {}
         self.restarts = 0
 
-    def answer(self, node: str, instance: str, time_s: float, sent: Mapping[str, int], leaving: bool = False) -> None:
-        """A participant's answer to the step at ``time_s``.
+    def answer(self, node: str, instance: str, stamp_ns: int, sent: Mapping[str, int], leaving: bool = False) -> None:
+        """A participant's answer to the step stamped ``stamp_ns`` (the step's stamp,
+        ns since launch: a step is named by its stamp, exactly).
 
         A node's counts grow by what it sent since its last answer; a node
         that restarted (a new ``instance``) counts from zero again.
@@ -164,31 +165,20 @@ class LockstepBarrier:
             if delta > 0:
                 self.totals[channel] = self.totals.get(channel, 0) + delta
             known.sent[channel] = int(count)
-        known.answered_s = time_s
+        known.answered_ns = stamp_ns
         if leaving:
             del self.participants[node]
             self.required.discard(node)
 
-    def waiting_for(self, time_s: float) -> list[str]:
-        """The nodes that have not answered the step at ``time_s`` (required ones
-        not heard of yet included), sorted."""
-        late = {n for n, p in self.participants.items() if p.answered_s != time_s}
+    def waiting_for(self, stamp_ns: int) -> list[str]:
+        """The nodes that have not answered the step stamped ``stamp_ns`` (required
+        ones not heard of yet included), sorted."""
+        late = {n for n, p in self.participants.items() if p.answered_ns != stamp_ns}
         return sorted(late | (self.required - set(self.participants)))
 
-    def complete(self, time_s: float, received: Mapping[str, int]) -> bool:
-        """Every participant has answered the step at ``time_s`` and the clock has
-        received every message sent to it (``received``: its own counts)."""
-        if not self.participants or self.waiting_for(time_s):
-            return False
-        return all(n >= self.totals.get(channel, 0) for channel, n in received.items())
-
-
-def next_step_time(now_s: float, step_s: float, jump_to_s: float | None, end_s: float) -> float:
-    """The sim time after a step at ``now_s``: a requested jump when it lands beyond
-    the next step, else ``now_s + step_s``; never past ``end_s``."""
-    if jump_to_s is not None and math.isfinite(jump_to_s) and jump_to_s > now_s + step_s:
-        return min(jump_to_s, end_s)
-    return min(now_s + step_s, end_s)
+    def complete(self, stamp_ns: int) -> bool:
+        """Every participant has answered the step stamped ``stamp_ns``."""
+        return bool(self.participants) and not self.waiting_for(stamp_ns)
 
 
 def bin_start_due(now_s: float, last_s: float | None, period_s: float) -> bool:

@@ -1,7 +1,8 @@
 """DSS-14 on the true signal: the one step function of the AGC emulation.
 
 Each step takes the true state at one instant (attitude, antenna angles)
-and the navigation product, forms the true X- and S-band levels (Eqs. 1-2
+and the true spacecraft-Earth geometry of its 10-s bin (the station sees the
+true signal, not the ground's navigation product), forms the true X- and S-band levels (Eqs. 1-2
 and 6 with the hidden z, :class:`~hga_pointing.sim.world.TruthSignal`) with
 the current pass's hidden z11 offset, and runs them through the receivers
 (:class:`~hga_pointing.model.agc.AgcReceiver`: 5-s averages, lag and
@@ -19,7 +20,16 @@ from dataclasses import dataclass, field
 from hga_pointing.errors import HgaError, MeasurementError
 from hga_pointing.model.agc import AgcReceiver
 from hga_pointing.records import AgcRecord, NavRecord
-from hga_pointing.sim.world import TruthSignal, WorldConfig, make_agc_receivers, true_z11_offset_dbm, z11_calibration_at
+from hga_pointing.sim.lockstep import bin_start_due
+from hga_pointing.sim.world import (
+    NAVIGATION_PERIOD_S,
+    Navigation,
+    TruthSignal,
+    WorldConfig,
+    make_agc_receivers,
+    true_z11_offset_dbm,
+    z11_calibration_at,
+)
 
 GAP_FACTOR = 2.5
 """A truth gap longer than this many receiver steps restarts the receivers."""
@@ -40,9 +50,13 @@ class StationStep:
 class Dss14Station:
     """The station's X- and S-band receivers on the true signal."""
 
-    def __init__(self, world: WorldConfig, truth: TruthSignal | None = None) -> None:
+    def __init__(self, world: WorldConfig, truth: TruthSignal | None = None,
+                 navigation: Navigation | None = None) -> None:
         self.world = world
         self.truth = truth or TruthSignal(world)
+        self.navigation = navigation or Navigation(world)
+        self.nav: NavRecord | None = None
+        """The geometry of the current 10-s bin."""
         self.step_s = world.agc_config.step_s
         self.receivers: dict[str, AgcReceiver] | None = None
         self.restarts = -1
@@ -52,16 +66,18 @@ class Dss14Station:
         self.sequence = {"X": 0, "S": 0}
         self.invalid = 0
 
-    def step(self, t: float, nav: NavRecord, attitude: tuple[float, float, float],
-             antenna: tuple[float, float]) -> StationStep:
-        """One truth sample at sim time ``t``: true attitude (pitch, yaw, roll) and
-        antenna angles (boom, dish), rad.
+    def step(self, t: float, attitude: tuple[float, float, float], antenna: tuple[float, float]) -> StationStep:
+        """One truth sample at sim time ``t`` (its stamp): true attitude (pitch, yaw,
+        roll) and antenna angles (boom, dish), rad.
 
         Raises:
             MeasurementError: the model cannot evaluate this truth (a NaN angle):
                 no level this step, and the receivers restart at the next one.
         """
         out = StationStep()
+        if self.nav is None or bin_start_due(t, self.nav.time_s, NAVIGATION_PERIOD_S):
+            self.nav = self.navigation.record(t)
+        nav = self.nav
         if self.receivers is None or self.last_t is None or t - self.last_t > GAP_FACTOR * self.step_s:
             self.restarts += 1
             self.receivers = make_agc_receivers(self.world, t, self.restarts)

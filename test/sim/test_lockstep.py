@@ -6,14 +6,13 @@ import math
 
 import pytest
 
+from hga_pointing.sim.clock import MissionClock
 from hga_pointing.sim.lockstep import (
-    JUMP_REQUEST,
     SLEW_GOAL,
     LockstepBarrier,
     Step,
     StepGate,
     bin_start_due,
-    next_step_time,
 )
 
 TM = "/spacecraft/aps/telemetry"
@@ -54,17 +53,16 @@ def test_a_node_that_joins_late_starts_even_with_the_graph() -> None:
     assert gate.ready()
 
 
-def test_the_clock_waits_for_every_participant_and_every_message_sent_to_it() -> None:
+def test_the_clock_waits_for_every_participant() -> None:
     barrier = LockstepBarrier(required=["aps_emulator", "calibration"])
-    assert not barrier.complete(1, {})  # nobody yet
+    assert not barrier.complete(1)  # nobody yet
     barrier.answer("/aps_emulator", "a", 1, {TM: 1})
     assert barrier.waiting_for(1) == ["calibration"]
-    barrier.answer("/calibration", "c", 1, {SLEW_GOAL: 1, JUMP_REQUEST: 1})
+    assert not barrier.complete(1)
+    barrier.answer("/calibration", "c", 1, {SLEW_GOAL: 1})
     assert barrier.waiting_for(1) == []
-    # The jump request the calibration sent has not reached the clock yet.
-    assert not barrier.complete(1, {JUMP_REQUEST: 0})
-    assert barrier.complete(1, {JUMP_REQUEST: 1})
-    assert barrier.totals == {TM: 1, SLEW_GOAL: 1, JUMP_REQUEST: 1}
+    assert barrier.complete(1)
+    assert barrier.totals == {TM: 1, SLEW_GOAL: 1}
     # Counts grow by what each node sent since its last answer.
     barrier.answer("/aps_emulator", "a", 2, {TM: 2})
     assert barrier.totals[TM] == 2 and barrier.waiting_for(2) == ["calibration"]
@@ -81,10 +79,14 @@ def test_a_restarted_participant_counts_afresh_and_a_leaving_one_is_not_waited_f
     assert list(barrier.participants) == ["aps_emulator"]
 
 
-@pytest.mark.parametrize(("jump", "expected"), [(None, 101.0), (100.5, 101.0), (101.0, 101.0), (5000.0, 5000.0),
-                                                (math.nan, 101.0), (1e9, 9000.0)])
-def test_the_next_step_is_a_jump_only_beyond_the_next_second(jump: float | None, expected: float) -> None:
-    assert next_step_time(100.0, 1.0, jump, 9000.0) == expected
+@pytest.mark.parametrize(("jump", "expected", "jumped"), [
+    (None, 101.0, False), (100.5, 101.0, False), (101.0, 101.0, False), (5000.0, 5000.0, True),
+    (math.nan, 101.0, False), (1e9, 9000.0, True)])
+def test_the_next_step_is_a_jump_only_beyond_the_next_second(jump: float | None, expected: float,
+                                                            jumped: bool) -> None:
+    clock = MissionClock(now_s=100.0, step_s=1.0, end_s=9000.0)
+    assert clock.advance(jump) is jumped
+    assert clock.now_s == expected
 
 
 def test_a_binned_product_is_due_at_the_first_step_of_each_bin_whenever_the_node_started() -> None:
