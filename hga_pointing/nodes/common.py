@@ -104,6 +104,12 @@ class ParamSpec:
         return descriptor
 
 
+MATCH_SETTLE_S = 0.5
+"""A lockstep step waits for the messages of a consumed topic only once a publisher of it has
+been matched for this long (wall): a message sent before its publisher has matched the node
+never reaches it, and the step would wait for it for ever.  Until then the node counts itself
+even with the graph on that topic (it joins or its publisher restarts: no exactness is lost in a
+campaign, whose nodes match before the clock starts)."""
 LOST_MESSAGE_WAIT_S = 30.0
 """Wall seconds a lockstep step waits for a message announced as sent before it runs without it."""
 LOCKSTEP_PARAM = ParamSpec("lockstep", True, "take part in lockstep sim time: run each step of the mission "
@@ -138,10 +144,16 @@ class MatchCount:
 
     current: int = 0
     total: int = 0
+    matched_since: float | None = None
+    """Monotonic wall time since which at least one endpoint has been matched (None: none now)."""
 
     def update(self, info: Any) -> None:
         """Take a ``QoSPublisherMatchedInfo`` / ``QoSSubscriptionMatchedInfo``."""
         self.current, self.total = int(info.current_count), int(info.total_count)
+        if self.current == 0:
+            self.matched_since = None
+        elif self.matched_since is None:
+            self.matched_since = time.monotonic()
 
 
 class HgaNode(Node):
@@ -337,11 +349,25 @@ class HgaNode(Node):
         self._step_since_wall_s = 0.0
         self.create_timer(1.0, self._check_lockstep_wait, clock=self._wall)
 
+    def _unsettled_inputs(self) -> list[str]:
+        """The consumed topics without a publisher matched for :data:`MATCH_SETTLE_S`."""
+        assert self.lockstep is not None
+        now = time.monotonic()
+        late = []
+        for channel in self.lockstep.received:
+            matches = self._matches.get(f"{channel}.publishers")
+            if matches is None:
+                continue  # not a topic of this node (a Slew goal or result): always counted
+            since = [m.matched_since for m in matches if m.matched_since is not None]
+            if not since or now - min(since) < MATCH_SETTLE_S:
+                late.append(channel)
+        return late
+
     def _on_lockstep(self, msg: Any) -> None:
         assert self.lockstep is not None
         step = Step(int(msg.index), float(msg.time_s), dict(zip(msg.channels, (int(n) for n in msg.sent),
                                                                 strict=True)))
-        if self.lockstep.announce(step):
+        if self.lockstep.announce(step, uncounted=self._unsettled_inputs()):
             self._lockstep_stamps[step.index] = msg.stamp
             self._step_since_wall_s = time.monotonic()
             self._run_lockstep()
@@ -409,6 +435,7 @@ class HgaNode(Node):
         missing = gate.missing()
         return {"lockstep": "true", "lockstep.steps": str(gate.steps),
                 "lockstep.waiting_for": ", ".join(f"{n} on {c}" for c, n in missing.items()),
+                "lockstep.uncounted": ", ".join(self._unsettled_inputs()),
                 "lockstep.given_up": ", ".join(f"{n} on {c}" for c, n in sorted(gate.forgiven.items()))}
 
     # -- helpers ----------------------------------------------------------------

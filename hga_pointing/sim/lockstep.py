@@ -69,14 +69,23 @@ class StepGate:
         if channel in self.received:
             self.received[channel] += count
 
-    def announce(self, step: Step) -> bool:
-        """A step arrived; False when it is one already run or announced."""
+    def announce(self, step: Step, uncounted: Iterable[str] = ()) -> bool:
+        """A step arrived; False when it is one already run or announced.
+
+        On the ``uncounted`` channels the node cannot yet receive everything sent
+        (its reader has not matched the sender long enough): it counts itself
+        even with the graph there, as at its first step, instead of waiting.
+        """
         if self.last_index is not None and step.index <= self.last_index:
             return False
         if self.pending is not None and step.index <= self.pending.index:
             return False
-        if self._offset is None:
-            self._offset = {c: max(0, int(step.sent.get(c, 0)) - n) for c, n in self.received.items()}
+        # At the first step every channel starts even; later, the uncounted ones again.
+        even = list(self.received) if self._offset is None else [c for c in uncounted if c in self.received]
+        offset = {} if self._offset is None else self._offset
+        for c in even:
+            offset[c] = max(0, int(step.sent.get(c, 0)) - self.received[c])
+        self._offset = offset
         self.pending = step
         return True
 

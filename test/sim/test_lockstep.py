@@ -106,3 +106,18 @@ def test_a_step_can_give_up_on_messages_that_never_come() -> None:
     gate.take()
     gate.announce(Step(3, 3.0, {TM: 4}))
     assert gate.missing() == {TM: 1}  # the next message is waited for again
+
+
+def test_a_channel_not_yet_matched_is_not_waited_for_and_is_counted_once_it_is() -> None:
+    gate = StepGate([TM])
+    gate.announce(Step(1, 1.0, {}))
+    gate.take()
+    # The node's reader has not matched the sender yet: 5 messages it will never get.
+    assert gate.announce(Step(2, 2.0, {TM: 5}), uncounted=[TM])
+    assert gate.ready()
+    gate.take()
+    # Matched for long enough now: the next message sent is waited for.
+    gate.announce(Step(3, 3.0, {TM: 6}))
+    assert gate.missing() == {TM: 1}
+    gate.receive(TM)
+    assert gate.ready()
