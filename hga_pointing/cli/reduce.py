@@ -86,19 +86,18 @@ def reduce_source(source: Path, world: Any, settings: Any, jobs: int) -> list[Re
     """Every pass of a bag, pass bag or campaign, in schedule order.
 
     With ``jobs`` > 1 and a campaign directory, its passes are reduced in
-    that many forked processes, each pass with its neighbouring segments
+    that many worker processes (:func:`hga_pointing.workers.process_pool`), each pass with its neighbouring segments
     (:func:`pass_units`); a pass gets the same inputs, so the same result,
     as when the campaign is read in one go (``jobs`` 1)."""
     paths = bag_paths(source) if source.is_dir() else [source]
     units = pass_units(source) if jobs > 1 and (source / "index.yaml").is_file() else None
     if not units:
         return _reduce_unit((world, settings, paths, pass_numbers(source), True))
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from hga_pointing.workers import process_pool
 
     open_bags(sorted({p for unit_paths, _ in units for p in unit_paths}), report=True)  # problems, once
     work = [(world, settings, unit_paths, only, False) for unit_paths, only in units]
-    with ProcessPoolExecutor(max_workers=min(jobs, len(work)), mp_context=multiprocessing.get_context("fork")) as pool:
+    with process_pool(min(jobs, len(work)), ["hga_pointing.cli.reduce"]) as pool:
         reduced = [r for results in pool.map(_reduce_unit, work) for r in results]
     order = world.schedule.numbers
     return sorted(reduced, key=lambda r: order.index(r.number) if r.number in order else len(order))

@@ -19,7 +19,6 @@ import math
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +27,7 @@ import numpy as np
 from hga_pointing import constants as memo
 from hga_pointing.config import SECONDS_PER_DAY, Truth
 from hga_pointing.errors import CommandError
+from hga_pointing.workers import process_pool
 from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.estimation.ground import GroundSegment
 from hga_pointing.estimation.ground_loop import TELEMETRY_PERIOD_S, GroundKnowledge, GroundLoop, PassClosed, PassOpened
@@ -344,7 +344,7 @@ def run_monte_carlo(world: WorldConfig, runs: int, sequencer_config: SequencerCo
     if workers == 1:
         outcomes = [_mc_run(job) for job in jobs]
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with process_pool(workers, ["hga_pointing.estimation.campaign"]) as pool:
             outcomes = list(pool.map(_mc_run, jobs))
     numbers = outcomes[0]["numbers"]
     nees_matrix = np.array([o["nees"] for o in outcomes], dtype=float)
