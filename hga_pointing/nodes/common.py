@@ -50,7 +50,7 @@ from hga_pointing.monitoring.health import SampleRate, stream_values
 from hga_pointing.records import seconds_of, stamp_parts
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, exit_with_parent, stop_on_sigint
 from hga_pointing.sequencing.streams import StreamMonitor
-from hga_pointing.sim.lockstep import Step, StepGate
+from hga_pointing.sim.lockstep import Step, StepGate, channel_counted
 
 
 SUBSCRIBER_DEPTH = 50000
@@ -105,11 +105,10 @@ class ParamSpec:
 
 
 MATCH_SETTLE_S = 0.5
-"""A lockstep step waits for the messages of a consumed topic only once a publisher of it has
-been matched for this long (wall): a message sent before its publisher has matched the node
-never reaches it, and the step would wait for it for ever.  Until then the node counts itself
-even with the graph on that topic (it joins or its publisher restarts: no exactness is lost in a
-campaign, whose nodes match before the clock starts)."""
+"""Wall seconds a publisher of a consumed topic must have been matched before a lockstep step
+waits for its messages (with a message heard since: :func:`hga_pointing.sim.lockstep.channel_counted`).
+Until then the node counts itself even with the graph on that topic (it joins or its publisher
+restarts: no exactness is lost in a campaign, whose nodes match before the clock starts)."""
 LOST_MESSAGE_WAIT_S = 30.0
 """Wall seconds a lockstep step waits for a message announced as sent before it runs without it."""
 LOCKSTEP_PARAM = ParamSpec("lockstep", True, "take part in lockstep sim time: run each step of the mission "
@@ -339,6 +338,8 @@ class HgaNode(Node):
         self._lockstep_sent: dict[str, int] = {}
         self._lockstep_instance = f"{os.getpid()}-{time.monotonic_ns()}"
         self._lockstep_stamps: dict[int, Any] = {}
+        self._lockstep_heard_s: dict[str, float] = {}
+        """Per consumed channel, the monotonic wall time its last message arrived."""
         self.lockstep_jump_to_s = math.nan
         """A jump the next answer asks the clock for, s since launch (NaN: none)."""
         self._ack_type = LockstepAck
@@ -350,7 +351,7 @@ class HgaNode(Node):
         self.create_timer(1.0, self._check_lockstep_wait, clock=self._wall)
 
     def _unsettled_inputs(self) -> list[str]:
-        """The consumed topics without a publisher matched for :data:`MATCH_SETTLE_S`."""
+        """The consumed topics a step may not wait for yet (:func:`channel_counted`)."""
         assert self.lockstep is not None
         now = time.monotonic()
         late = []
@@ -359,7 +360,8 @@ class HgaNode(Node):
             if matches is None:
                 continue  # not a topic of this node (a Slew goal or result): always counted
             since = [m.matched_since for m in matches if m.matched_since is not None]
-            if not since or now - min(since) < MATCH_SETTLE_S:
+            if not channel_counted(min(since) if since else None, self._lockstep_heard_s.get(channel), now,
+                                   MATCH_SETTLE_S):
                 late.append(channel)
         return late
 
@@ -391,6 +393,7 @@ class HgaNode(Node):
         """One message arrived on ``channel`` (a step waiting for it may now run)."""
         gate = self.lockstep
         if gate is not None:
+            self._lockstep_heard_s[channel] = time.monotonic()
             gate.receive(channel)
             if gate.pending is not None:
                 self._run_lockstep()

@@ -128,6 +128,29 @@ class StepGate:
         return step
 
 
+def channel_counted(matched_since_s: float | None, heard_s: float | None, now_s: float, settle_s: float) -> bool:
+    """Whether a step may wait for the messages of one consumed topic (all times wall, s).
+
+    A message reaches a reader only if its writer had matched that reader when
+    it was written, and DDS matches the two sides separately: the reader can see
+    the writer matched before the writer sees the reader.  A message written in
+    between is lost for this reader although the step counts it as sent, and
+    waiting for it would hold the graph.  So a topic is counted only once
+
+    - a writer of it has been matched on the reader's side for ``settle_s``
+      (``matched_since_s``), and
+    - a message has arrived since then (``heard_s``): the writer has matched the
+      reader too, and with reliable, ordered delivery every later message of it
+      arrives.
+
+    Until then the node counts itself even with the graph on that topic
+    (``uncounted`` in :meth:`StepGate.announce`), as it does when it joins.
+    """
+    if matched_since_s is None or now_s - matched_since_s < settle_s:
+        return False
+    return heard_s is not None and heard_s >= matched_since_s
+
+
 def _add(a: Mapping[str, int], b: Mapping[str, int]) -> dict[str, int]:
     return {c: a.get(c, 0) + b.get(c, 0) for c in {*a, *b}}
 

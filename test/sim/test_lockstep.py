@@ -13,6 +13,7 @@ from hga_pointing.sim.lockstep import (
     Step,
     StepGate,
     bin_start_due,
+    channel_counted,
 )
 
 TM = "/spacecraft/aps/telemetry"
@@ -121,3 +122,16 @@ def test_a_channel_not_yet_matched_is_not_waited_for_and_is_counted_once_it_is()
     assert gate.missing() == {TM: 1}
     gate.receive(TM)
     assert gate.ready()
+
+
+def test_a_topic_is_counted_once_matched_for_the_settle_time_and_heard_from_since() -> None:
+    settle = 0.5
+    assert not channel_counted(None, None, 10.0, settle)  # no writer matched
+    assert not channel_counted(None, 9.0, 10.0, settle)  # heard once, but the writer has gone
+    assert not channel_counted(9.8, 9.9, 10.0, settle)  # matched 0.2 s ago
+    # Matched long enough on the reader's side, but nothing heard since: the writer may not have
+    # matched this reader yet, and what it writes until then never arrives.
+    assert not channel_counted(8.0, None, 10.0, settle)
+    assert not channel_counted(8.0, 7.5, 10.0, settle)  # heard from the writer before this match
+    assert channel_counted(8.0, 8.0, 10.0, settle)
+    assert channel_counted(8.0, 9.9, 10.0, settle)
