@@ -11,6 +11,9 @@ hga_msgs/ErrorParameters value    # estimate, SI (see ErrorParameters.msg)
 hga_msgs/ErrorParameters sigma    # 1-sigma, SI
 float64[121] covariance           # full 11x11 covariance, row-major, SI units
                                   # (products of the units of z_i and z_j)
+float64[121] prior_covariance     # the covariance this calibration started from (the previous
+                                  # estimate after the flip-flop reset; Table 3 a priori at the
+                                  # first), same layout: what the pass taught is measured against it
 uint32 samples_used               # accepted into the filter, this calibration
 uint32 samples_rejected           # gated, transient or invalid, this calibration
 uint32 samples_used_total         # accepted since the first calibration

@@ -438,7 +438,8 @@ def result_from_message(world: WorldConfig, msg: Any, start_s: float) -> PassRes
                       samples_used=int(msg.samples_used), samples_rejected=int(msg.samples_rejected), rejections={},
                       mean_nis=float(msg.mean_nis), last_innovation_db=float(msg.last_innovation_db),
                       backlash=backlash, degraded_points=(), converged=True, samples_per_point={},
-                      gap_rad=gap, gap_sigma_rad=gap_sigma)
+                      gap_rad=gap, gap_sigma_rad=gap_sigma,
+                      prior_cov=np.array(msg.prior_covariance, dtype=float).reshape(11, 11))
 
 
 def run_graph_campaign(args: Any) -> int:

@@ -27,10 +27,10 @@ import numpy as np
 from hga_pointing import constants as memo
 from hga_pointing.config import SECONDS_PER_DAY, Truth
 from hga_pointing.errors import CommandError
-from hga_pointing.workers import process_pool
 from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.estimation.ground import GroundSegment
 from hga_pointing.estimation.ground_loop import TELEMETRY_PERIOD_S, GroundKnowledge, GroundLoop, PassClosed, PassOpened
+from hga_pointing.estimation.information import pass_information
 from hga_pointing.estimation.pipeline import PassResult, PassSettings
 from hga_pointing.estimation.scoring import accuracy_at, boresight_error, budget_at, nees, truth_vector
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, covariance_to_table_units, to_table_units
@@ -43,6 +43,7 @@ from hga_pointing.sim.clock import MissionClock, campaign_end_days, campaign_sta
 from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.station import Dss14Station
 from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation, TruthSignal, WorldConfig, initial_gimbal_angles, make_aps, make_attitude
+from hga_pointing.workers import process_pool
 
 STEP_S = TELEMETRY_PERIOD_S
 """Sim-time step of the loop = the telemetry period of the graph."""
@@ -101,6 +102,7 @@ def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: Pa
         "external_backlash_sigma_deg": {axis: math.degrees(b.sigma_rad) for axis, b in result.backlash.items()},
         "gap_deg": {"boom": math.degrees(result.gap_rad[0]), "dish": math.degrees(result.gap_rad[1])},
         "gap_sigma_deg": {"boom": math.degrees(result.gap_sigma_rad[0]), "dish": math.degrees(result.gap_sigma_rad[1])},
+        "taught": None if result.prior_cov is None else pass_information(result.prior_cov, result.cov).to_json(),
     }
 
 

@@ -130,6 +130,8 @@ class EstimateOut:
     last_innovation_db: float
     backlash_rad: tuple[float, float]
     backlash_sigma_rad: tuple[float, float] | None
+    prior_cov: NDArray[np.float64]
+    """The covariance the pass started from (what the pass has taught is measured against it)."""
 
 
 @dataclass(frozen=True)
@@ -391,6 +393,7 @@ class GroundLoop:
             last_innovation_db=float(result.last_innovation_db if result else math.nan),
             # The gap knowledge the pass starts from (hga-reduce reads it from the prior).
             backlash_rad=self.ground.backlash_rad, backlash_sigma_rad=self.ground.backlash_sigma_rad,
+            prior_cov=np.array(self.current.prior_cov if self.current is not None else cov, dtype=float),
         )
 
     def correction(self, now_s: float, result: PassResult) -> CorrectionOut | None:

@@ -162,6 +162,8 @@ class PassResult:
     gap_rad: tuple[float, float] = (0.0, 0.0)
     gap_sigma_rad: tuple[float, float] = (0.0, 0.0)
     """The ground's gap knowledge (boom, dish) after the pass: the joint posterior."""
+    prior_cov: NDArray[np.float64] | None = None
+    """The 11 x 11 covariance the pass started from, SI (None: not known, as from an old bag)."""
 
 
 def gap_prior(backlash_rad: tuple[float, float], backlash_sigma_rad: tuple[float, float] | None,
@@ -687,6 +689,7 @@ class CalibrationPass:
             last_innovation_db=flt.last_innovation_db if flt.last_innovation_db is not None else float("nan"),
             backlash=backlash, degraded_points=tuple(degraded_points), converged=converged,
             samples_per_point=dict(sorted(per_point.items())), gap_rad=gap, gap_sigma_rad=gap_sigma,
+            prior_cov=self.prior_cov.copy(),
         )
 
     # --- persistence ---------------------------------------------------------------

@@ -27,13 +27,14 @@ from hga_pointing.config import SECONDS_PER_DAY
 from hga_pointing.constants import DEG, FLIP_FLOP_DAY, MERCURY_ENCOUNTER_DAY, VENUS_ENCOUNTER_DAY
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.accuracy import earth_pointed_chain, calibration_accuracy
+from hga_pointing.estimation.information import pass_information
 from hga_pointing.model.earth_track import earth_track
 from hga_pointing.model.error_model import PARAMETER_NAMES, from_table_units, to_table_units
 from hga_pointing.model.pointing import Solution
 from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.report import figures
 from hga_pointing.report.mercury import THRESHOLDS_DEG, mercury_pointing
-from hga_pointing.report.tables import table3_columns, table3_markdown, table4_columns, table4_markdown
+from hga_pointing.report.tables import table3_columns, table3_markdown, table4_columns, table4_markdown, taught_markdown
 from hga_pointing.report.traces import PassTrace, simulate_pass, trace_from_bag
 from hga_pointing.sequencing.sequencer import build_pattern, expected_direction
 from hga_pointing.sim.world import Navigation, WorldConfig
@@ -99,10 +100,13 @@ def calibration_from_pass_bag(bag_dir: Path) -> dict[str, Any]:
     cov = np.array(last.covariance, dtype=float).reshape(11, 11)
     scale = from_table_units(np.ones(11))
     time_s = _stamp_s(last.header)
+    prior = getattr(last, "prior_covariance", None)  # absent from bags recorded before it was kept
     return {"number": int(last.calibration_number), "day": math.floor(time_s / SECONDS_PER_DAY),
             "estimate": table(last.value), "sigma": table(last.sigma), "truth": None,
             "covariance_table_units": (cov / np.outer(scale, scale)).tolist(),
-            "samples_used": int(last.samples_used), "final": bool(last.final)}
+            "samples_used": int(last.samples_used), "final": bool(last.final),
+            "taught": None if prior is None else pass_information(np.array(prior, dtype=float).reshape(11, 11),
+                                                                   cov).to_json()}
 
 
 def load_source(source: Path | str) -> ReportSource:
@@ -351,6 +355,9 @@ def _markdown(source: ReportSource, figs: dict[str, Path], captions: dict[str, s
                  "config/prior.yaml; its calibration columns are quoted in hga_pointing/report/memo_tables.py. "
                  "Differences are ours minus the memo's; truth is the simulation's hidden truth.\n")
     lines.append(table3_markdown(table3_columns(campaign, world.prior_mean, world.prior_cov)))
+    taught = taught_markdown(campaign.get("calibrations", []))
+    if taught:
+        lines.append(taught)
     t4 = table4_columns(campaign)
     if t4:
         lines.append(table4_markdown(t4))

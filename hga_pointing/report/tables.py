@@ -110,6 +110,37 @@ def table3_markdown(columns: list[Table3Column]) -> str:
     return "\n".join(out)
 
 
+def taught_markdown(calibrations: list[dict[str, Any]]) -> str:
+    """Beside Table 3: per calibration, each parameter's sigma after the pass over its sigma
+    before it (:mod:`hga_pointing.estimation.information`), the information of the whole pass,
+    and the parameters it could not observe.  Empty when no calibration carries it (a record
+    written before it was kept)."""
+    cals = [c for c in calibrations if c.get("taught")]
+    if not cals:
+        return ""
+    out = ["### What each calibration taught\n",
+           "Sigma after the pass / sigma before it (the previous estimate after the flip-flop reset; "
+           "Table 3 a priori before the first). 1.00 is nothing learnt; a parameter above "
+           f"{cals[0]['taught']['unobserved_sigma_ratio']:.2f} is marked * and listed as not observed.\n",
+           "| parameter | " + " | ".join(f"cal {c['number']}" for c in cals) + " |",
+           "|---|" + "---:|" * len(cals)]
+    for info in PARAMETERS:
+        cells = []
+        for c in cals:
+            ratio = c["taught"]["sigma_ratio"][info.name]
+            cells.append(f"{ratio:.2f}" + ("*" if info.name in c["taught"]["unobserved"] else ""))
+        out.append(f"| {info.name} | " + " | ".join(cells) + " |")
+    out.append("| whole pass, bits | " + " | ".join(f"{c['taught']['joint_information_bits']:.1f}" for c in cals)
+               + " |")
+    out.append("")
+    for c in cals:
+        unobserved = c["taught"]["unobserved"]
+        out.append(f"- Calibration {c['number']}: " + (f"not observed: {', '.join(unobserved)}" if unobserved
+                                                        else "every parameter observed"))
+    out.append("")
+    return "\n".join(out)
+
+
 @dataclass(frozen=True)
 class Table4Column:
     """One column of Table 4: the worst-case items per band, degrees."""

@@ -24,14 +24,14 @@ from hga_pointing.estimation.campaign import (
     run_monte_carlo,
     run_offline,
 )
-from hga_pointing.model.error_model import N_PARAMS, Z11
+from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, to_table_units
 from hga_pointing.sequencing.sequencer import SequencerConfig
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
 
 SHORT = SequencerConfig(shortened_points=6, shortened_dwell_s=150.0)
 PARAMETERS = [f"z{k}" for k in range(1, 12)]
 CALIBRATION_KEYS = {"number", "day", "estimate", "sigma", "truth", "nees", "ellipse_3sigma_semimajor_arcmin",
-                    "boresight_error_deg", "worst_case_pointing_deg"}
+                    "boresight_error_deg", "worst_case_pointing_deg", "taught"}
 NEES_999 = float(stats.chi2.ppf(0.999, N_PARAMS))
 """chi-square(11) 99.9% point, 31.26."""
 
@@ -108,6 +108,23 @@ def test_every_json_key_is_there(full_run: dict[str, Any]) -> None:
                                               cal["boresight_error_deg"], *cal["worst_case_pointing_deg"].values()))
     assert {"a_priori", "encounters", "final", "memo"} <= set(full_run["summary"])
     assert set(full_run["summary"]["encounters"]) == {"venus", "mercury"}
+
+
+def test_what_each_calibration_taught(full_run: dict[str, Any], world: WorldConfig) -> None:
+    """Measured against the prior each pass started from; Table 3 shows z1 to z3 barely
+    improving, and the box pattern cannot see z10 (about 0.05 dB per rad^-1 of k2)."""
+    cals = full_run["calibrations"]
+    prior_sigma = to_table_units(np.sqrt(np.diag(world.prior_cov)))
+    first = cals[0]["taught"]
+    for k, name in enumerate(PARAMETER_NAMES):  # the first pass starts from the Table 3 prior
+        assert first["sigma_ratio"][name] == pytest.approx(cals[0]["sigma"][name] / prior_sigma[k], rel=1e-9)
+    for cal in cals:
+        taught = cal["taught"]
+        assert {"z3", "z10"} <= set(taught["unobserved"]), (cal["number"], taught["unobserved"])
+        assert "z11" not in taught["unobserved"] and taught["sigma_ratio"]["z11"] < 0.1
+        assert all(r <= 1.0 + 1e-9 for r in taught["sigma_ratio"].values()), cal["number"]  # data never add doubt
+        assert taught["joint_information_bits"] > 3.0, cal["number"]
+        assert taught["unobserved"] == [n for n in PARAMETER_NAMES if taught["sigma_ratio"][n] > 0.9]
 
 
 def test_final_estimates_lie_within_3_sigma_of_truth(full_run: dict[str, Any]) -> None:

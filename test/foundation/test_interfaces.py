@@ -100,11 +100,12 @@ def test_rate_messages_carry_header_and_sequence() -> None:
 def test_field_names_state_their_units() -> None:
     """Developer rule 5: every float field name ends with a unit suffix."""
     units = ("_rad", "_rad_per_s", "_s", "_dbm", "_db", "_m", "_per_rad", "days_from_launch", "mean_nis", "_unit_a")
+    mixed = ("covariance", "prior_covariance")  # SI, the products of the units of z_i and z_j (stated in the .msg)
     msgs = importlib.import_module("hga_msgs.msg")
     offenders = []
     for name in _interface_names("msg"):
         for field, type_name in getattr(msgs, name).get_fields_and_field_types().items():
-            if type_name.startswith(("double", "float")) and not field.endswith(units) and field != "covariance":
+            if type_name.startswith(("double", "float")) and not field.endswith(units) and field not in mixed:
                 offenders.append(f"{name}.{field}")
     assert offenders == []
 
@@ -112,3 +113,4 @@ def test_field_names_state_their_units() -> None:
 def test_estimate_covariance_is_11_by_11() -> None:
     est = importlib.import_module("hga_msgs.msg").CalibrationEstimate()
     assert np.asarray(est.covariance).shape == (121,)
+    assert np.asarray(est.prior_covariance).shape == (121,)

@@ -332,6 +332,12 @@ def test_the_graph_in_lockstep_gives_the_offline_answer_at_any_speed_and_load(wh
         np.testing.assert_allclose(graph_cal["covariance_table_units"], off_cal["covariance_table_units"],
                                    rtol=EXACT_RTOL, atol=EXACT_RTOL * np.max(np.abs(off_cal["covariance_table_units"])))
         assert graph_cal["nees"] == pytest.approx(off_cal["nees"], rel=EXACT_RTOL)
+        # What the pass taught: the graph's from the prior covariance the estimate message carries.
+        taught, off_taught = graph_cal["taught"], off_cal["taught"]
+        np.testing.assert_allclose([taught["sigma_ratio"][k] for k in keys],
+                                   [off_taught["sigma_ratio"][k] for k in keys], rtol=EXACT_RTOL, atol=0.0)
+        assert taught["joint_information_bits"] == pytest.approx(off_taught["joint_information_bits"], rel=EXACT_RTOL)
+        assert taught["unobserved"] == off_taught["unobserved"]
 
 
 WALL_KEYS = {"wall_time_s", "real_time_factor", "wall_breakdown_s", "clock_running_real_time_factor",

@@ -174,6 +174,26 @@ def test_json_report_table4_equals_the_source(json_report: ReportResult, campaig
     assert check_table4(json_report.markdown.read_text(), campaign) == 3 * 11
 
 
+def test_json_report_says_what_each_calibration_taught(json_report: ReportResult, campaign_json: Path) -> None:
+    campaign = json.loads(campaign_json.read_text())
+    table = parse_markdown_tables(json_report.markdown.read_text())["What each calibration taught"]
+    assert [row["parameter"] for row in table] == [*PARAMETER_NAMES, "whole pass, bits"]
+    for cal in campaign["calibrations"]:
+        taught, column = cal["taught"], f"cal {cal['number']}"
+        for row in table[:-1]:
+            name = row["parameter"]
+            unobserved = name in taught["unobserved"]
+            assert row[column] == f"{taught['sigma_ratio'][name]:.2f}" + ("*" if unobserved else "")
+        assert float(table[-1][column]) == pytest.approx(taught["joint_information_bits"], abs=0.05)
+        assert "z10" in taught["unobserved"]
+
+
+def test_a_record_without_what_it_taught_gives_no_table(json_report: ReportResult) -> None:
+    from hga_pointing.report.tables import taught_markdown
+
+    assert taught_markdown([{"number": 1, "taught": None}, {"number": 2}]) == ""
+
+
 def test_memo_totals_column_is_the_constants() -> None:
     assert memo_table4("x", "total", 11) == MEMO_WORST_CASE_X_DEG[11] == 0.87
     assert memo_table4("s", "command update error", "a_priori") == 0.46
