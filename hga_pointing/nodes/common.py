@@ -338,6 +338,8 @@ class HgaNode(Node):
         self._lockstep_sent: dict[str, int] = {}
         self._lockstep_instance = f"{os.getpid()}-{time.monotonic_ns()}"
         self._lockstep_stamps: dict[int, Any] = {}
+        self._lockstep_answered_ns = -1
+        """Stamp of the latest step answered, ns (-1: none)."""
         self._lockstep_heard_s: dict[str, float] = {}
         """Per consumed channel, the monotonic wall time its last message arrived."""
         self.lockstep_jump_to_s = math.nan
@@ -370,7 +372,10 @@ class HgaNode(Node):
         step = Step(int(msg.index), float(msg.time_s), dict(zip(msg.channels, (int(n) for n in msg.sent),
                                                                 strict=True)))
         if self.lockstep.announce(step, uncounted=self._unsettled_inputs()):
-            self._lockstep_stamps[step.index] = msg.stamp
+            if self._on_lockstep_step is not None:
+                self._lockstep_stamps[step.index] = msg.stamp
+            else:
+                self._lockstep_stamps = {step.index: msg.stamp}  # a node answering by itself: the latest step only
             self._step_since_wall_s = time.monotonic()
             self._run_lockstep()
 
@@ -379,9 +384,12 @@ class HgaNode(Node):
         the graph for ever: after :data:`LOST_MESSAGE_WAIT_S` the step runs without it."""
         gate = self.lockstep
         assert gate is not None
-        if gate.pending is None or gate.ready() or self._on_lockstep_step is None:
+        if gate.pending is None or time.monotonic() - self._step_since_wall_s < LOST_MESSAGE_WAIT_S:
             return
-        if time.monotonic() - self._step_since_wall_s < LOST_MESSAGE_WAIT_S:
+        if self._on_lockstep_step is None:
+            self._answer_overdue_step(gate.pending)
+            return
+        if gate.ready():
             return
         lost = gate.forgive()
         self.get_logger().warning(
@@ -421,7 +429,22 @@ class HgaNode(Node):
                              jump_to_s=float(self.lockstep_jump_to_s))
         self.lockstep_jump_to_s = math.nan
         msg.stamp = stamp
+        self._lockstep_answered_ns = max(self._lockstep_answered_ns, int(stamp.sec) * 10**9 + int(stamp.nanosec))
         self._ack_pub.publish(msg)
+
+    def _answer_overdue_step(self, step: Step) -> None:
+        """A node that answers by itself once a step's data are in (the station, once the truth
+        of ``t`` has come) answers a step whose data never came (sent before its writer had
+        matched this node, or by a sender that died) after :data:`LOST_MESSAGE_WAIT_S`, with a
+        warning, instead of holding the graph for ever."""
+        stamp = self._lockstep_stamps.get(step.index)
+        if stamp is None or self._lockstep_answered_ns >= int(stamp.sec) * 10**9 + int(stamp.nanosec):
+            return
+        self.get_logger().warning(
+            f"lockstep step at {step.time_s:.1f} s: gave up after {LOST_MESSAGE_WAIT_S:g} s (wall) on its data, "
+            "which never arrived; answered without them")
+        self.health.reject(f"lockstep step at {step.time_s:.1f} s answered without its data")
+        self.lockstep_answer(stamp)
 
     def leave_lockstep(self) -> None:
         """A clean stop: the clock stops waiting for this node."""
@@ -563,6 +586,7 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _on_sigterm)
     name = getattr(factory, "__name__", "node")
     node = None
+    executor = None
     try:
         try:
             if not exit_with_parent():
@@ -595,6 +619,14 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
                 raise
         return 0
     finally:
+        if executor is not None:
+            # Before the node goes: a spin stopped by a signal inside a callback leaves the
+            # executor's wait generator suspended with the node's entity handles held, and
+            # destroy_node then waits on them.  shutdown() drops that generator.
+            try:
+                executor.shutdown(timeout_sec=5.0)
+            except Exception:  # noqa: BLE001 - a context already shut down: nothing is held
+                pass
         if node is not None:
             leave = getattr(node, "leave_lockstep", None)
             if callable(leave):

@@ -84,7 +84,8 @@ def _estimate(t: float, z_si: np.ndarray, sigma_si: np.ndarray) -> bytes:
 
     msg = types[topics.ESTIMATE.type_name](
         header=_header(t), sequence=1, calibration_number=CALIBRATION["number"], final=True, value=p(z_si),
-        sigma=p(sigma_si), covariance=np.diag(sigma_si ** 2).ravel().astype(np.float64), samples_used=100,
+        sigma=p(sigma_si), covariance=np.diag(sigma_si ** 2).ravel().astype(np.float64),
+        prior_covariance=np.diag((2.0 * sigma_si) ** 2).ravel().astype(np.float64), samples_used=100,
         samples_rejected=5, samples_used_total=100, mean_nis=1.0, last_innovation_db=0.0,
         external_backlash_boom_rad=0.0, external_backlash_dish_rad=0.0,
         external_backlash_boom_sigma_rad=math.nan, external_backlash_dish_sigma_rad=math.nan)
@@ -153,3 +154,7 @@ def test_lone_pass_bag_table3_is_its_estimate(pass_bag: Path, estimate_si: tuple
         assert cal["sigma"][name] == pytest.approx(float(to_table_units(sigma)[k]), rel=1e-12)
     np.testing.assert_allclose(np.sqrt(np.diag(cal["covariance_table_units"])), to_table_units(sigma), rtol=1e-12)
     assert calibration_from_pass_bag(pass_bag)["final"] is True
+    # The pass halved every sigma of the prior it started from: one bit per parameter.
+    taught = cal["taught"]
+    assert taught["sigma_ratio"] == pytest.approx({name: 0.5 for name in PARAMETER_NAMES}, rel=1e-12)
+    assert taught["joint_information_bits"] == pytest.approx(len(PARAMETER_NAMES), rel=1e-12)
