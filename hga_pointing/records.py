@@ -154,6 +154,11 @@ def stamp_parts(time_s: float) -> tuple[int, int]:
     return int(sec), nanosec
 
 
+def stamp_ns(stamp: Any) -> int:
+    """Nanoseconds of a builtin_interfaces/Time (exact: a lockstep step is named by it)."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
 def seconds_of(sec: int, nanosec: int) -> float:
     """Seconds of a builtin_interfaces/Time."""
     return float(sec) + float(nanosec) * 1e-9

@@ -47,7 +47,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from hga_pointing import topics
 from hga_pointing.monitoring.health import SampleRate, stream_values
-from hga_pointing.records import seconds_of, stamp_parts
+from hga_pointing.records import seconds_of, stamp_ns, stamp_parts
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, exit_with_parent, stop_on_sigint
 from hga_pointing.sequencing.streams import StreamMonitor
 from hga_pointing.sim.lockstep import Step, StepGate, channel_counted
@@ -429,7 +429,7 @@ class HgaNode(Node):
                              jump_to_s=float(self.lockstep_jump_to_s))
         self.lockstep_jump_to_s = math.nan
         msg.stamp = stamp
-        self._lockstep_answered_ns = max(self._lockstep_answered_ns, int(stamp.sec) * 10**9 + int(stamp.nanosec))
+        self._lockstep_answered_ns = max(self._lockstep_answered_ns, stamp_ns(stamp))
         self._ack_pub.publish(msg)
 
     def _answer_overdue_step(self, step: Step) -> None:
@@ -438,7 +438,7 @@ class HgaNode(Node):
         matched this node, or by a sender that died) after :data:`LOST_MESSAGE_WAIT_S`, with a
         warning, instead of holding the graph for ever."""
         stamp = self._lockstep_stamps.get(step.index)
-        if stamp is None or self._lockstep_answered_ns >= int(stamp.sec) * 10**9 + int(stamp.nanosec):
+        if stamp is None or self._lockstep_answered_ns >= stamp_ns(stamp):
             return
         self.get_logger().warning(
             f"lockstep step at {step.time_s:.1f} s: gave up after {LOST_MESSAGE_WAIT_S:g} s (wall) on its data, "

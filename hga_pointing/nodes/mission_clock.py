@@ -35,6 +35,7 @@ from hga_msgs.srv import JumpTo
 from hga_pointing import topics
 from hga_pointing.errors import CommandError
 from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node, stamp_from_s
+from hga_pointing.records import stamp_ns
 from hga_pointing.sim.clock import SECONDS_PER_DAY, MissionClock
 from hga_pointing.sim.lockstep import LockstepBarrier
 
@@ -109,7 +110,7 @@ class MissionClockNode(HgaNode):
 
     # -- lockstep ----------------------------------------------------------------
     def _on_ack(self, msg: LockstepAck) -> None:
-        self.barrier.answer(msg.node, msg.instance, _ns(msg.stamp), dict(zip(msg.channels, msg.sent, strict=True)),
+        self.barrier.answer(msg.node, msg.instance, stamp_ns(msg.stamp), dict(zip(msg.channels, msg.sent, strict=True)),
                             bool(msg.leaving))
         if math.isfinite(msg.jump_to_s):
             # The ground's jump comes with its answer, so it is never lost to discovery; the
@@ -137,7 +138,7 @@ class MissionClockNode(HgaNode):
             self._pub.publish(ClockMsg(clock=stamp_from_s(self.clock.now_s)))
 
     def _stamp_ns(self) -> int:
-        return _ns(stamp_from_s(self.clock.now_s))
+        return stamp_ns(stamp_from_s(self.clock.now_s))
 
     def _holding(self) -> bool:
         """True while a node of ``wait_for_nodes`` cannot hear /clock yet (sim time holds)."""
@@ -231,10 +232,6 @@ class MissionClockNode(HgaNode):
             "waiting_for": ",".join(waiting), "waiting_wall_s": f"{waited_s:.1f}" if waiting else "0.0",
             "participant_restarts": str(self.barrier.restarts), "step_index": str(self._index),
         })
-
-
-def _ns(stamp) -> int:  # type: ignore[no-untyped-def]
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def main() -> int:
