@@ -1,7 +1,7 @@
 """The calibration campaign's node graph, for a normal ROS 2 install.
 
     ros2 launch hga_pointing campaign.launch.py [speedup:=0.0] [lockstep:=true] [seed:=0]
-        [truth:=FILE] [schedule:=FILE] [bags:=bags] [name:=campaign] [max_calibrations:=0]
+        [truth:=FILE] [schedule:=FILE] [faults:=FILE] [bags:=bags] [name:=campaign] [max_calibrations:=0]
 
 The processes and their parameters come from the description hga-campaign
 uses (``hga_pointing.cli.orchestrator.launch_processes``), so both start the

@@ -33,7 +33,7 @@ def test_offline_run_writes_the_json(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert "3-sigma error-ellipse semi-major axis (arcmin)" in printed
     payload = json.loads(out.read_text())
     assert payload["mode"] == "offline" and payload["seed"] == 0
-    assert set(payload["sources"]) == {"truth", "schedule", "prior", "models", "mission"}
+    assert set(payload["sources"]) == {"truth", "schedule", "prior", "models", "mission", "faults"}
     assert len(payload["calibrations"]) == 1
     cal = payload["calibrations"][0]
     assert CALIBRATION_KEYS <= set(cal)
@@ -63,6 +63,15 @@ def test_bad_value_in_truth_names_the_key(tmp_path: Path, capsys: pytest.Capture
     bad.write_text("z4_mrad: 1000.0\n")
     assert main(["--offline", "--quiet", "--truth", str(bad)]) == 2
     assert f"{bad}: z4_mrad: must be <= 100" in capsys.readouterr().err
+
+
+def test_overlapping_outages_in_faults_name_the_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "faults.yaml"
+    bad.write_text("downlink_outages:\n  - {start_days_from_launch: 19.0, duration_s: 600}\n"
+                   "  - {start_days_from_launch: 19.005, duration_s: 60}\n")
+    assert main(["--offline", "--quiet", "--faults", str(bad)]) == 2
+    assert (f"{bad}: downlink_outages[1].start_days_from_launch: must not begin before the previous outage ends"
+            in capsys.readouterr().err)
 
 
 def test_a_calibration_that_used_no_samples_is_not_a_result(tmp_path: Path,

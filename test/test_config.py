@@ -16,9 +16,12 @@ from scipy.stats import chi2
 
 from hga_pointing import config
 from hga_pointing.config import (
+    DownlinkOutage,
+    Faults,
     Pattern,
     ResetPolicy,
     default_config_dir,
+    load_faults,
     load_mission,
     load_models,
     load_prior,
@@ -408,3 +411,38 @@ def test_mission_refusals(tmp_path: Path, document: dict, key: str, detail: str)
 def test_models_parameter_names_match_the_error_model() -> None:
     assert [p.name for p in PARAMETERS] == [f"z{i}" for i in range(1, 12)]
     assert config.PRIOR_KEYS[-2:] == ("z10_per_rad", "z11_dbm")
+
+
+# --- faults.yaml -----------------------------------------------------------------
+
+
+def test_shipped_faults_inject_nothing() -> None:
+    assert load_faults() == Faults(())
+
+
+def test_faults_load_outages_in_si(tmp_path: Path) -> None:
+    path = write(tmp_path, "faults.yaml", {"downlink_outages": [
+        {"start_days_from_launch": 19.5, "duration_s": 300}, {"start_days_from_launch": 20, "duration_s": 60.0}]})
+    faults = load_faults(path)
+    assert faults.downlink_outages == (DownlinkOutage(19.5 * 86400.0, 19.5 * 86400.0 + 300.0),
+                                       DownlinkOutage(20 * 86400.0, 20 * 86400.0 + 60.0))
+
+
+@pytest.mark.parametrize(
+    ("outages", "key", "detail"),
+    [
+        ("none", "downlink_outages", "must be a list"),
+        ([{"start_days_from_launch": 19.0}], "downlink_outages[0].duration_s", "missing required key"),
+        ([{"start_days_from_launch": 19.0, "duration_s": 0.0}], "downlink_outages[0].duration_s", "must be > 0"),
+        ([{"start_days_from_launch": -1.0, "duration_s": 5.0}], "downlink_outages[0].start_days_from_launch",
+         "must be >= 0"),
+        ([{"start_days_from_launch": 19.0, "duration_s": 5.0, "band": "X"}], "downlink_outages[0].band",
+         "unknown key"),
+        ([{"start_days_from_launch": 19.0, "duration_s": 86400.0}, {"start_days_from_launch": 19.5, "duration_s": 5}],
+         "downlink_outages[1].start_days_from_launch", "must not begin before the previous outage ends"),
+    ],
+)
+def test_faults_refusals(tmp_path: Path, outages: object, key: str, detail: str) -> None:
+    path = write(tmp_path, "faults.yaml", {"downlink_outages": outages})
+    with pytest.raises(ConfigError, match=refusal(path, key, detail)):
+        load_faults(path)

@@ -23,3 +23,5 @@ float64 external_backlash_boom_rad  # estimated structural backlash (revised pat
 float64 external_backlash_dish_rad
 float64 external_backlash_boom_sigma_rad  # 1-sigma of the backlash estimates (the gap prior of the
 float64 external_backlash_dish_sigma_rad  # next pass); NaN until a calibration has estimated them
+uint32[] degraded_points          # pattern points a fault has degraded so far (link outage, APS
+                                  # restart, refused command; 0: the set-up), in order

@@ -31,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--prior", type=Path, help="a priori YAML (Table 3)")
     parser.add_argument("--models", type=Path, help="model settings YAML")
     parser.add_argument("--mission", type=Path, help="mission YAML (HGA clock/cone)")
+    parser.add_argument("--faults", type=Path,
+                        help="faults injected in sim time (downlink_outages: start_days_from_launch, duration_s)")
     parser.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     parser.add_argument("--monte-carlo", type=int, metavar="N", default=0,
                         help="N offline runs over all cores, truth drawn from the prior unless --truth is given")
@@ -69,7 +71,7 @@ def sequencer_config(args: argparse.Namespace) -> SequencerConfig:
 
 def load_world(args: argparse.Namespace) -> WorldConfig:
     return WorldConfig.load(seed=args.seed, truth=args.truth, schedule=args.schedule, prior=args.prior,
-                            models=args.models, mission=args.mission)
+                            models=args.models, mission=args.mission, faults=args.faults)
 
 
 def write_json(path: Path, payload: dict[str, Any]) -> None:

@@ -68,7 +68,8 @@ def graph_processes(args: Any, world: WorldConfig, out_dir: Path, record: bool =
     """The processes of a campaign and their parameters (the one description)."""
     common = {"seed": int(args.seed)}
     for key, value in (("truth_file", args.truth), ("schedule_file", args.schedule), ("prior_file", args.prior),
-                       ("models_file", args.models), ("mission_file", args.mission)):
+                       ("models_file", args.models), ("mission_file", args.mission),
+                       ("faults_file", getattr(args, "faults", None))):
         if value:
             common[key] = str(Path(value).resolve())
     seq = SequencerConfig()
@@ -149,6 +150,7 @@ LAUNCH_ARGUMENTS: tuple[tuple[str, str, str], ...] = (
     ("seed", "0", "campaign seed"),
     ("truth", "", "truth YAML ('' = the shipped config/truth.yaml)"),
     ("schedule", "", "schedule YAML ('' = the shipped config/schedule.yaml)"),
+    ("faults", "", "faults injected in sim time ('' = the shipped config/faults.yaml: none)"),
     ("bags", "bags", "directory the campaign's bag directory goes in"),
     ("name", "campaign", "campaign (bag directory) name"),
     ("max_calibrations", "0", "stop after this many calibrations (0 = the whole schedule)"),
@@ -170,7 +172,7 @@ def launch_processes(values: dict[str, str]) -> list[Process]:
 
     argv = ["--seed", values["seed"], "--speedup", values["speedup"], "--bags", values["bags"],
             "--name", values["name"]]
-    for key in ("truth", "schedule"):
+    for key in ("truth", "schedule", "faults"):
         if values.get(key):
             argv += [f"--{key}", values[key]]
     if int(values.get("max_calibrations") or 0) > 0:
@@ -437,7 +439,8 @@ def result_from_message(world: WorldConfig, msg: Any, start_s: float) -> PassRes
     return PassResult(plan=plan, mean=_vector(msg.value), cov=np.array(msg.covariance, dtype=float).reshape(11, 11),
                       samples_used=int(msg.samples_used), samples_rejected=int(msg.samples_rejected), rejections={},
                       mean_nis=float(msg.mean_nis), last_innovation_db=float(msg.last_innovation_db),
-                      backlash=backlash, degraded_points=(), converged=True, samples_per_point={},
+                      backlash=backlash, degraded_points=tuple(int(p) for p in msg.degraded_points),
+                      converged=True, samples_per_point={},
                       gap_rad=gap, gap_sigma_rad=gap_sigma,
                       prior_cov=np.array(msg.prior_covariance, dtype=float).reshape(11, 11))
 

@@ -218,8 +218,9 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
     stamped before ``t``; the navigation product of ``t``'s 10-s bin is made;
     the APS applies the goals of the previous tick and advances to ``t`` with
     the attitude control; the station steps on the truth of ``t``; the
-    records of ``t`` go to the loop for its next tick.  The next step is
-    ``t + 1 s``, or the jump the tick asked for.
+    records of ``t`` go to the loop for its next tick, except those an injected
+    downlink outage loses (:mod:`hga_pointing.sim.downlink`).  The next step
+    is ``t + 1 s``, or the jump the tick asked for.
     """
     wall0 = time.perf_counter()
     seq_conf = sequencer_config or SequencerConfig()
@@ -229,6 +230,7 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
     truth_signal = TruthSignal(world)
     loop = GroundLoop(GroundKnowledge.of(world), seq_conf, max_calibrations)
     station = Dss14Station(world, truth_signal, Navigation(world, trajectory))
+    downlink = world.downlink
     clock = MissionClock(
         now_s=campaign_start_days(loop.sequencer.window_start_s(0), seq_conf.lead_s) * SECONDS_PER_DAY,
         step_s=STEP_S, end_s=campaign_end_days(world.schedule.calibrations[-1].day_from_launch) * SECONDS_PER_DAY)
@@ -291,11 +293,12 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
                 loop.feed_agc(on_the_wire(record))
         sequence["attitude"] += 1
         sequence["gimbal"] += 1
-        boom, dish = aps.boom, aps.dish
-        loop.feed_attitude(AttitudeRecord(stamp_s, sequence["attitude"], tm.pitch_rad, tm.yaw_rad, tm.roll_rad))
-        loop.feed_gimbal(GimbalRecord(stamp_s, sequence["gimbal"], boom.pot_angle_rad(), dish.pot_angle_rad(),
-                                      boom.moving, dish.moving, boom.telemetered_target_rad,
-                                      dish.telemetered_target_rad))
+        if downlink.delivers(stamp_s):  # numbered on board whether or not the ground hears it
+            boom, dish = aps.boom, aps.dish
+            loop.feed_attitude(AttitudeRecord(stamp_s, sequence["attitude"], tm.pitch_rad, tm.yaw_rad, tm.roll_rad))
+            loop.feed_gimbal(GimbalRecord(stamp_s, sequence["gimbal"], boom.pot_angle_rad(), dish.pot_angle_rad(),
+                                          boom.moving, dish.moving, boom.telemetered_target_rad,
+                                          dish.telemetered_target_rad))
         if clock.finished:
             break  # the end of the mission window
         if not clock.advance(jump_to):

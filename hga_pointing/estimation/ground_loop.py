@@ -132,6 +132,8 @@ class EstimateOut:
     backlash_sigma_rad: tuple[float, float] | None
     prior_cov: NDArray[np.float64]
     """The covariance the pass started from (what the pass has taught is measured against it)."""
+    degraded_points: tuple[int, ...] = ()
+    """The pattern points degraded so far (the final estimate: the pass's)."""
 
 
 @dataclass(frozen=True)
@@ -394,6 +396,7 @@ class GroundLoop:
             # The gap knowledge the pass starts from (hga-reduce reads it from the prior).
             backlash_rad=self.ground.backlash_rad, backlash_sigma_rad=self.ground.backlash_sigma_rad,
             prior_cov=np.array(self.current.prior_cov if self.current is not None else cov, dtype=float),
+            degraded_points=tuple(result.degraded_points) if result else tuple(self.sequencer.degraded),
         )
 
     def correction(self, now_s: float, result: PassResult) -> CorrectionOut | None:

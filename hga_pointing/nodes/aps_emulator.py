@@ -3,7 +3,8 @@
 Serves the ``Slew`` action on /spacecraft/aps/slew for Position and
 Incremental mode commands at the two slew rates, on the two-stage backlash
 actuator model (:mod:`hga_pointing.model.actuator`), and publishes the pot
-telemetry on /spacecraft/aps/telemetry and the true drive chain on
+telemetry on /spacecraft/aps/telemetry (except inside an injected downlink
+outage, :mod:`hga_pointing.sim.downlink`) and the true drive chain on
 /truth/aps every ``period_s`` of sim time.
 
 Command policy: a goal is always accepted; it takes effect at the next
@@ -50,6 +51,7 @@ from hga_pointing.model.actuator import Aps, ApsAxis
 from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import command_from_goal, fill_header
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
+from hga_pointing.records import wire_time_s
 from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT
 from hga_pointing.sim.world import Navigation, initial_gimbal_angles, make_aps
 
@@ -87,6 +89,7 @@ class ApsEmulatorNode(HgaNode):
         super().__init__("aps_emulator", "spacecraft", PARAMS)
         world = world_from_node(self)
         self._world = world
+        self.downlink = world.downlink
         self._state_path = Path(self.param("state_file")) if self.param("state_file") else None
         saved = _read_state(self._state_path)
         self.boots = 1 + (int(saved.get("boots", 0)) if saved else 0)
@@ -144,12 +147,13 @@ class ApsEmulatorNode(HgaNode):
                 self._finish(future, (True, "", now))
                 del self._waiting[name]
         self._sequence += 1
-        tm = GimbalTelemetry(boom=_axis_telemetry(self.aps.boom), dish=_axis_telemetry(self.aps.dish),
-                             commands_accepted=self._accepted, commands_rejected=self._rejected)
-        self._tm_pub.publish(fill_header(tm, now, "hga", self._sequence))
+        if self.downlink.delivers(wire_time_s(now)):  # numbered on board whether or not the ground hears it
+            tm = GimbalTelemetry(boom=_axis_telemetry(self.aps.boom), dish=_axis_telemetry(self.aps.dish),
+                                 commands_accepted=self._accepted, commands_rejected=self._rejected)
+            self._tm_pub.publish(fill_header(tm, now, "hga", self._sequence))
+            self.note_sample(topics.GIMBAL_TELEMETRY.name)
         truth = GimbalTruth(boom=_axis_truth(self.aps.boom), dish=_axis_truth(self.aps.dish))
         self._truth_pub.publish(fill_header(truth, now, "hga", self._sequence))
-        self.note_sample(topics.GIMBAL_TELEMETRY.name)
         self.mark_running(f"telemetry from {now:.1f} s")
 
     def _apply_goals(self, count: int | None = None) -> None:

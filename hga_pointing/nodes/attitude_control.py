@@ -3,7 +3,8 @@
 The cold-gas limit cycle (:class:`hga_pointing.model.attitude.AttitudeControl`)
 advanced to the sim time every ``period_s``; publishes the celestial-sensor
 telemetry (nulls z1..z3 and quantisation in it) on
-/spacecraft/attitude/telemetry and the true angles on /truth/attitude.
+/spacecraft/attitude/telemetry, except inside an injected downlink outage
+(:mod:`hga_pointing.sim.downlink`), and the true angles on /truth/attitude.
 beta_s (the Canopus cone angle in the roll-null coupling of Eq. 7) comes
 from the true trajectory, as the real sensors would see it.
 """
@@ -16,6 +17,7 @@ from hga_pointing.constants import PITCH_YAW_TELEMETRY_RESOLUTION_RAD, ROLL_TELE
 from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import fill_header
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
+from hga_pointing.records import wire_time_s
 from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation, make_attitude
 
@@ -31,6 +33,7 @@ class AttitudeControlNode(HgaNode):
         super().__init__("attitude_control", "spacecraft", PARAMS)
         self.world = world_from_node(self)
         self.navigation = Navigation(self.world)
+        self.downlink = self.world.downlink
         self.attitude = None
         self._nav = None
         self._sequence = 0
@@ -59,15 +62,16 @@ class AttitudeControlNode(HgaNode):
         true = self.attitude.true_attitude(beta_s)
         rates = self.attitude.true_rates_rad_per_s()
         self._sequence += 1
-        self._tm_pub.publish(fill_header(AttitudeTelemetry(
-            pitch_rad=tm.pitch_rad, yaw_rad=tm.yaw_rad, roll_rad=tm.roll_rad,
-            pitch_yaw_resolution_rad=PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
-            roll_resolution_rad=ROLL_TELEMETRY_RESOLUTION_RAD), now, "spacecraft_x", self._sequence))
+        if self.downlink.delivers(wire_time_s(now)):  # numbered on board whether or not the ground hears it
+            self._tm_pub.publish(fill_header(AttitudeTelemetry(
+                pitch_rad=tm.pitch_rad, yaw_rad=tm.yaw_rad, roll_rad=tm.roll_rad,
+                pitch_yaw_resolution_rad=PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
+                roll_resolution_rad=ROLL_TELEMETRY_RESOLUTION_RAD), now, "spacecraft_x", self._sequence))
+            self.note_sample(topics.ATTITUDE_TELEMETRY.name)
         self._truth_pub.publish(fill_header(AttitudeTruth(
             pitch_rad=true.pitch_rad, yaw_rad=true.yaw_rad, roll_rad=true.roll_rad,
             pitch_rate_rad_per_s=rates[0], yaw_rate_rad_per_s=rates[1], roll_rate_rad_per_s=rates[2],
             jet_firings=self.attitude.firings), now, "spacecraft_x", self._sequence))
-        self.note_sample(topics.ATTITUDE_TELEMETRY.name)
 
     def fill_diagnostics(self, health) -> None:  # type: ignore[no-untyped-def]
         if self.attitude is None:

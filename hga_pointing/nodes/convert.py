@@ -86,6 +86,7 @@ def estimate_message(out: EstimateOut, sequence: int) -> Any:
     msg.external_backlash_dish_sigma_rad = math.nan if sigma is None else float(sigma[1])
     msg.covariance = [float(v) for v in out.cov.ravel()]
     msg.prior_covariance = [float(v) for v in out.prior_cov.ravel()]
+    msg.degraded_points = [int(p) for p in out.degraded_points]
     return fill_header(msg, out.time_s, "ground", sequence)
 
 

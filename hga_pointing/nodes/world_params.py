@@ -15,6 +15,7 @@ WORLD_PARAMS = (
     ParamSpec("prior_file", "", "a priori YAML (empty: config/prior.yaml)"),
     ParamSpec("models_file", "", "model settings YAML (empty: config/models.yaml)"),
     ParamSpec("mission_file", "", "mission YAML (empty: config/mission.yaml)"),
+    ParamSpec("faults_file", "", "injected faults YAML (empty: config/faults.yaml, none)"),
 )
 
 
@@ -25,4 +26,5 @@ def world_from_node(node: Any) -> WorldConfig:
         return value or None
 
     return WorldConfig.load(seed=int(node.param("seed")), truth=path("truth_file"), schedule=path("schedule_file"),
-                            prior=path("prior_file"), models=path("models_file"), mission=path("mission_file"))
+                            prior=path("prior_file"), models=path("models_file"), mission=path("mission_file"),
+                            faults=path("faults_file"))

@@ -8,8 +8,10 @@ the current pass's hidden z11 offset, and runs them through the receivers
 (:class:`~hga_pointing.model.agc.AgcReceiver`: 5-s averages, lag and
 overshoot, noise, scale factor, quantisation).  The receivers restart after
 a gap in the truth stream (the clock jumped over the cruise), each restart
-drawing its own noise stream.  The ``dss14_agc`` node and the offline
-campaign both call :meth:`Dss14Station.step`, once per truth sample.
+drawing its own noise stream.  An average that overlaps an injected
+downlink outage (:mod:`hga_pointing.sim.downlink`) is numbered but not
+delivered.  The ``dss14_agc`` node and the offline campaign both call
+:meth:`Dss14Station.step`, once per truth sample.
 """
 
 from __future__ import annotations
@@ -65,6 +67,9 @@ class Dss14Station:
         self.z11_offset_dbm = 0.0
         self.sequence = {"X": 0, "S": 0}
         self.invalid = 0
+        self.downlink = world.downlink
+        self.lost_in_outage = 0
+        """Averages not delivered because they overlap a downlink outage."""
 
     def step(self, t: float, attitude: tuple[float, float, float], antenna: tuple[float, float]) -> StationStep:
         """One truth sample at sim time ``t`` (its stamp): true attitude (pitch, yaw,
@@ -102,6 +107,9 @@ class Dss14Station:
             if sample is None:
                 continue
             self.sequence[band] += 1
+            if not self.downlink.delivers(sample.time_s, receiver.config.averaging_s):
+                self.lost_in_outage += 1
+                continue
             if not sample.valid:
                 self.invalid += 1
             out.samples.append(AgcRecord(sample.time_s, self.sequence[band], band, sample.signal_dbm,

@@ -13,7 +13,7 @@ limit-cycle motion and the true antenna angle after both backlash stages.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +32,7 @@ from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.records import NavRecord
 from hga_pointing.sequencing.transients import TransientConfig
 from hga_pointing.sim import seeds
+from hga_pointing.sim.downlink import Downlink
 
 @dataclass(frozen=True)
 class WorldConfig:
@@ -45,6 +46,7 @@ class WorldConfig:
         models: model settings (config/models.yaml).
         seed: the campaign seed.
         sources: file each part came from, for reports.
+        faults: faults injected in sim time (config/faults.yaml or --faults), hidden from the ground.
     """
 
     mounting: HgaMounting
@@ -55,6 +57,7 @@ class WorldConfig:
     models: cfg.Models
     seed: int
     sources: dict[str, str]
+    faults: cfg.Faults = field(default_factory=cfg.Faults)
 
     @classmethod
     def load(
@@ -66,6 +69,7 @@ class WorldConfig:
         prior: Path | str | None = None,
         models: Path | str | None = None,
         mission: Path | str | None = None,
+        faults: Path | str | None = None,
     ) -> WorldConfig:
         """Load every file (defaults from config/); errors name file and key."""
         sources = {
@@ -74,6 +78,7 @@ class WorldConfig:
             "prior": str(prior or cfg.default_path(cfg.PRIOR_FILE)),
             "models": str(models or cfg.default_path(cfg.MODELS_FILE)),
             "mission": str(mission or cfg.default_path(cfg.MISSION_FILE)),
+            "faults": str(faults or cfg.default_path(cfg.FAULTS_FILE)),
         }
         prior_mean, prior_cov = cfg.load_prior(sources["prior"])
         return cls(
@@ -85,18 +90,22 @@ class WorldConfig:
             models=cfg.load_models(sources["models"]),
             seed=int(seed),
             sources=sources,
+            faults=cfg.load_faults(sources["faults"]),
         )
 
     def with_truth(self, truth: cfg.Truth) -> WorldConfig:
         """A copy with another truth (Monte Carlo draws)."""
-        return WorldConfig(self.mounting, self.prior_mean, self.prior_cov, truth, self.schedule,
-                           self.models, self.seed, dict(self.sources, truth="drawn"))
+        return replace(self, truth=truth, sources=dict(self.sources, truth="drawn"))
 
     def with_seed(self, seed: int) -> WorldConfig:
-        return WorldConfig(self.mounting, self.prior_mean, self.prior_cov, self.truth, self.schedule,
-                           self.models, int(seed), dict(self.sources))
+        return replace(self, seed=int(seed), sources=dict(self.sources))
 
     # --- derived settings ------------------------------------------------------
+    @property
+    def downlink(self) -> Downlink:
+        """What the injected outages let through to the ground."""
+        return Downlink.of(self.faults)
+
     @property
     def link(self) -> LinkModel:
         return LinkModel(self.models.link.x_band_constant_dbm, self.models.link.s_band_constant_dbm)

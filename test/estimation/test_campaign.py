@@ -25,7 +25,8 @@ from hga_pointing.estimation.campaign import (
     run_offline,
 )
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, to_table_units
-from hga_pointing.sequencing.sequencer import SequencerConfig
+from hga_pointing.records import StatusRecord
+from hga_pointing.sequencing.sequencer import Phase, SequencerConfig
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
 
 SHORT = SequencerConfig(shortened_points=6, shortened_dwell_s=150.0)
@@ -241,3 +242,91 @@ def test_run_monte_carlo_aggregates_nees_per_calibration(world: WorldConfig,
 
 def test_finish_reports_of_nothing_is_empty(world: WorldConfig) -> None:
     assert finish_reports(world, TruthSignal(world), Navigation(world), [], []) == {}
+
+
+# --- a downlink outage injected in sim time ---------------------------------------------
+
+OUTAGE_AFTER_S, OUTAGE_S = 700.0, 200.0
+"""Seven minutes into the shortened calibration 1, for 200 s: the link watch (30 s) declares the
+loss, the pattern's commands of point 4 fall due inside it, so the recovery re-establishes the
+backlash state and the pattern resumes at a later slot."""
+
+
+class _WatchedLoop(campaign.GroundLoop):
+    """The campaign's own ground loop, with every status and AGC record it saw kept for the test."""
+
+    last: _WatchedLoop | None = None
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.statuses: list[Any] = []
+        self.agc_times: list[float] = []
+        self.gimbal_times: list[float] = []
+        _WatchedLoop.last = self
+
+    def tick(self, now_s: float, **kwargs: Any) -> list[Any]:
+        out = super().tick(now_s, **kwargs)
+        self.statuses += [o for o in out if isinstance(o, StatusRecord)]
+        return out
+
+    def feed_agc(self, record: Any) -> None:
+        self.agc_times.append(record.time_s)
+        super().feed_agc(record)
+
+    def feed_gimbal(self, record: Any) -> None:
+        self.gimbal_times.append(record.time_s)
+        super().feed_gimbal(record)
+
+
+def outage_world(world: WorldConfig) -> WorldConfig:
+    import dataclasses
+
+    from hga_pointing.config import DownlinkOutage, Faults
+
+    start = world.schedule.calibrations[0].time_from_launch_s + OUTAGE_AFTER_S
+    return dataclasses.replace(world.with_seed(3), faults=Faults((DownlinkOutage(start, start + OUTAGE_S),)))
+
+
+def test_a_downlink_outage_pauses_degrades_and_resumes_the_pattern(world: WorldConfig,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(campaign, "GroundLoop", _WatchedLoop)
+    faulty = outage_world(world)
+    (outage,) = faulty.faults.downlink_outages
+    run = run_offline(faulty, SHORT, max_calibrations=1)
+    loop = _WatchedLoop.last
+    assert loop is not None
+    averaging_s = world.agc_config.averaging_s
+    # Nothing the window holds reaches the ground; everything else does.
+    assert not [t for t in loop.gimbal_times if outage.start_s <= t < outage.end_s]
+    assert not [t for t in loop.agc_times if t > outage.start_s and t - averaging_s < outage.end_s]
+    assert max(t for t in loop.gimbal_times if t < outage.start_s) == outage.start_s - 1.0
+    assert min(t for t in loop.gimbal_times if t > outage.start_s) == outage.end_s
+    # The link watch pauses the pattern once both streams have been silent for its timeout ...
+    timeout_s = SHORT.link_timeout_s
+    paused = [s for s in loop.statuses if s.phase == Phase.PAUSED]
+    assert paused and all(s.message.startswith("link lost") for s in paused)
+    assert outage.start_s + timeout_s < paused[0].time_s <= outage.start_s + timeout_s + 3.0
+    assert outage.end_s <= paused[-1].time_s < outage.end_s + 2.0
+    # ... recovers from the commands it could not send, and flies the pattern's last point.
+    after = [s for s in loop.statuses if s.time_s > paused[-1].time_s]
+    assert any("recovering from link outage" in s.message for s in after)
+    resumed = [s for s in after if "pattern resumed at slot" in s.message]
+    assert resumed and resumed[0].phase == Phase.PATTERN
+    report = run.calibrations[0]
+    slot_of = {s.point_index: s.time_s for s in reversed(loop.statuses) if s.phase == Phase.PATTERN}
+    overlapped = [p for p in sorted(slot_of) if p and slot_of[p] < outage.end_s
+                  and slot_of[p] + SHORT.shortened_dwell_s > outage.start_s]
+    assert overlapped and set(overlapped) <= set(report["degraded_points"])
+    assert resumed[0].point_index not in report["degraded_points"]
+    assert report["samples_used"] > 30
+    assert str(resumed[0].point_index) in report["samples_per_point"]
+
+
+def test_the_same_outage_gives_the_same_campaign(world: WorldConfig) -> None:
+    first = run_offline(outage_world(world), SHORT, max_calibrations=1).to_json()
+    second = run_offline(outage_world(world), SHORT, max_calibrations=1).to_json()
+    plain = run_offline(world.with_seed(3), SHORT, max_calibrations=1).to_json()
+    for payload in (first, second, plain):
+        payload.pop("wall_time_s")
+    assert first == second
+    assert first["calibrations"][0]["samples_used"] < plain["calibrations"][0]["samples_used"]

@@ -317,15 +317,14 @@ def _offline_short():  # type: ignore[no-untyped-def]
                        max_calibrations=2)
 
 
-@pytest.mark.parametrize("which", ["graph_campaign", "capped_campaign"])
-def test_the_graph_in_lockstep_gives_the_offline_answer_at_any_speed_and_load(which: str, request) -> None:
-    graph = request.getfixturevalue(which)
+def _assert_the_offline_answer(graph: dict, offline_calibrations: list[dict], numbers: list[int]) -> None:
+    """The graph's calibrations are the offline campaign's, to 1e-9 relative (in fact to the last bit)."""
     assert graph["lockstep"] is True
-    offline = _offline_short()
-    assert [c["number"] for c in graph["calibrations"]] == [c["number"] for c in offline.calibrations] == [1, 2]
-    for graph_cal, off_cal in zip(graph["calibrations"], offline.calibrations, strict=True):
+    assert [c["number"] for c in graph["calibrations"]] == [c["number"] for c in offline_calibrations] == numbers
+    for graph_cal, off_cal in zip(graph["calibrations"], offline_calibrations, strict=True):
         assert graph_cal["samples_used"] == off_cal["samples_used"] > 30
         assert graph_cal["samples_rejected"] == off_cal["samples_rejected"]
+        assert graph_cal["degraded_points"] == off_cal["degraded_points"]
         keys = list(off_cal["estimate"])
         np.testing.assert_allclose([graph_cal["estimate"][k] for k in keys], [off_cal["estimate"][k] for k in keys],
                                    rtol=EXACT_RTOL, atol=0.0)
@@ -338,6 +337,38 @@ def test_the_graph_in_lockstep_gives_the_offline_answer_at_any_speed_and_load(wh
                                    [off_taught["sigma_ratio"][k] for k in keys], rtol=EXACT_RTOL, atol=0.0)
         assert taught["joint_information_bits"] == pytest.approx(off_taught["joint_information_bits"], rel=EXACT_RTOL)
         assert taught["unobserved"] == off_taught["unobserved"]
+
+
+@pytest.mark.parametrize("which", ["graph_campaign", "capped_campaign"])
+def test_the_graph_in_lockstep_gives_the_offline_answer_at_any_speed_and_load(which: str, request) -> None:
+    _assert_the_offline_answer(request.getfixturevalue(which), _offline_short().calibrations, [1, 2])
+
+
+OUTAGE_AFTER_S, OUTAGE_S = 700.0, 200.0
+"""A downlink outage seven minutes into the shortened calibration 1, for 200 s: the link watch
+pauses the pattern, the commands of point 4 fall due inside it, and the recovery re-establishes
+the backlash state before the pattern resumes (the offline side: test_campaign.py)."""
+
+
+def test_a_downlink_outage_in_sim_time_flies_the_same_in_the_graph_and_offline(tmp_path: Path) -> None:
+    from hga_pointing.config import SECONDS_PER_DAY
+    from hga_pointing.estimation.campaign import run_offline
+    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sim.world import WorldConfig
+
+    start_s = WorldConfig.load(seed=3).schedule.calibrations[0].time_from_launch_s + OUTAGE_AFTER_S
+    faults = tmp_path / "faults.yaml"
+    faults.write_text(f"downlink_outages:\n  - {{start_days_from_launch: {start_s / SECONDS_PER_DAY!r}, "
+                      f"duration_s: {OUTAGE_S}}}\n")
+    # One calibration is enough for the outage (the later --max-calibrations wins).
+    graph = _campaign(tmp_path, "--faults", str(faults), "--max-calibrations", "1")
+    world = WorldConfig.load(seed=3, faults=faults)
+    offline = run_offline(world, SequencerConfig(shortened_points=6, shortened_dwell_s=150.0), max_calibrations=1)
+    _assert_the_offline_answer(graph, offline.calibrations, [1])
+    # The outage did what it is there for: the pattern points it overlapped are degraded, and the
+    # resumed pattern measured after them (offline, which the graph equals, says which points took samples).
+    degraded = graph["calibrations"][0]["degraded_points"]
+    assert degraded and max(int(p) for p in offline.calibrations[0]["samples_per_point"]) > max(degraded)
 
 
 WALL_KEYS = {"wall_time_s", "real_time_factor", "wall_breakdown_s", "clock_running_real_time_factor",

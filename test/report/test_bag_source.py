@@ -88,7 +88,8 @@ def _estimate(t: float, z_si: np.ndarray, sigma_si: np.ndarray) -> bytes:
         prior_covariance=np.diag((2.0 * sigma_si) ** 2).ravel().astype(np.float64), samples_used=100,
         samples_rejected=5, samples_used_total=100, mean_nis=1.0, last_innovation_db=0.0,
         external_backlash_boom_rad=0.0, external_backlash_dish_rad=0.0,
-        external_backlash_boom_sigma_rad=math.nan, external_backlash_dish_sigma_rad=math.nan)
+        external_backlash_boom_sigma_rad=math.nan, external_backlash_dish_sigma_rad=math.nan,
+        degraded_points=np.array([2, 3], dtype=np.uint32))
     return _cdr(msg, topics.ESTIMATE.type_name)
 
 

@@ -48,7 +48,8 @@ def test_load_reads_every_shipped_file(world: WorldConfig) -> None:
     assert world.prior_mean[9] == pytest.approx(90.899, rel=1e-12)
     assert math.sqrt(world.prior_cov[6, 6]) == pytest.approx(13.1e-3, rel=1e-12)
     assert world.noise_sigma_db == pytest.approx(math.hypot(0.14, 0.1), rel=1e-12)
-    assert set(world.sources) == {"truth", "schedule", "prior", "models", "mission"}
+    assert set(world.sources) == {"truth", "schedule", "prior", "models", "mission", "faults"}
+    assert world.faults.downlink_outages == ()  # the shipped faults.yaml injects none
     assert all(Path(p).name == f"{k}.yaml" for k, p in world.sources.items())
 
 
