@@ -168,9 +168,30 @@ class PlayOperator:
         return self.output_rad
 
 
+TIE_TOLERANCE_QUANTA = 1.0e-9
+"""A value within this many quanta above or below a half quantum is a tie, and a tie rounds up.
+
+The Position Mode grid (0.125 deg) and the fine pot (0.04 deg) are
+commensurate: one target in eight (those ending in .5 deg) puts the pot
+reading exactly on a fine-pot transition, and the initial box's 0.04 deg
+Incremental steps and the 0.16 deg internal backlash keep it there.  The
+same angle reached from the two sides (``motor -+ gap/2``) then differs by a
+few 1e-14 quanta of floating-point residue, and without this tolerance that
+residue, i.e. the approach side, decided the reading: a +-0.02 deg pot error
+flipping with the side, which the pass sees as a 0.04 deg error of the
+backlash gap and puts into z11 (about 5 sigma at calibration 2 in one
+Monte Carlo draw in three)."""
+
+
+def nearest_count(value: float, step: float) -> int:
+    """The nearest whole number of ``step`` in ``value``; a tie (within
+    :data:`TIE_TOLERANCE_QUANTA`) rounds up, however the value was computed."""
+    return math.floor(value / step + 0.5 + TIE_TOLERANCE_QUANTA)
+
+
 def quantise(value: float, step: float) -> float:
-    """Round to the nearest multiple of ``step`` (halves away from -inf)."""
-    return math.floor(value / step + 0.5) * step
+    """Round to the nearest multiple of ``step`` (ties up, see :func:`nearest_count`)."""
+    return nearest_count(value, step) * step
 
 
 @dataclass(frozen=True)
@@ -482,7 +503,7 @@ class ApsAxis:
 
     def fine_pot_rad(self) -> float:
         """Fine pot telemetry: (shaft - null) rounded to 0.04 deg, wrapped into [0, 10 deg)."""
-        counts = math.floor(self.sensed_shaft_rad() / FINE_POT_RESOLUTION_RAD + 0.5)
+        counts = nearest_count(self.sensed_shaft_rad(), FINE_POT_RESOLUTION_RAD)
         return (counts % FINE_POT_SPAN_COUNTS) * FINE_POT_RESOLUTION_RAD
 
     def pot_angle_rad(self) -> float:

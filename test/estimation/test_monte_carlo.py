@@ -1,5 +1,5 @@
-"""Monte Carlo consistency of the whole ground segment (issue: "over >= 50 Monte
-Carlo runs the mean NEES at every calibration lies in its 95 % band").
+"""Monte Carlo consistency of the whole ground segment: over 50 Monte Carlo runs
+the mean NEES at every calibration lies in its 95 % band.
 
 Fifty offline campaigns of the memo's schedule (Table A1), truth drawn from the
 Table 3 prior, z11 offsets N(0, 1 dBm) per calibration, on every core.  The
@@ -49,7 +49,7 @@ def test_no_run_diverges(monte_carlo: dict) -> None:
     """No single run is wildly overconfident: every NEES below the chi-square 1e-6 tail point.
 
     (One run in 50 x 9 reaching the 99.9 % point is expected; the 1e-6 point,
-    44.9 for 11 dof, is not.)
+    48.9 for 11 dof, is not.)
     """
     limit = chi2.ppf(1.0 - 1.0e-6, N_PARAMS)
     worst = max((max(r["nees"]), r["run"]) for r in monte_carlo["nees_per_run"])

@@ -330,7 +330,9 @@ def test_pot_telemetry_quantisation_and_wrap(shaft_deg: float, null_deg: float) 
     assert 0.0 <= tele.fine_rad < FINE_POT_SPAN_RAD
     assert abs(tele.coarse_rad - sensed) <= 0.5 * COARSE_POT_RESOLUTION_RAD + TIGHT
     assert abs(tele.angle_rad - sensed) <= 0.5 * FINE_POT_RESOLUTION_RAD + TIGHT
-    nearest = math.floor(axis.sensed_shaft_rad() / FINE_POT_RESOLUTION_RAD + 0.5) * FINE_POT_RESOLUTION_RAD
+    quanta = axis.sensed_shaft_rad() / FINE_POT_RESOLUTION_RAD
+    tie = abs(quanta - math.floor(quanta) - 0.5) < 1e-9  # e.g. 1.9 deg: 47.5 quanta, read as 48
+    nearest = (math.floor(quanta) + 1 if tie else round(quanta)) * FINE_POT_RESOLUTION_RAD
     assert tele.angle_rad == pytest.approx(nearest, abs=TIGHT)
 
 
@@ -338,3 +340,26 @@ def test_combine_pots_resolves_wrap_near_span_edges() -> None:
     assert combine_pots(10.0 * DEG, 9.96 * DEG) == pytest.approx(9.96 * DEG, abs=TIGHT)
     assert combine_pots(10.0 * DEG, 0.04 * DEG) == pytest.approx(10.04 * DEG, abs=TIGHT)
     assert combine_pots(0.0, 9.96 * DEG) == pytest.approx(-0.04 * DEG, abs=TIGHT)
+
+
+# ------------------------------------------------------------ pot readings at a tie
+@settings(max_examples=60, deadline=None)
+@given(st.integers(8 * 20, 8 * 60), st.integers(1, 24))
+def test_the_fine_pot_reads_the_exact_angle_whichever_side_it_came_from(target_eighths: int, steps: int) -> None:
+    """A Position target on the 0.125 deg grid, then Incremental 0.04 deg steps: the shaft sits at an
+    exact multiple of 1/200 deg, and one target in eight puts it exactly on a fine-pot transition.
+    Reached from below (cw side engaged, ``steps`` cw) and from above (a target 1 deg higher, ccw
+    side engaged, 25 - ``steps`` ccw), the same angle must read the same: the exact angle rounded,
+    ties up, not whatever the floating-point residue of the approach side makes of the tie."""
+    from fractions import Fraction
+
+    exact_deg = Fraction(target_eighths, 8) + Fraction(steps, 25)  # 0.04 deg = 1/25 deg
+    counts = math.floor(exact_deg * 25 + Fraction(1, 2))
+    expected = (counts % round(FINE_POT_SPAN_RAD / FINE_POT_RESOLUTION_RAD)) * FINE_POT_RESOLUTION_RAD
+    for start_deg, target_deg, direction, n in ((10.0, target_eighths / 8.0, "cw", steps),
+                                                (80.0, target_eighths / 8.0 + 1.0, "ccw", 25 - steps)):
+        axis = ApsAxis("dish", initial_shaft_rad=start_deg * DEG)
+        run(axis, ApsCommand.position("dish", target_deg * DEG))
+        run(axis, ApsCommand.incremental("dish", n, direction))
+        assert axis.sensed_shaft_rad() == pytest.approx(float(exact_deg) * DEG, abs=TIGHT)
+        assert axis.fine_pot_rad() == pytest.approx(expected, abs=TIGHT), (direction, float(exact_deg))
