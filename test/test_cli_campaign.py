@@ -90,6 +90,17 @@ def test_a_calibration_that_used_no_samples_is_not_a_result(tmp_path: Path,
     assert payload["calibrations"][0]["samples_used"] == 0
 
 
+def test_log_tail_gives_the_last_non_empty_lines(tmp_path: Path) -> None:
+    from hga_pointing.cli.orchestrator import last_log_line, log_tail
+
+    log = tmp_path / "calibration.log"
+    log.write_text("[INFO] waiting\n\nFatal Python error: Segmentation fault\n  File \"x.py\", line 3 in f\n\n")
+    assert log_tail(log, 2) == ["Fatal Python error: Segmentation fault", '  File "x.py", line 3 in f']
+    assert log_tail(log, 25)[0] == "[INFO] waiting"
+    assert last_log_line(log) == 'File "x.py", line 3 in f'
+    assert log_tail(tmp_path / "missing.log", 5) == [] and last_log_line(tmp_path / "missing.log") == ""
+
+
 def test_node_problems_name_the_node_and_what_it_missed() -> None:
     from hga_pointing.cli.orchestrator import NodeHealth, node_problems, required_outputs
     from hga_pointing.estimation.summary import unmeasured_calibrations

@@ -243,13 +243,23 @@ def node_problems(started: list[str], health: dict[str, NodeHealth]) -> list[str
     return problems
 
 
+def log_tail(path: Path, lines: int = 1) -> list[str]:
+    """The last ``lines`` non-empty lines of a node's log (none if there are none)."""
+    try:
+        kept = [line.rstrip() for line in path.read_text(errors="replace").splitlines() if line.strip()]
+    except OSError:
+        return []
+    return kept[-lines:]
+
+
 def last_log_line(path: Path) -> str:
     """The last non-empty line of a node's log ("" if there is none)."""
-    try:
-        lines = [line.strip() for line in path.read_text(errors="replace").splitlines() if line.strip()]
-    except OSError:
-        return ""
-    return lines[-1] if lines else ""
+    tail = log_tail(path)
+    return tail[0].strip() if tail else ""
+
+
+STOP_LOG_LINES = 25
+"""Lines of its log shown for a node that did not stop cleanly (a crash's traceback fits)."""
 
 
 class GraphWatcher:
@@ -589,6 +599,11 @@ def run_graph_campaign(args: Any) -> int:
         print(f"hga-campaign: not a result: {problem}", file=sys.stderr)
     if bad:
         print(f"hga-campaign: node(s) did not stop cleanly: {bad}", file=sys.stderr)
+        for name in bad:
+            log_path = out_dir / f"{name}.log"
+            print(f"hga-campaign: the end of {log_path}:", file=sys.stderr)
+            for line in log_tail(log_path, STOP_LOG_LINES):
+                print(f"  {line}", file=sys.stderr)
         return 1
     return EXIT_NOT_MEASURED if problems else 0
 

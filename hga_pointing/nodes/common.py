@@ -556,6 +556,7 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     """
     stop_on_sigint()
     faulthandler.register(STACKS_SIGNAL, all_threads=True, chain=False)
+    faulthandler.enable(all_threads=True)  # a crash (SIGSEGV, SIGABRT, ...) writes every thread's stack to the log
     ensure_loopback_dds()
     args = sys.argv if argv is None else argv
     parser = argparse.ArgumentParser(add_help=False)

@@ -143,6 +143,30 @@ def test_sigint_stops_a_node_started_with_sigint_ignored(when: str, tmp_path: Pa
         assert code == 0 and "Traceback" not in log.read_text(), log.read_text()
 
 
+def test_a_node_that_crashes_leaves_every_thread_s_stack_in_its_log(tmp_path: Path) -> None:
+    """A native crash (here a SIGSEGV sent to a running node) must not end a node without a word:
+    faulthandler writes the Python stack of every thread to the node's log before it dies."""
+    log = tmp_path / "navigation.log"
+    with log.open("w") as out:
+        proc = subprocess.Popen([str(EXE_DIR / "navigation")], stdout=out, stderr=subprocess.STDOUT,
+                                env=dict(os.environ), start_new_session=True)
+    try:
+        deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+        while "waiting for /" not in log.read_text() and time.monotonic() < deadline:
+            assert proc.poll() is None, log.read_text()
+            time.sleep(0.1)
+        assert "waiting for /" in log.read_text()
+        proc.send_signal(signal.SIGSEGV)
+        code = proc.wait(timeout=STOP_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    text = log.read_text()
+    assert code == -signal.SIGSEGV, text
+    assert "Fatal Python error: Segmentation fault" in text and "most recent call first" in text, text
+
+
 def test_bad_parameter_is_refused_naming_it(tmp_path: Path) -> None:
     out = subprocess.run([str(EXE_DIR / "mission_clock"), "--ros-args", "-p", "speedup:=-5.0"],
                          capture_output=True, text=True, timeout=30, env=dict(os.environ))
