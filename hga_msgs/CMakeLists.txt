@@ -19,6 +19,7 @@ set(msg_files
   "msg/GimbalTruth.msg"
   "msg/AgcMeasurement.msg"
   "msg/Navigation.msg"
+  "msg/PriorCheck.msg"
   "msg/CalibrationEstimate.msg"
   "msg/CalibrationStatus.msg"
   "msg/PointingCorrection.msg"

@@ -25,3 +25,6 @@ float64 external_backlash_boom_sigma_rad  # 1-sigma of the backlash estimates (t
 float64 external_backlash_dish_sigma_rad  # next pass); NaN until a calibration has estimated them
 uint32[] degraded_points          # pattern points a fault has degraded so far (link outage, APS
                                   # restart, refused command; 0: the set-up), in order
+hga_msgs/PriorCheck prior_check    # final estimate: did the data contradict the prior (and the
+                                   # reduction solve it from a wider prior)? Default (not
+                                   # contradicted, inflation 0) before the final estimate

@@ -34,6 +34,7 @@ import yaml
 
 from hga_pointing import topics
 from hga_pointing.estimation.campaign import calibration_report, finish_reports
+from hga_pointing.estimation.contradiction import verdict_from
 from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
 from hga_pointing.errors import ConfigError, HgaError
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
@@ -452,7 +453,8 @@ def result_from_message(world: WorldConfig, msg: Any, start_s: float) -> PassRes
                       backlash=backlash, degraded_points=tuple(int(p) for p in msg.degraded_points),
                       converged=True, samples_per_point={},
                       gap_rad=gap, gap_sigma_rad=gap_sigma,
-                      prior_cov=np.array(msg.prior_covariance, dtype=float).reshape(11, 11))
+                      prior_cov=np.array(msg.prior_covariance, dtype=float).reshape(11, 11),
+                      contradiction=verdict_from(getattr(msg, "prior_check", None)))
 
 
 def run_graph_campaign(args: Any) -> int:

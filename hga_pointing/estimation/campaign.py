@@ -103,6 +103,7 @@ def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: Pa
         "gap_deg": {"boom": math.degrees(result.gap_rad[0]), "dish": math.degrees(result.gap_rad[1])},
         "gap_sigma_deg": {"boom": math.degrees(result.gap_sigma_rad[0]), "dish": math.degrees(result.gap_sigma_rad[1])},
         "taught": None if result.prior_cov is None else pass_information(result.prior_cov, result.cov).to_json(),
+        "contradiction": None if result.contradiction is None else result.contradiction.to_json(),
     }
 
 
@@ -326,6 +327,9 @@ def _mc_run(args: tuple[WorldConfig, int, SequencerConfig | None, bool]) -> dict
         w = w.with_truth(draw_truth(world, run))
     result = run_offline(w, seq_conf)
     return {"run": run, "nees": [c["nees"] for c in result.calibrations],
+            "normalised_error": [[(c["estimate"][k] - c["truth"][k]) / c["sigma"][k] for k in PARAMETER_NAMES]
+                                 for c in result.calibrations],
+            "contradicted": [bool((c.get("contradiction") or {}).get("contradicted")) for c in result.calibrations],
             "numbers": [c["number"] for c in result.calibrations],
             "final_boresight_error_deg": result.calibrations[-1]["boresight_error_deg"] if result.calibrations else None,
             "wall_time_s": result.wall_time_s}
@@ -360,8 +364,11 @@ def run_monte_carlo(world: WorldConfig, runs: int, sequencer_config: SequencerCo
         per_cal.append({"number": number, "mean_nees": mean_nees, "median_nees": float(np.median(nees_matrix[:, k])),
                         "band_95": [lo, hi],
                         "in_band": bool(lo <= mean_nees <= hi)})
-    return {"runs": runs, "workers": workers, "draw_from_prior": draw_from_prior, "calibrations": per_cal,
+    return {"seed": world.seed, "runs": runs, "workers": workers, "draw_from_prior": draw_from_prior,
+            "calibrations": per_cal,
             "wall_time_s": time.perf_counter() - wall0,
             "campaign_wall_time_s": [o["wall_time_s"] for o in outcomes],
             "final_boresight_error_deg": [o["final_boresight_error_deg"] for o in outcomes],
-            "nees_per_run": [{"run": o["run"], "nees": o["nees"]} for o in outcomes]}
+            "runs_contradicted": sum(1 for o in outcomes if any(o["contradicted"])),
+            "nees_per_run": [{"run": o["run"], "nees": o["nees"], "normalised_error": o["normalised_error"],
+                              "contradicted": o["contradicted"]} for o in outcomes]}

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hga_pointing import config as cfg
+from hga_pointing.estimation.contradiction import Contradiction
 from hga_pointing.estimation.accuracy import calibration_accuracy, earth_pointed_chain
 from hga_pointing.estimation.budget import BudgetGeometry, worst_case_budget
 from hga_pointing.model.compensation import gimbal_compensation
@@ -134,6 +135,8 @@ class EstimateOut:
     """The covariance the pass started from (what the pass has taught is measured against it)."""
     degraded_points: tuple[int, ...] = ()
     """The pattern points degraded so far (the final estimate: the pass's)."""
+    contradiction: Contradiction | None = None
+    """The final estimate: whether the pass's data contradicted its prior (None before)."""
 
 
 @dataclass(frozen=True)
@@ -397,6 +400,7 @@ class GroundLoop:
             backlash_rad=self.ground.backlash_rad, backlash_sigma_rad=self.ground.backlash_sigma_rad,
             prior_cov=np.array(self.current.prior_cov if self.current is not None else cov, dtype=float),
             degraded_points=tuple(result.degraded_points) if result else tuple(self.sequencer.degraded),
+            contradiction=result.contradiction if result else None,
         )
 
     def correction(self, now_s: float, result: PassResult) -> CorrectionOut | None:

@@ -10,10 +10,12 @@ offline campaign accept the same samples and get the same estimate.
 Per AGC sample (X band, Section IV):
 
 1. sequence/time checks (:class:`~hga_pointing.sequencing.streams.StreamMonitor`);
-2. validity: non-finite or above the boresight level by more than the noise
-   allows -> invalid, never fed to the filter (kept in the bag);
+2. validity: non-finite -> invalid, never fed to the filter (kept in the bag);
 3. transient rejection from the data and the slew windows seen in the gimbal
-   telemetry (:mod:`hga_pointing.sequencing.transients`);
+   telemetry (:mod:`hga_pointing.sequencing.transients`); then the level
+   screens at the prior's z11: above the boresight level by more than the
+   noise allows, or below the main lobe (Section II) -> not used, but kept
+   for a pass whose data contradict the prior;
 4. pairing with the telemetry averaged over the same 5-s window (attitude,
    gimbal; a window with missing telemetry or a moving gimbal is rejected as
    stale), and the navigation product;
@@ -27,7 +29,11 @@ the pointing samples with the gap at the ground's prior value
 and from that solution the external backlash is estimated jointly with
 z1..z11 over every accepted sample, pointing and backlash points alike
 (:func:`~hga_pointing.estimation.backlash.solve_joint`), so that z's
-covariance carries the gap's uncertainty and the gap carries z's.
+covariance carries the gap's uncertainty and the gap carries z's.  The
+solution is then checked against its prior
+(:mod:`hga_pointing.estimation.contradiction`); a pass whose data contradict
+the prior is solved again from a wider prior, with every pattern sample
+screened again at the level that solution finds.
 """
 
 from __future__ import annotations
@@ -53,6 +59,14 @@ from hga_pointing.estimation.backlash import (
     quantisation_covariance,
     side_offset_rad,
     solve_joint,
+)
+from hga_pointing.estimation.contradiction import (
+    INFLATION_LADDER,
+    MIN_COUNT,
+    MISPLACED_MARGIN_DB,
+    Contradiction,
+    assess,
+    widened_prior,
 )
 from hga_pointing.estimation.filter import CalibrationFilter
 from hga_pointing.estimation.measurement import (
@@ -90,6 +104,10 @@ TELEMETRY_SIGMA_RAD = (
 """Attitude telemetry resolution noise (pitch, yaw, roll), rad."""
 POT_SIGMA_RAD = FINE_POT_RESOLUTION_RAD * QUANTISATION_SIGMA
 """Fine-pot resolution noise, rad."""
+RESCREENS = 3
+"""Level re-screenings of a contradicted pass's solution (until its samples stay the same)."""
+REASON_ABOVE_LEVEL = "above boresight level"
+REASON_BELOW_MAIN_LOBE = "below the main lobe"
 SEARCH_SIGMAS = np.arange(-3.0, 3.01, 0.5)
 """Coarse search grid over z7 and z9, in prior sigmas."""
 
@@ -107,6 +125,8 @@ class PassSettings:
         validity_k_sigma: "physically impossible" above the boresight level.
         telemetry_period_s: nominal telemetry period.
         estimate_backlash: estimate the external backlash jointly with z.
+        adapt_to_contradiction: solve a pass whose data contradict its prior
+            again from a wider prior (:mod:`hga_pointing.estimation.contradiction`).
         backlash_allowance_rad: (boom, dish) external backlash the ground
             expects before it has measured it: the gap prior is
             N(allowance, allowance^2) until a calibration has estimated it.
@@ -121,6 +141,7 @@ class PassSettings:
     telemetry_period_s: float = 1.0
     estimate_backlash: bool = True
     backlash_allowance_rad: tuple[float, float] = (0.0, 0.0)
+    adapt_to_contradiction: bool = True
 
 
 @dataclass(frozen=True)
@@ -141,6 +162,15 @@ class BacklashEstimate:
     value_rad: float
     sigma_rad: float
     samples: int
+
+
+@dataclass(frozen=True)
+class ScreenedSample:
+    """A pattern sample rejected by a level screen, kept for a pass that revises its prior."""
+
+    sample: PointSample
+    quantisation_step_db: float
+    reason: str
 
 
 @dataclass
@@ -164,6 +194,32 @@ class PassResult:
     """The ground's gap knowledge (boom, dish) after the pass: the joint posterior."""
     prior_cov: NDArray[np.float64] | None = None
     """The 11 x 11 covariance the pass started from, SI (None: not known, as from an old bag)."""
+    contradiction: Contradiction | None = None
+    """Whether the pass's data contradicted its prior, and what the reduction did (None: not assessed)."""
+
+
+@dataclass(frozen=True)
+class _Solution:
+    """One solve of a pass (:meth:`CalibrationPass._estimate`)."""
+
+    filter: CalibrationFilter
+    mean: NDArray[np.float64]
+    cov: NDArray[np.float64]
+    used: int
+    gated: int
+    considered: int
+    """Samples the solve could use (pointing samples; every sample when ``joint``)."""
+    converged: bool
+    joint: bool
+    gap_rad: tuple[float, float]
+    gap_sigma_rad: tuple[float, float]
+    backlash: dict[str, BacklashEstimate]
+
+
+def _point_sample(state: dict[str, Any]) -> PointSample:
+    observation = state["observation"]
+    return PointSample(int(state["point_index"]), int(state["boom_side"]), int(state["dish_side"]),
+                       Observation(**{**observation, "earth_unit_a": tuple(observation["earth_unit_a"])}))
 
 
 def gap_prior(backlash_rad: tuple[float, float], backlash_sigma_rad: tuple[float, float] | None,
@@ -224,6 +280,8 @@ class CalibrationPass:
         self._was_moving: bool | None = None
         self._last_still_s: float | None = None
         self.samples: list[PointSample] = []
+        self.screened_out: list[ScreenedSample] = []
+        """Paired samples of the pattern points that the prior's level screens rejected."""
         self.rejections: Counter[str] = Counter()
         self.processed_agc = 0
         self.last_agc_time_s = -math.inf
@@ -362,11 +420,13 @@ class CalibrationPass:
             rec = self._agc_pending.popleft()
             self.last_agc_time_s = rec.time_s
             self.processed_agc += 1
+            # The level screens (above the boresight level, below the main lobe)
+            # come after the transient rejection (:meth:`_decide`): they depend
+            # on the prior, which a contradicted pass revises (:meth:`finish`).
             sample = validate_sample(
                 AgcSample(rec.time_s, rec.band, rec.signal_dbm, rec.quantisation_step_db, rec.valid,
                           rec.invalid_reason),
-                expected_boresight_dbm=self._boresight_limit_dbm(),
-                noise_sigma_db=self.settings.noise_sigma_db,
+                expected_boresight_dbm=math.inf, noise_sigma_db=self.settings.noise_sigma_db,
                 k_sigma=self.settings.validity_k_sigma,
             )
             self._awaiting[rec.time_s] = replace(rec, valid=sample.valid, invalid_reason=sample.reason)
@@ -395,9 +455,22 @@ class CalibrationPass:
         (a finished pass that stops advancing it has lost a stream)."""
         return min(self._covered_until_s(), -math.inf if last_agc_s is None else last_agc_s)
 
-    def _boresight_limit_dbm(self) -> float:
-        sigma = math.sqrt(max(self.prior_cov[Z11, Z11], 0.0))
-        return float(self.prior_mean[Z11] + 3.0 * sigma)
+    def _level_screen(self, signal_dbm: float, quantisation_step_db: float, level_dbm: float,
+                      level_sigma_dbm: float) -> str:
+        """Why a sample's level is unusable against a boresight level z11 (N(level, sigma^2)), '' if usable.
+
+        Above z11 + 3 sigma plus the noise margin no pointing can take the
+        signal (:func:`~hga_pointing.model.agc.validate_sample`); below z11 - 10 dB
+        it is outside the main lobe, the only part calibrated and modelled
+        (Section II).
+        """
+        limit = level_dbm + 3.0 * level_sigma_dbm
+        if signal_dbm > limit + self.settings.validity_k_sigma * self.settings.noise_sigma_db \
+                + 0.5 * quantisation_step_db:
+            return REASON_ABOVE_LEVEL
+        if signal_dbm < level_dbm + MAIN_LOBE_CALIBRATION_DB:
+            return REASON_BELOW_MAIN_LOBE
+        return ""
 
     def _decide(self, time_s: float, valid: bool, reason: str) -> None:
         rec = self._awaiting.pop(time_s, None)
@@ -413,9 +486,16 @@ class CalibrationPass:
         if not (point.for_pointing or point.backlash_axis is not None):
             self.rejections["set-up slot"] += 1
             return
-        if rec.signal_dbm < self.prior_mean[Z11] + MAIN_LOBE_CALIBRATION_DB:
-            # Only the main lobe, 0 to -10 dB, was calibrated and modelled (Section II).
-            self.rejections["below the main lobe"] += 1
+        level = self._level_screen(rec.signal_dbm, rec.quantisation_step_db, float(self.prior_mean[Z11]),
+                                   math.sqrt(max(float(self.prior_cov[Z11, Z11]), 0.0)))
+        if level:
+            self.rejections[level] += 1
+            # Kept: a pass whose data contradict the prior screens them again.
+            observation = self._pair(rec, point, count=False)
+            if observation is not None:
+                self.screened_out.append(ScreenedSample(
+                    PointSample(point.index, point.boom_side, point.dish_side, observation),
+                    rec.quantisation_step_db, level))
             return
         observation = self._pair(rec, point)
         if observation is None:
@@ -437,20 +517,24 @@ class CalibrationPass:
             return None
         return self.points.get(indices.pop())
 
-    def _pair(self, rec: AgcRecord, point: PatternPoint) -> Observation | None:
+    def _pair(self, rec: AgcRecord, point: PatternPoint, count: bool = True) -> Observation | None:
+        """The sample with the telemetry of its 5-s window, or None (counted as a
+        rejection when ``count``)."""
         start = rec.time_s - self.settings.transient.averaging_s
         att = [a for a in self._attitude if start < a.time_s <= rec.time_s]
         gim = [g for g in self._gimbal if start < g.time_s <= rec.time_s]
         needed = max(1, int(round(self.settings.transient.averaging_s / self.settings.telemetry_period_s)) - 1)
+        reason = ""
         if len(att) < needed or len(gim) < needed:
-            self.rejections["stale telemetry"] += 1
-            return None
-        if any(g.moving for g in gim):
-            self.rejections["slew"] += 1
-            return None
-        nav = self._nav_at(rec.time_s)
-        if nav is None:
-            self.rejections["no navigation"] += 1
+            reason = "stale telemetry"
+        elif any(g.moving for g in gim):
+            reason = "slew"
+        nav = self._nav_at(rec.time_s) if not reason else None
+        if not reason and nav is None:
+            reason = "no navigation"
+        if reason or nav is None:
+            if count:
+                self.rejections[reason] += 1
             return None
         try:
             return Observation(
@@ -465,7 +549,8 @@ class CalibrationPass:
                 backlash_offset_dish_rad=side_offset_rad(point.dish_side, self.backlash_rad["dish"]),
             )
         except MeasurementError as exc:
-            self.rejections[f"bad observation: {exc}"] += 1
+            if count:
+                self.rejections[f"bad observation: {exc}"] += 1
             return None
 
     def _nav_at(self, time_s: float) -> NavRecord | None:
@@ -649,28 +734,107 @@ class CalibrationPass:
                 axes.append(axis)
         return axes
 
-    def finish(self, degraded_points: tuple[int, ...] = ()) -> PassResult:
-        """Process what is left, estimate z (and the gap with it), and return the pass's result."""
-        self._drain(final=True)
+    def _estimate(self) -> _Solution:
+        """z (and the gap with it) from the pass's samples and prior, as they stand."""
         flt, converged = self.solve()
         mean, cov, used = flt.x, flt.P, flt.n_accepted
         gap, gap_sigma = self.gap_prior_rad, self.gap_prior_sigma_rad
         backlash: dict[str, BacklashEstimate] = {}
         gated = flt.n_rejected
+        considered = len(self._pointing())
         pointing_points = {s.point_index for s in self._pointing()}
-        if self.settings.estimate_backlash and len(pointing_points) >= MIN_JOINT_POINTS:
-            joint = self._solve_joint(flt.x)
-            mean, cov = joint.mean, joint.cov
-            used = int(np.count_nonzero(joint.accepted))
-            gated = len(self.samples) - used
-            converged = converged and joint.converged
-            gap = (float(joint.gap_rad[0]), float(joint.gap_rad[1]))
-            gap_sigma = (float(joint.gap_sigma_rad[0]), float(joint.gap_sigma_rad[1]))
+        joint = self.settings.estimate_backlash and len(pointing_points) >= MIN_JOINT_POINTS
+        if joint:
+            solution = self._solve_joint(flt.x)
+            mean, cov = solution.mean, solution.cov
+            used = int(np.count_nonzero(solution.accepted))
+            considered = len(self.samples)
+            gated = considered - used
+            converged = converged and solution.converged
+            gap = (float(solution.gap_rad[0]), float(solution.gap_rad[1]))
+            gap_sigma = (float(solution.gap_sigma_rad[0]), float(solution.gap_sigma_rad[1]))
             for axis in self._measured_axes():
                 k = 0 if axis == "boom" else 1
                 n_pair = sum(1 for s in self.samples if self.points[s.point_index].backlash_axis == axis)
                 backlash[axis] = BacklashEstimate(axis, gap[k], gap_sigma[k], n_pair)
-            self.backlash_rad = {"boom": gap[0], "dish": gap[1]}
+        return _Solution(flt, mean, cov, used, gated, considered, converged, joint, gap, gap_sigma, backlash)
+
+    def _assess(self, solution: _Solution, prior_cov: NDArray[np.float64]) -> Contradiction:
+        above = sum(1 for s in self.screened_out if s.reason == REASON_ABOVE_LEVEL)
+        below = [s.sample.observation for s in self.screened_out if s.reason == REASON_BELOW_MAIN_LOBE]
+        misplaced = 0
+        if below:
+            predicted = signal_from_geometry(solution.mean, geometry_batch(below, self.settings.mounting))
+            edge = float(solution.mean[Z11]) + MAIN_LOBE_CALIBRATION_DB + MISPLACED_MARGIN_DB
+            misplaced = int(np.count_nonzero(np.asarray(predicted) > edge))
+        no_main_lobe = len(self.screened_out) if not self.samples and above < MIN_COUNT else 0
+        return assess(self.prior_mean, prior_cov, solution.mean, solution.cov, solution.gated,
+                      solution.considered, above, misplaced, no_main_lobe)
+
+    def _rescreen(self, candidates: list[ScreenedSample], level_dbm: float, level_sigma_dbm: float) -> None:
+        """Split every pattern sample again by the level screens at a revised z11."""
+        self.samples, self.screened_out = [], []
+        for c in candidates:
+            reason = self._level_screen(c.sample.observation.signal_dbm, c.quantisation_step_db, level_dbm,
+                                        level_sigma_dbm)
+            if reason:
+                self.screened_out.append(replace(c, reason=reason))
+            else:
+                self.samples.append(c.sample)
+
+    def _adapt(self, first: _Solution, verdict: Contradiction) -> tuple[_Solution, Contradiction]:
+        """Solve a contradicted pass again from a wider prior (the module docstring of
+        :mod:`hga_pointing.estimation.contradiction`), its samples screened at the level each
+        solution finds; the smallest scale whose solution no longer contradicts its prior is
+        kept.  When none does, the first solution and its screening stay."""
+        prior_cov, kept = self.prior_cov, (self.samples, self.screened_out)
+        candidates = [ScreenedSample(s, 0.0, "") for s in self.samples] + list(self.screened_out)
+        above = [c.sample.observation.signal_dbm for c in self.screened_out if c.reason == REASON_ABOVE_LEVEL]
+        # Samples above the level the prior predicts: the level is at least the highest of them.
+        level = max([float(first.mean[Z11])] + ([max(above)] if len(above) >= MIN_COUNT else []))
+        toward = first.mean.copy()
+        if not first.used:
+            toward[Z11] = level  # no sample used: the data moved only the level
+        try:
+            for scale in INFLATION_LADDER:
+                self.prior_cov = widened_prior(prior_cov, self.prior_mean, toward, scale)
+                level_sigma = math.sqrt(float(self.prior_cov[Z11, Z11]))
+                self._rescreen(candidates, level, level_sigma)
+                solution = self._estimate()
+                for _ in range(RESCREENS):
+                    # The screens at the level the solution found must keep the samples it used.
+                    used = [id(s) for s in self.samples]
+                    self._rescreen(candidates, float(solution.mean[Z11]), level_sigma)
+                    if [id(s) for s in self.samples] == used or not self.samples:
+                        break
+                    solution = self._estimate()
+                if self._assess(solution, self.prior_cov).resolved:
+                    return solution, replace(verdict, inflation=scale)
+                level = float(solution.mean[Z11]) if solution.used else level
+        finally:
+            self.prior_cov = prior_cov
+        self.samples, self.screened_out = kept
+        return first, verdict
+
+    def finish(self, degraded_points: tuple[int, ...] = ()) -> PassResult:
+        """Process what is left, estimate z (and the gap with it), and return the pass's result.
+
+        A pass whose data contradict its prior (:mod:`hga_pointing.estimation.contradiction`)
+        is solved again from a wider prior, so that it converges on its data rather than
+        gate them away; the verdict goes with the result.
+        """
+        self._drain(final=True)
+        level_counts = Counter(s.reason for s in self.screened_out)
+        solution = self._estimate()
+        verdict = self._assess(solution, self.prior_cov)
+        if verdict.contradicted and self.settings.adapt_to_contradiction and (solution.used or verdict.above_level):
+            solution, verdict = self._adapt(solution, verdict)
+            # The level screens' counts are those of the kept solution's screening.
+            self.rejections.subtract(level_counts)
+            self.rejections.update(Counter(s.reason for s in self.screened_out))
+            self.rejections = +self.rejections
+        if solution.joint:
+            self.backlash_rad = {"boom": solution.gap_rad[0], "dish": solution.gap_rad[1]}
         elif self.samples:
             # Too few pointing points to tell the pointing from the gap (the
             # signal level at one or two positions): the filter's result over
@@ -681,15 +845,16 @@ class CalibrationPass:
         self.finished = True
         per_point = Counter(s.point_index for s in self.samples)
         rejections = dict(self.rejections)
-        if gated:
-            rejections["innovation gate"] = rejections.get("innovation gate", 0) + gated
+        if solution.gated:
+            rejections["innovation gate"] = rejections.get("innovation gate", 0) + solution.gated
+        flt = solution.filter
         return PassResult(
-            plan=self.plan, mean=mean, cov=cov, samples_used=used,
+            plan=self.plan, mean=solution.mean, cov=solution.cov, samples_used=solution.used,
             samples_rejected=sum(rejections.values()), rejections=rejections, mean_nis=flt.mean_nis,
             last_innovation_db=flt.last_innovation_db if flt.last_innovation_db is not None else float("nan"),
-            backlash=backlash, degraded_points=tuple(degraded_points), converged=converged,
-            samples_per_point=dict(sorted(per_point.items())), gap_rad=gap, gap_sigma_rad=gap_sigma,
-            prior_cov=self.prior_cov.copy(),
+            backlash=solution.backlash, degraded_points=tuple(degraded_points), converged=solution.converged,
+            samples_per_point=dict(sorted(per_point.items())), gap_rad=solution.gap_rad,
+            gap_sigma_rad=solution.gap_sigma_rad, prior_cov=self.prior_cov.copy(), contradiction=verdict,
         )
 
     # --- persistence ---------------------------------------------------------------
@@ -705,6 +870,10 @@ class CalibrationPass:
         return {
             "samples": [{"point_index": s.point_index, "boom_side": s.boom_side, "dish_side": s.dish_side,
                          "observation": flat_dict(s.observation)} for s in self.samples],
+            "screened_out": [{"point_index": c.sample.point_index, "boom_side": c.sample.boom_side,
+                              "dish_side": c.sample.dish_side, "observation": flat_dict(c.sample.observation),
+                              "quantisation_step_db": c.quantisation_step_db, "reason": c.reason}
+                             for c in self.screened_out],
             "rejections": dict(self.rejections),
             "processed_agc": self.processed_agc,
             "last_processed_agc_s": self.last_agc_time_s if math.isfinite(self.last_agc_time_s) else None,
@@ -723,11 +892,9 @@ class CalibrationPass:
 
     def restore(self, state: dict[str, Any]) -> None:
         """Continue from a saved state: accepted samples are neither lost nor counted twice."""
-        self.samples = [
-            PointSample(int(s["point_index"]), int(s["boom_side"]), int(s["dish_side"]),
-                        Observation(**{**s["observation"], "earth_unit_a": tuple(s["observation"]["earth_unit_a"])}))
-            for s in state["samples"]
-        ]
+        self.samples = [_point_sample(s) for s in state["samples"]]
+        self.screened_out = [ScreenedSample(_point_sample(s), float(s["quantisation_step_db"]), str(s["reason"]))
+                             for s in state.get("screened_out", [])]
         self.rejections = Counter({k: int(v) for k, v in state["rejections"].items()})
         exact = "rejector" in state
         if exact:

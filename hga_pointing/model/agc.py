@@ -423,7 +423,8 @@ def validate_sample(
 
     Args:
         sample: the incoming sample.
-        expected_boresight_dbm: predicted level with the boresight on Earth.
+        expected_boresight_dbm: predicted level with the boresight on Earth
+            (``math.inf``: no level check, only finiteness).
         noise_sigma_db: 1-sigma noise of one sample (default: AgcConfig's, 0.172 dB).
         k_sigma: how many sigmas above the boresight level are tolerated.
 
@@ -431,10 +432,11 @@ def validate_sample(
         MeasurementError: the expected level or the tolerance is not usable.
     """
     sigma = AgcConfig().noise_sigma_db if noise_sigma_db is None else noise_sigma_db
-    if not (math.isfinite(expected_boresight_dbm) and math.isfinite(sigma) and sigma >= 0.0 and k_sigma >= 0.0):
+    level_ok = math.isfinite(expected_boresight_dbm) or expected_boresight_dbm == math.inf
+    if not (level_ok and math.isfinite(sigma) and sigma >= 0.0 and k_sigma >= 0.0):
         raise MeasurementError(
             f"validate_sample: expected_boresight_dbm={expected_boresight_dbm!r}, "
-            f"noise_sigma_db={sigma!r}, k_sigma={k_sigma!r} must be finite and >= 0"
+            f"noise_sigma_db={sigma!r}, k_sigma={k_sigma!r} must be finite (the level may be +inf) and >= 0"
         )
     if not sample.valid:
         return sample

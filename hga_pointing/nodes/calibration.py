@@ -244,6 +244,10 @@ class CalibrationNode(HgaNode):
             result = out.result
             log.info(f"calibration {result.plan.number} done: {result.samples_used} samples used, "
                      f"{result.samples_rejected} rejected, mean NIS {result.mean_nis:.2f}")
+            verdict = result.contradiction
+            if verdict is not None and verdict.contradicted:
+                log.warning(f"calibration {result.plan.number}: {verdict.summary()}")
+                self._publish_diagnostics()  # the WARN at once, not at the next 1-Hz update
 
     # --- the Slew action client -----------------------------------------------------------
     def _send(self, action: IssueCommand) -> None:
@@ -355,6 +359,15 @@ class CalibrationNode(HgaNode):
             "recoveries": str(seq.recoveries),
         })
         health.level = DiagnosticStatus.WARN if link.lost else DiagnosticStatus.OK
+        last = loop.ground.results[-1] if loop.ground.results else None
+        verdict = last.contradiction if last is not None else None
+        health.values["prior_contradicted"] = "false"
+        if last is not None and verdict is not None and verdict.contradicted:
+            # The last finished calibration's data contradicted its prior: WARN until the next one.
+            health.values["prior_contradicted"] = f"calibration {last.plan.number}"
+            health.values["prior_check"] = verdict.summary()
+            health.level = DiagnosticStatus.WARN
+            health.message += f"; calibration {last.plan.number}: {verdict.summary()}"
         if loop.current is not None:
             for name, monitor in loop.current.monitors.items():
                 health.values[f"{name}.gaps"] = str(monitor.gaps)

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from hga_pointing.estimation.contradiction import Contradiction
 from hga_pointing.model.error_model import Z10, Z11
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import (  # noqa: F401  (the readers, for the nodes)
@@ -87,7 +88,21 @@ def estimate_message(out: EstimateOut, sequence: int) -> Any:
     msg.covariance = [float(v) for v in out.cov.ravel()]
     msg.prior_covariance = [float(v) for v in out.prior_cov.ravel()]
     msg.degraded_points = [int(p) for p in out.degraded_points]
+    if out.contradiction is not None:
+        prior_check_into(msg.prior_check, out.contradiction)
     return fill_header(msg, out.time_s, "ground", sequence)
+
+
+def prior_check_into(msg: Any, verdict: Contradiction) -> None:
+    """Fill a ``hga_msgs/PriorCheck`` from a :class:`~hga_pointing.estimation.contradiction.Contradiction`."""
+    msg.contradicted = verdict.contradicted
+    msg.reasons = list(verdict.reasons)
+    msg.parameters = list(verdict.parameters)
+    msg.whitened_shift = [float(v) for v in verdict.shift.whitened_shift]
+    msg.shift_chi2, msg.shift_dof, msg.shift_p_value = verdict.shift.chi2, verdict.shift.dof, verdict.shift.p_value
+    msg.gated, msg.pointing_samples, msg.above_level = verdict.gated, verdict.pointing_samples, verdict.above_level
+    msg.misplaced, msg.no_main_lobe, msg.inflation = verdict.misplaced, verdict.no_main_lobe, verdict.inflation
+
 
 
 def correction_message(out: CorrectionOut, sequence: int) -> Any:

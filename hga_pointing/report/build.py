@@ -27,6 +27,7 @@ from hga_pointing.config import SECONDS_PER_DAY
 from hga_pointing.constants import DEG, FLIP_FLOP_DAY, MERCURY_ENCOUNTER_DAY, VENUS_ENCOUNTER_DAY
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.accuracy import earth_pointed_chain, calibration_accuracy
+from hga_pointing.estimation.contradiction import Contradiction, verdict_from
 from hga_pointing.estimation.information import pass_information
 from hga_pointing.model.earth_track import earth_track
 from hga_pointing.model.error_model import PARAMETER_NAMES, from_table_units, to_table_units
@@ -34,7 +35,14 @@ from hga_pointing.model.pointing import Solution
 from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.report import figures
 from hga_pointing.report.mercury import THRESHOLDS_DEG, mercury_pointing
-from hga_pointing.report.tables import table3_columns, table3_markdown, table4_columns, table4_markdown, taught_markdown
+from hga_pointing.report.tables import (
+    prior_check_markdown,
+    table3_columns,
+    table3_markdown,
+    table4_columns,
+    table4_markdown,
+    taught_markdown,
+)
 from hga_pointing.report.traces import PassTrace, simulate_pass, trace_from_bag
 from hga_pointing.sequencing.sequencer import build_pattern, expected_direction
 from hga_pointing.sim.world import Navigation, WorldConfig
@@ -106,7 +114,12 @@ def calibration_from_pass_bag(bag_dir: Path) -> dict[str, Any]:
             "covariance_table_units": (cov / np.outer(scale, scale)).tolist(),
             "samples_used": int(last.samples_used), "final": bool(last.final),
             "taught": None if prior is None else pass_information(np.array(prior, dtype=float).reshape(11, 11),
-                                                                   cov).to_json()}
+                                                                   cov).to_json(),
+            "contradiction": _to_json_or_none(verdict_from(getattr(last, "prior_check", None)))}
+
+
+def _to_json_or_none(verdict: Contradiction | None) -> dict[str, Any] | None:
+    return None if verdict is None else verdict.to_json()
 
 
 def load_source(source: Path | str) -> ReportSource:
@@ -355,9 +368,10 @@ def _markdown(source: ReportSource, figs: dict[str, Path], captions: dict[str, s
                  "config/prior.yaml; its calibration columns are quoted in hga_pointing/report/memo_tables.py. "
                  "Differences are ours minus the memo's; truth is the simulation's hidden truth.\n")
     lines.append(table3_markdown(table3_columns(campaign, world.prior_mean, world.prior_cov)))
-    taught = taught_markdown(campaign.get("calibrations", []))
-    if taught:
-        lines.append(taught)
+    for extra in (taught_markdown(campaign.get("calibrations", [])),
+                  prior_check_markdown(campaign.get("calibrations", []))):
+        if extra:
+            lines.append(extra)
     t4 = table4_columns(campaign)
     if t4:
         lines.append(table4_markdown(t4))

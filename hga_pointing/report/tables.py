@@ -141,6 +141,32 @@ def taught_markdown(calibrations: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+def prior_check_markdown(calibrations: list[dict[str, Any]]) -> str:
+    """Per calibration: did its data contradict the prior it started from
+    (:mod:`hga_pointing.estimation.contradiction`), and what the reduction did.
+    Empty when no calibration carries the check (a record written before it was kept)."""
+    cals = [c for c in calibrations if c.get("contradiction")]
+    if not cals:
+        return ""
+    out = ["### Did the data contradict the prior?\n",
+           "Shift test: the move from the prior to the estimate against what the prior allows, over the "
+           "directions the pass observed (chi-square; p below 1e-3 contradicts), with the gate, level and "
+           "main-lobe cues. A contradicted pass is solved again from a wider prior (the variance scale "
+           "along the shift is given).\n",
+           "| calibration | shift chi2 | directions | p | contradicted | prior variance scale |",
+           "|---:|---:|---:|---:|:---|---:|"]
+    for c in cals:
+        v = c["contradiction"]
+        out.append(f"| {c['number']} | {v['shift_chi2']:.1f} | {v['shift_dof']} | {v['shift_p_value']:.2g} | "
+                   f"{'**yes**' if v['contradicted'] else 'no'} | {v['inflation']:g} |")
+    out.append("")
+    for c in cals:
+        if c["contradiction"]["contradicted"]:
+            out.append(f"- Calibration {c['number']}: {c['contradiction']['summary']}")
+    out.append("")
+    return "\n".join(out)
+
+
 @dataclass(frozen=True)
 class Table4Column:
     """One column of Table 4: the worst-case items per band, degrees."""

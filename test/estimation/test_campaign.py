@@ -221,7 +221,9 @@ def test_run_monte_carlo_aggregates_nees_per_calibration(world: WorldConfig,
     def fake_run_offline(w: WorldConfig, seq: SequencerConfig | None = None, *args: Any) -> CampaignRun:
         run = w.seed - world.seed * 1000
         seen.append((run, w.sources["truth"] == "drawn"))
-        cals = [{"number": n, "nees": 10.0 + run + k, "boresight_error_deg": 0.01 * run}
+        cals = [{"number": n, "nees": 10.0 + run + k, "boresight_error_deg": 0.01 * run,
+                 "estimate": {p: 1.0 + run for p in PARAMETER_NAMES}, "truth": {p: 1.0 for p in PARAMETER_NAMES},
+                 "sigma": {p: 2.0 for p in PARAMETER_NAMES}, "contradiction": {"contradicted": run == 3}}
                 for k, n in enumerate((1, 2))]
         return CampaignRun(w.seed, cals, {}, 0.0, 0.0)
 
@@ -235,6 +237,9 @@ def test_run_monte_carlo_aggregates_nees_per_calibration(world: WorldConfig,
     assert all(c["band_95"] == [lo, hi] for c in mc["calibrations"])
     assert [c["in_band"] for c in mc["calibrations"]] == [lo <= 11.5 <= hi, lo <= 12.5 <= hi]
     assert mc["final_boresight_error_deg"] == [0.0, 0.01, 0.02, 0.03]
+    assert [r["normalised_error"][1][0] for r in mc["nees_per_run"]] == [0.0, 0.5, 1.0, 1.5]
+    assert [r["contradicted"] for r in mc["nees_per_run"]] == [[False, False]] * 3 + [[True, True]]
+    assert mc["runs_contradicted"] == 1
     seen.clear()
     run_monte_carlo(world, 2, SHORT, draw_from_prior=False, workers=1)
     assert seen == [(0, False), (1, False)]

@@ -277,13 +277,32 @@ def test_nan_sample_is_rejected_as_not_finite(synthetic: Synthetic, baseline: Ca
     assert _accepted_times(other) == _accepted_times(baseline) - {t}
 
 
-def test_sample_above_boresight_level_is_rejected(synthetic: Synthetic, baseline: CalibrationPass) -> None:
+def test_a_lone_sample_above_boresight_level_is_rejected_as_a_transient(synthetic: Synthetic,
+                                                                          baseline: CalibrationPass) -> None:
     t = synthetic.still_agc_times(3)[4]
     assert t in _accepted_times(baseline)
     boresight_dbm = float(synthetic.z_true[Z11])
     other = feed(synthetic.new_pass(), _replaced_agc(synthetic.records, t, signal_dbm=boresight_dbm + 10.0))
-    assert other.rejections["above boresight level"] == 1
-    assert _accepted_times(other) == _accepted_times(baseline) - {t}
+    # The level screens come after the transient rejection: a 10-dB spike is a jump of the data.
+    assert t not in _accepted_times(other)
+    assert other.rejections["transient"] > baseline.rejections["transient"]
+    assert t not in {c.sample.observation.time_s for c in other.screened_out}
+
+
+def test_samples_above_boresight_level_are_screened_out_and_kept(synthetic: Synthetic,
+                                                                 baseline: CalibrationPass) -> None:
+    """Every level 10 dB up (z11 10 sigma above its prior): the prior's screen rejects each sample
+    it would have used, and keeps it paired, for a pass that revises its prior."""
+    raised = [replace(r, signal_dbm=r.signal_dbm + 10.0) if isinstance(r, AgcRecord) else r
+              for r in synthetic.records]
+    other = feed(synthetic.new_pass(), raised)
+    assert other.samples == []
+    assert {c.reason for c in other.screened_out} == {"above boresight level"}
+    assert {c.sample.observation.time_s for c in other.screened_out} == _accepted_times(baseline)
+    assert other.rejections["above boresight level"] >= len(baseline.samples)
+    restored = synthetic.new_pass()
+    restored.restore(json.loads(json.dumps(other.to_state_dict())))
+    assert restored.screened_out == other.screened_out
 
 
 def test_sample_while_the_gimbal_moves_is_rejected_as_slew(synthetic: Synthetic, baseline: CalibrationPass) -> None:

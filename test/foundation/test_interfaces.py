@@ -60,7 +60,7 @@ def test_the_interface_set_is_the_designed_one() -> None:
     assert _interface_names("msg") == sorted([
         "AgcMeasurement", "AttitudeTelemetry", "AttitudeTruth", "CalibrationEstimate",
         "CalibrationStatus", "ErrorParameters", "GimbalAxisTelemetry", "GimbalAxisTruth",
-        "GimbalTelemetry", "GimbalTruth", "LockstepAck", "LockstepStep", "Navigation", "PointingCorrection",
+        "GimbalTelemetry", "GimbalTruth", "LockstepAck", "LockstepStep", "Navigation", "PointingCorrection", "PriorCheck",
         "TruthParameters",
     ])
     assert _interface_names("srv") == ["JumpTo"]
@@ -101,6 +101,7 @@ def test_field_names_state_their_units() -> None:
     """Developer rule 5: every float field name ends with a unit suffix."""
     units = ("_rad", "_rad_per_s", "_s", "_dbm", "_db", "_m", "_per_rad", "days_from_launch", "mean_nis", "_unit_a")
     mixed = ("covariance", "prior_covariance")  # SI, the products of the units of z_i and z_j (stated in the .msg)
+    mixed += ("whitened_shift", "shift_chi2", "shift_p_value", "inflation")  # dimensionless (stated in the .msg)
     msgs = importlib.import_module("hga_msgs.msg")
     offenders = []
     for name in _interface_names("msg"):

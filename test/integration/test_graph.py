@@ -281,9 +281,10 @@ CAMPAIGN_ARGS = ["--short", "6", "--short-dwell", "150", "--max-calibrations", "
                  "--quiet", "--timeout-s", "600"]
 
 
-def _campaign(out: Path, *extra: str) -> dict:
+def _campaign(out: Path, *extra: str, record: bool = False) -> dict:
     result = out / "graph.json"
-    cmd = [str(EXE_DIR / "hga-campaign"), *CAMPAIGN_ARGS, "--bags", str(out), "--name", "short",
+    args = [a for a in CAMPAIGN_ARGS if not (record and a == "--no-record")]
+    cmd = [str(EXE_DIR / "hga-campaign"), *args, "--bags", str(out), "--name", "short",
            "--json", str(result), *extra]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=700, env=dict(os.environ))
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -361,6 +362,8 @@ def _assert_the_offline_answer(graph: dict, offline_calibrations: list[dict], nu
                                    [off_taught["sigma_ratio"][k] for k in keys], rtol=EXACT_RTOL, atol=0.0)
         assert taught["joint_information_bits"] == pytest.approx(off_taught["joint_information_bits"], rel=EXACT_RTOL)
         assert taught["unobserved"] == off_taught["unobserved"]
+        # Whether the data contradicted the prior: the estimate message carries the whole verdict.
+        assert graph_cal["contradiction"] == off_cal["contradiction"]
 
 
 @pytest.mark.parametrize("which", ["graph_campaign", "capped_campaign"])
@@ -393,6 +396,44 @@ def test_a_downlink_outage_in_sim_time_flies_the_same_in_the_graph_and_offline(t
     # resumed pattern measured after them (offline, which the graph equals, says which points took samples).
     degraded = graph["calibrations"][0]["degraded_points"]
     assert degraded and max(int(p) for p in offline.calibrations[0]["samples_per_point"]) > max(degraded)
+
+
+def test_a_prior_the_data_contradict_is_said_on_diagnostics_and_solved_as_offline(tmp_path: Path) -> None:
+    """z11 10 dB above the link prediction at calibration 1 (10 sigma of its prior): the level
+    screens of the prior would reject every sample near the boresight.  The graph says so (a WARN
+    in the calibration node's log and on /diagnostics, recorded in the bag; the verdict in the
+    estimate message) and solves the pass from a wider prior, exactly as offline."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    from hga_pointing.bag.passes import load_index
+    from hga_pointing.bag.reader import split_files
+    from hga_pointing.estimation.campaign import run_offline
+    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sim.world import WorldConfig
+
+    truth = tmp_path / "truth.yaml"
+    truth.write_text("z11_offset_dbm: {1: 10.0}\n")
+    graph = _campaign(tmp_path, "--truth", str(truth), "--max-calibrations", "1", record=True)
+    offline = run_offline(WorldConfig.load(seed=3, truth=truth),
+                          SequencerConfig(shortened_points=6, shortened_dwell_s=150.0), max_calibrations=1)
+    _assert_the_offline_answer(graph, offline.calibrations, [1])
+    verdict = graph["calibrations"][0]["contradiction"]
+    assert verdict["contradicted"] is True and verdict["inflation"] > 1.0
+    assert any("above the prior's boresight level" in r for r in verdict["reasons"])
+    assert graph["calibrations"][0]["boresight_error_deg"] < 0.1
+    campaign_dir = tmp_path / "short"
+    assert "calibration 1: data contradict the prior" in (campaign_dir / "calibration.log").read_text()
+    warned = []
+    for entry in load_index(campaign_dir).segments:
+        for split in split_files(campaign_dir / entry.name):
+            for message in read_ros2_messages(str(split), topics=["/diagnostics"]):
+                for status in message.ros_msg.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if status.name == "/calibration" and values.get("prior_contradicted") == "calibration 1":
+                        warned.append((status.level, values["prior_check"]))
+    assert warned, "no /diagnostics status of the calibration node says the prior was contradicted"
+    assert all(level in (b"\x01", 1) for level, _ in warned)  # DiagnosticStatus.WARN
+    assert warned[0][1] == verdict["summary"]
 
 
 WALL_KEYS = {"wall_time_s", "real_time_factor", "wall_breakdown_s", "clock_running_real_time_factor",

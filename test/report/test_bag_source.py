@@ -89,7 +89,11 @@ def _estimate(t: float, z_si: np.ndarray, sigma_si: np.ndarray) -> bytes:
         samples_rejected=5, samples_used_total=100, mean_nis=1.0, last_innovation_db=0.0,
         external_backlash_boom_rad=0.0, external_backlash_dish_rad=0.0,
         external_backlash_boom_sigma_rad=math.nan, external_backlash_dish_sigma_rad=math.nan,
-        degraded_points=np.array([2, 3], dtype=np.uint32))
+        degraded_points=np.array([2, 3], dtype=np.uint32),
+        prior_check=types["hga_msgs/msg/PriorCheck"](
+            contradicted=True, reasons=["shift chi2 30.0 on 4 observed directions, p = 4e-06"], parameters=["z6"],
+            whitened_shift=np.arange(11, dtype=np.float64), shift_chi2=30.0, shift_dof=4, shift_p_value=4.0e-6,
+            gated=0, pointing_samples=100, above_level=0, misplaced=0, no_main_lobe=0, inflation=16.0))
     return _cdr(msg, topics.ESTIMATE.type_name)
 
 
@@ -159,3 +163,8 @@ def test_lone_pass_bag_table3_is_its_estimate(pass_bag: Path, estimate_si: tuple
     taught = cal["taught"]
     assert taught["sigma_ratio"] == pytest.approx({name: 0.5 for name in PARAMETER_NAMES}, rel=1e-12)
     assert taught["joint_information_bits"] == pytest.approx(len(PARAMETER_NAMES), rel=1e-12)
+    # The verdict on the prior, as the estimate message carried it.
+    verdict = cal["contradiction"]
+    assert verdict["contradicted"] is True and verdict["parameters"] == ["z6"] and verdict["inflation"] == 16.0
+    assert verdict["whitened_shift"]["z11"] == 10.0 and verdict["shift_dof"] == 4
+    assert verdict["summary"].startswith("data contradict the prior: shift chi2 30.0 on 4 observed directions")

@@ -188,6 +188,30 @@ def test_json_report_says_what_each_calibration_taught(json_report: ReportResult
         assert "z10" in taught["unobserved"]
 
 
+def test_json_report_says_whether_the_data_contradicted_the_prior(json_report: ReportResult,
+                                                                   campaign_json: Path) -> None:
+    campaign = json.loads(campaign_json.read_text())
+    table = parse_markdown_tables(json_report.markdown.read_text())["Did the data contradict the prior?"]
+    assert [int(row["calibration"]) for row in table] == [c["number"] for c in campaign["calibrations"]]
+    for row, cal in zip(table, campaign["calibrations"], strict=True):
+        verdict = cal["contradiction"]
+        assert row["contradicted"] == ("**yes**" if verdict["contradicted"] else "no")
+        assert float(row["shift chi2"]) == pytest.approx(verdict["shift_chi2"], abs=0.05)
+        assert int(row["directions"]) == verdict["shift_dof"]
+        assert float(row["prior variance scale"]) == verdict["inflation"]
+
+
+def test_a_contradicted_calibration_is_listed_with_its_reasons() -> None:
+    from hga_pointing.report.tables import prior_check_markdown
+
+    verdict = {"contradicted": True, "shift_chi2": 107.9, "shift_dof": 4, "shift_p_value": 2e-22, "inflation": 16.0,
+               "summary": "data contradict the prior: 100 samples above the prior's boresight level"}
+    text = prior_check_markdown([{"number": 4, "contradiction": verdict}, {"number": 5, "contradiction": None}])
+    assert "| 4 | 107.9 | 4 | 2e-22 | **yes** | 16 |" in text
+    assert "- Calibration 4: data contradict the prior: 100 samples above the prior's boresight level" in text
+    assert prior_check_markdown([{"number": 1}]) == ""
+
+
 def test_a_record_without_what_it_taught_gives_no_table(json_report: ReportResult) -> None:
     from hga_pointing.report.tables import taught_markdown
 
