@@ -274,6 +274,8 @@ class GraphWatcher:
         from hga_pointing.nodes.common import qos_profile
 
         self._rclpy = rclpy
+        self.stop_signal = 0
+        """The stop signal received (0: none); acted on by :meth:`spin`."""
         self.node = rclpy.create_node("campaign_orchestrator")
         self.status = None
         self.finals: dict[int, Any] = {}
@@ -375,9 +377,24 @@ class GraphWatcher:
         self.corrections[msg.calibration_number] = msg
 
     def spin(self, seconds: float) -> None:
+        """Spin for ``seconds``; KeyboardInterrupt between two spins once a stop signal came.
+
+        A stop signal only sets :attr:`stop_signal` (:meth:`request_stop`): an exception raised
+        by a Python signal handler lands wherever the main thread is, which inside rclpy's
+        message conversion becomes a pybind11 RuntimeError ("Unable to convert call argument")
+        instead of a clean stop.
+        """
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
+            if self.stop_signal:
+                raise KeyboardInterrupt
             self._rclpy.spin_once(self.node, timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+        if self.stop_signal:
+            raise KeyboardInterrupt
+
+    def request_stop(self, signum: int, _frame: object = None) -> None:
+        """The handler of SIGINT, SIGTERM and SIGHUP: the same clean stop as Ctrl-C, at the next spin."""
+        self.stop_signal = signum
 
     def drain_lines(self) -> list[str]:
         lines, self.lines = self.lines, []
@@ -484,7 +501,10 @@ def run_graph_campaign(args: Any) -> int:
     env[PARENT_PID_VAR] = str(os.getpid())  # every node ends with us, even if we are SIGKILLed
     procs: dict[str, subprocess.Popen] = {}
     logs = []
-    rclpy.init()
+    from rclpy.signals import SignalHandlerOptions
+
+    # Our own handlers (below) stop the campaign between two spins; rclpy's would raise inside it.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     watcher = GraphWatcher(expected)
     wall0 = time.perf_counter()
     clock_started = finished = math.nan
@@ -505,10 +525,7 @@ def run_graph_campaign(args: Any) -> int:
                 f"{last_log_line(out_dir / f'{n}.log') or 'nothing logged'}" for n in dead)
                 + f" (logs in {out_dir})")
 
-    def _stop_signal(*_: object) -> None:
-        raise KeyboardInterrupt  # SIGTERM / SIGHUP: the same clean stop as Ctrl-C
-
-    previous = {sig: signal.signal(sig, _stop_signal) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    previous = {sig: signal.signal(sig, watcher.request_stop) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     try:
         # Every node but the clock first; the clock once the recorder and the
         # ground have matched every publisher, so that the bag and the live

@@ -72,6 +72,35 @@ def _running(pid: int) -> bool:
     return state != "Z"
 
 
+STOP_PROBE = """
+import os, signal, threading
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+from hga_pointing.cli.orchestrator import GraphWatcher
+rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+watcher = GraphWatcher(1)
+for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+    signal.signal(sig, watcher.request_stop)
+watcher.spin(0.2)
+print("spun", watcher.stop_signal, flush=True)
+threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGTERM)).start()
+try:
+    watcher.spin(600.0)
+except KeyboardInterrupt:
+    print("stopped", watcher.stop_signal, flush=True)
+"""
+
+
+def test_a_stop_signal_stops_the_watcher_between_two_spins() -> None:
+    """The orchestrator's stop signals only set a flag its spin acts on.  A handler that raised
+    landed wherever the main thread was: inside rclpy's message conversion that became a pybind11
+    RuntimeError ("Unable to convert call argument '0' to Python object") and exit status 1, not
+    the clean stop and 130 a SIGTERM owes (seen once in 20 runs of the SIGTERM test below)."""
+    proc = subprocess.run([sys.executable, "-c", STOP_PROBE], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.split("\n")[:2] == ["spun 0", f"stopped {int(signal.SIGTERM)}"], proc.stdout + proc.stderr
+
+
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_the_nodes_stop_cleanly_when_the_orchestrator_is_killed_or_terminated(tmp_path: Path, sig: int) -> None:
     name = "watchdog"
