@@ -49,6 +49,7 @@ from hga_pointing.constants import (
     MRAD,
     PRIMARY_ONLY_UNTIL_DAY,
     SECONDARY_ONLY_FROM_DAY,
+    SECONDS_PER_DAY,
     Z11_PRIOR_VARIANCE_DBM2,
 )
 from hga_pointing.errors import ConfigError
@@ -58,7 +59,6 @@ from hga_pointing.model.mission import CLOCK_KEY, CONE_KEY, HGA_SECTION, MISSION
 from hga_pointing.model.pointing import Solution
 
 PACKAGE_NAME = "hga_pointing"
-SECONDS_PER_DAY = 86400.0
 
 PRIOR_FILE = "prior.yaml"
 TRUTH_FILE = "truth.yaml"

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import math
 
+SECONDS_PER_DAY = 86400.0
+"""Seconds in a day of the mission time line (days from launch, Table A1)."""
+
 DEG = math.pi / 180.0
 """One degree in radians."""
 

@@ -35,7 +35,6 @@ from __future__ import annotations
 import enum
 import functools
 import math
-import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -46,7 +45,8 @@ from hga_pointing import topics
 from hga_pointing.bag.typestore import graph_typestore
 from hga_pointing.bag.yaml_text import load_yaml
 from hga_pointing.errors import BagError
-from hga_pointing.sim.clock import SECONDS_PER_DAY
+from hga_pointing.constants import SECONDS_PER_DAY
+from hga_pointing.files import write_text_atomic
 
 INDEX_FILE = "index.yaml"
 INDEX_VERSION = 1
@@ -363,10 +363,7 @@ def save_index(campaign_dir: Path, index: CampaignIndex) -> Path:
     """Write the index atomically (a reader never sees a half-written file)."""
     path = index_path(campaign_dir)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(yaml.safe_dump(index.to_yaml(), sort_keys=False, default_flow_style=False), encoding="utf-8")
-    os.replace(tmp, path)
-    return path
+    return write_text_atomic(path, yaml.safe_dump(index.to_yaml(), sort_keys=False, default_flow_style=False))
 
 
 def with_closed(entry: SegmentEntry, closed: bool) -> SegmentEntry:

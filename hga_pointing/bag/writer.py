@@ -70,6 +70,7 @@ from hga_pointing.bag import cdr, passes
 from hga_pointing.bag import reader as fmt
 from hga_pointing.bag.typestore import graph_typestore, rihs01_hash, ros2msg_schema
 from hga_pointing.errors import BagError
+from hga_pointing.files import write_text_atomic
 
 ROS_DISTRO = "kilted"
 DEFAULT_FLUSH_PERIOD_S = 0.5
@@ -330,10 +331,7 @@ def write_metadata(directory: Path, custom_data: Mapping[str, str]) -> Path:
     """Write ``metadata.yaml`` atomically from the splits (see :func:`metadata_document`)."""
     document = metadata_document(directory, custom_data)
     path = Path(directory) / fmt.METADATA_FILE
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(yaml.safe_dump(document, sort_keys=False, default_flow_style=False), encoding="utf-8")
-    os.replace(tmp, path)
-    return path
+    return write_text_atomic(path, yaml.safe_dump(document, sort_keys=False, default_flow_style=False))
 
 
 # -- repair and recovery --------------------------------------------------------------------------------

@@ -25,7 +25,8 @@ from typing import Any
 import numpy as np
 
 from hga_pointing import constants as memo
-from hga_pointing.config import SECONDS_PER_DAY, Truth
+from hga_pointing.constants import SECONDS_PER_DAY
+from hga_pointing.config import Truth
 from hga_pointing.errors import CommandError
 from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.estimation.ground import GroundSegment

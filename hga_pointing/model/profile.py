@@ -46,11 +46,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hga_pointing.constants import POSITION_MODE_RESOLUTION_RAD
+from hga_pointing.constants import POSITION_MODE_RESOLUTION_RAD, SECONDS_PER_DAY
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.earth_track import EarthTrack
 
-SECONDS_PER_DAY = 86400.0
 FloatArray = NDArray[np.float64]
 
 

@@ -56,12 +56,12 @@ from hga_pointing.constants import (
     DEG,
     LAUNCH_UTC,
     MERCURY_ENCOUNTER_UTC,
+    SECONDS_PER_DAY,
     VENUS_ENCOUNTER_UTC,
 )
 from hga_pointing.errors import HgaError
 from hga_pointing.model.lambert import propagate_kepler, solve_lambert
 
-SECONDS_PER_DAY = 86400.0
 JD_UNIX_EPOCH = 2440587.5
 """Julian Date of 1970-01-01T00:00:00."""
 

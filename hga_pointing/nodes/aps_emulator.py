@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +46,7 @@ from hga_msgs.action import Slew
 from hga_msgs.msg import GimbalAxisTelemetry, GimbalAxisTruth, GimbalTelemetry, GimbalTruth
 from hga_pointing import topics
 from hga_pointing.errors import CommandError
+from hga_pointing.files import write_text_atomic
 from hga_pointing.model.actuator import Aps, ApsAxis
 from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import command_from_goal, fill_header
@@ -235,9 +235,7 @@ class ApsEmulatorNode(HgaNode):
             return
         self._saved_marker = marker
         self._state_path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self._state_path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(state))
-        os.replace(tmp, self._state_path)
+        write_text_atomic(self._state_path, json.dumps(state))
 
     def fill_diagnostics(self, health) -> None:  # type: ignore[no-untyped-def]
         health.message = ("slewing" if self.aps.moving else "idle") + f" (boot {self.boots}, {self.boot.split(':')[0]})"

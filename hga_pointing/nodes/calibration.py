@@ -35,7 +35,6 @@ answer is ignored.  Also on /diagnostics: ``degraded_points``,
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -58,6 +57,7 @@ from hga_msgs.srv import JumpTo
 from hga_pointing import topics
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.ground_loop import CorrectionOut, EstimateOut, GroundKnowledge, GroundLoop, PassClosed, PassOpened
+from hga_pointing.files import write_text_atomic
 from hga_pointing.nodes.common import LOCKSTEP_PARAM, SUBSCRIBER_DEPTH, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import (
     agc_record,
@@ -73,7 +73,7 @@ from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.records import StatusRecord
 from hga_pointing.sequencing.link import LinkLost, LinkRestored
 from hga_pointing.sequencing.save_policy import SAVE_PERIOD_WALL_S, SavePolicy
-from hga_pointing.sim.clock import SECONDS_PER_DAY
+from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT
 from hga_pointing.sequencing.sequencer import (
     CalibrationFinished,
@@ -321,9 +321,7 @@ class CalibrationNode(HgaNode):
         if not self._save_policy.due(*markers, wall_s):
             return
         self._state_path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self._state_path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(self.loop.to_state_dict(now)))
-        os.replace(tmp, self._state_path)
+        write_text_atomic(self._state_path, json.dumps(self.loop.to_state_dict(now)))
         self._save_policy.saved(*markers, wall_s, time.monotonic() - wall_s)
 
     def _save_between_ticks(self) -> None:

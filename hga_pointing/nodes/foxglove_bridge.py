@@ -69,6 +69,7 @@ from foxglove.websocket import Capability, PlaybackCommand, PlaybackControlReque
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hga_pointing.files import write_text_atomic
 from hga_pointing.monitoring.channels import (
     DEFAULT_ALLOW,
     DEFAULT_DENY,
@@ -225,10 +226,7 @@ class FoxgloveBridge(HgaNode):
     def _write_port_file(self) -> None:
         port_file = self.param("port_file")
         if port_file:
-            target = Path(port_file)
-            partial = target.with_name(target.name + ".partial")
-            partial.write_text(f"{self._server.port}\n")
-            os.replace(partial, target)
+            write_text_atomic(port_file, f"{self._server.port}\n")
 
     # -- channels -----------------------------------------------------------------
     def _open_channel(self, topic: str, type_name: str, schema_text: str, metadata: dict[str, str]) -> None:

@@ -36,7 +36,8 @@ from hga_pointing import topics
 from hga_pointing.errors import CommandError
 from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node, stamp_from_s
 from hga_pointing.records import stamp_ns
-from hga_pointing.sim.clock import SECONDS_PER_DAY, MissionClock
+from hga_pointing.constants import SECONDS_PER_DAY
+from hga_pointing.sim.clock import MissionClock
 from hga_pointing.sim.lockstep import LockstepBarrier
 
 PARAMS = (

@@ -23,8 +23,7 @@ import numpy as np
 
 from hga_pointing import topics
 from hga_pointing.bag.reader import BagReader, is_campaign_dir, list_passes, segment_dir
-from hga_pointing.config import SECONDS_PER_DAY
-from hga_pointing.constants import DEG, FLIP_FLOP_DAY, MERCURY_ENCOUNTER_DAY, VENUS_ENCOUNTER_DAY
+from hga_pointing.constants import DEG, FLIP_FLOP_DAY, MERCURY_ENCOUNTER_DAY, SECONDS_PER_DAY, VENUS_ENCOUNTER_DAY
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.accuracy import earth_pointed_chain, calibration_accuracy
 from hga_pointing.estimation.contradiction import Contradiction, verdict_from

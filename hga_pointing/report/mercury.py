@@ -33,8 +33,8 @@ from hga_pointing.constants import (
     MEMO_MERCURY_POINTING,
     MERCURY_ENCOUNTER_DAY,
     POSITION_MODE_RESOLUTION_RAD,
+    SECONDS_PER_DAY,
 )
-from hga_pointing.config import SECONDS_PER_DAY
 from hga_pointing.errors import HgaError
 from hga_pointing.model.attitude import null_offsets_rad
 from hga_pointing.model.pointing import Solution

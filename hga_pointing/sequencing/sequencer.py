@@ -85,11 +85,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hga_pointing.config import SECONDS_PER_DAY, Calibration, Pattern, Schedule
+from hga_pointing.config import Calibration, Pattern, Schedule
 from hga_pointing.constants import (
     ACTUATOR_BACKLASH_RAD,
     INCREMENTAL_STEP_RAD,
     POSITION_MODE_RESOLUTION_RAD,
+    SECONDS_PER_DAY,
     SLEW_RATE_HIGH_RAD_PER_S,
     SLEW_RATE_LOW_RAD_PER_S,
 )

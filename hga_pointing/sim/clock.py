@@ -12,9 +12,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.errors import CommandError
 
-SECONDS_PER_DAY = 86400.0
 
 
 def campaign_start_days(first_window_s: float, lead_s: float) -> float:

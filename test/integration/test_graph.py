@@ -378,7 +378,7 @@ the backlash state before the pattern resumes (the offline side: test_campaign.p
 
 
 def test_a_downlink_outage_in_sim_time_flies_the_same_in_the_graph_and_offline(tmp_path: Path) -> None:
-    from hga_pointing.config import SECONDS_PER_DAY
+    from hga_pointing.constants import SECONDS_PER_DAY
     from hga_pointing.estimation.campaign import run_offline
     from hga_pointing.sequencing.sequencer import SequencerConfig
     from hga_pointing.sim.world import WorldConfig

@@ -9,13 +9,13 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hga_pointing.config import SECONDS_PER_DAY
 from hga_pointing.constants import (
     DEG,
     LIMIT_CYCLE_DEADBAND_RAD,
     MEMO_MERCURY_POINTING,
     MERCURY_ENCOUNTER_DAY,
     POSITION_MODE_RESOLUTION_RAD,
+    SECONDS_PER_DAY,
 )
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.scoring import boresight_error

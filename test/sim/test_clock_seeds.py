@@ -10,7 +10,8 @@ import pytest
 
 from hga_pointing.errors import CommandError
 from hga_pointing.sim import seeds
-from hga_pointing.sim.clock import SECONDS_PER_DAY, MissionClock
+from hga_pointing.constants import SECONDS_PER_DAY
+from hga_pointing.sim.clock import MissionClock
 
 # --- clock ------------------------------------------------------------------------------
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hga_pointing.config import SECONDS_PER_DAY, Truth
-from hga_pointing.constants import DEG
+from hga_pointing.config import Truth
+from hga_pointing.constants import DEG, SECONDS_PER_DAY
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.estimation.measurement import Observation, expected_signal_dbm
