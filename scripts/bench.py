@@ -81,6 +81,8 @@ class BenchConfig:
     replay_repeats: int
     raw_repeats: int
     reduction_repeats: int
+    pooled_seeds: tuple[int, ...]
+    pooled_runs_per_seed: int
 
 
 QUICK = BenchConfig(
@@ -89,7 +91,7 @@ QUICK = BenchConfig(
     graph_repeats=1, graph_short=6, graph_max_calibrations=2, graph_timeout_s=300.0, events_timeout_s=20.0,
     executor_ticks=1500, executor_repeats=1,
     recorder_rates_hz=(100.0, 250.0, 500.0, 1000.0), recorder_seconds=2.0, recorder_repeats=1,
-    replay_repeats=2, raw_repeats=3, reduction_repeats=1,
+    replay_repeats=2, raw_repeats=3, reduction_repeats=1, pooled_seeds=(0, 1), pooled_runs_per_seed=2,
 )
 FULL = BenchConfig(
     mode="full", filter_repeats=7, offline_repeats=3, offline_short=False, offline_max_calibrations=None,
@@ -97,7 +99,7 @@ FULL = BenchConfig(
     graph_repeats=3, graph_short=None, graph_max_calibrations=None, graph_timeout_s=900.0, events_timeout_s=60.0,
     executor_ticks=5000, executor_repeats=3,
     recorder_rates_hz=(100.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0), recorder_seconds=5.0, recorder_repeats=3,
-    replay_repeats=5, raw_repeats=5, reduction_repeats=3,
+    replay_repeats=5, raw_repeats=5, reduction_repeats=3, pooled_seeds=(0, 1, 2, 3), pooled_runs_per_seed=50,
 )
 SHORT_POINTS, SHORT_DWELL_S = 6, 150.0
 """The shortened schedule of the offline (quick) and Monte Carlo measurements."""
@@ -316,6 +318,28 @@ def bench_monte_carlo(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
                             "campaign of every repeat), the spread of the larger run counts"},
         "points": points, "scaling": scaling,
     }
+
+
+def bench_monte_carlo_pooled(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """Filter consistency over several seeds: full campaigns, truth drawn from the Table 3 prior."""
+    from hga_pointing.estimation.campaign import run_monte_carlo
+    from hga_pointing.estimation.consistency import pooled_consistency
+    from hga_pointing.sim.world import WorldConfig
+
+    t0 = time.perf_counter()
+    per_seed = [run_monte_carlo(WorldConfig.load(seed=seed), cfg.pooled_runs_per_seed) for seed in cfg.pooled_seeds]
+    pooled = pooled_consistency(per_seed)
+    return {"configuration": {"seeds": list(cfg.pooled_seeds), "runs_per_seed": cfg.pooled_runs_per_seed,
+                              "schedule": "Table A1, full patterns", "draw_from_prior": True},
+            "wall_time_s": time.perf_counter() - t0, "pooled": pooled,
+            "per_seed_mean_nees": {str(mc["seed"]): [round(c["mean_nees"], 3) for c in mc["calibrations"]]
+                                   for mc in per_seed},
+            "per_seed_max_nees": {str(mc["seed"]): [round(max(r["nees"][k] for r in mc["nees_per_run"]), 2)
+                                                    for k in range(len(mc["calibrations"]))] for mc in per_seed},
+            "final_boresight_error_deg": {str(mc["seed"]): mc["final_boresight_error_deg"] for mc in per_seed},
+            "what": "run_monte_carlo per seed (run i's truth from seed and i), pooled: mean NEES per calibration "
+                    "against the chi-square band of all runs, every run against the 1e-6 tail, and the mean and "
+                    "variance of (estimate - truth) / sigma per parameter"}
 
 
 # --- graph campaign --------------------------------------------------------------------------------
@@ -745,6 +769,7 @@ SECTIONS: dict[str, Callable[[BenchConfig, dict[str, Any]], dict[str, Any]]] = {
     "filter": bench_filter,
     "offline_campaign": bench_offline,
     "monte_carlo": bench_monte_carlo,
+    "monte_carlo_pooled": bench_monte_carlo_pooled,
     "graph_campaign": bench_graph_campaign,
     "executors": bench_executors,
     "recorder": bench_recorder,
