@@ -334,8 +334,13 @@ def test_link_outage_pauses_warns_and_the_pass_ends_with_degraded_points(graph: 
     restored = re.search(r"link restored after (\d+) s", log)
     assert restored and int(restored.group(1)) > LINK_TIMEOUT_S, log[-3000:]
     degraded = _degraded_logged(log)
-    # point 2 was being flown when the link went silent; every degraded point is a pattern point
-    assert 2 in degraded and set(degraded) <= set(range(1, POINTS + 1))
+    # The point flown when the link went silent is degraded, and every degraded point is a pattern
+    # point.  That point is read from the statuses stamped up to the silence, not assumed to be the
+    # point the probe waited for: free-running under load, the probe sees a status late, and the
+    # signals can land in the next slot.
+    flown = [s.point_index for s in probe.statuses if s.calibration_number == 1 and _stamp(s) <= since_s][-1]
+    assert flown >= 2 and flown in degraded, (flown, degraded)
+    assert set(degraded) <= set(range(1, POINTS + 1))
     assert max(s.degraded_points for s in probe.statuses if s.calibration_number == 1) == len(degraded)
     assert "Traceback" not in log
 
