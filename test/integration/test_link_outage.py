@@ -231,7 +231,7 @@ def _campaign_params(tmp_path: Path) -> Path:
     from hga_pointing.cli.campaign import load_world
     from hga_pointing.cli.orchestrator import graph_processes, write_params
 
-    args = SimpleNamespace(seed=3, truth=None, schedule=None, prior=None, models=None, mission=None,
+    args = SimpleNamespace(seed=3, truth=None, schedule=None, prior=None, models=None, mission=None, faults=None,
                            short=SHORT_POINTS, short_dwell=SHORT_DWELL_S, max_calibrations=1, speedup=SPEEDUP,
                                # Free-running: these faults are wall-clock ones (in lockstep a
                                # lost node holds the clock instead).
