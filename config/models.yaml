@@ -65,6 +65,18 @@ filter:
   backlash_allowance_boom_deg: 0.25
   backlash_allowance_dish_deg: 0.10
 
+acquisition:                    # Earth acquisition before the pattern; hga_pointing.sequencing.acquisition
+  # The set-up point is judged from the AGC samples of the pattern's first
+  # (acquire) slot; without the main lobe there (predicted boresight level
+  # - 10 dB, Section II, - level_sigmas x sigma(z11)) the ground searches.
+  enabled: true
+  extent_deg: 7.0               # search the set-up point +-7 deg on each axis, within the actuator ranges
+  step_deg: 1.0                 # lattice step, a multiple of 0.25 deg: every direction within 0.71 deg of a probe
+  dwell_s: 40.0                 # from the antenna stopping at a probe to its judgement
+  settle_s: 15.0                # samples stamped earlier are not used: one 5-s average + the 10-s transient (Section IV)
+  level_sigmas: 2.0             # main-lobe threshold margin, in sigmas of the prior z11
+  confirm_db: 5.0               # the re-centred best must be within 5 dB (+ margin) of the prediction: else a side lobe
+
 flip_flop_reset:
   # What the flip-flop (day 111) throws away (memo Section V; the memo
   # leaves it open, README "How the emulation maps the memo"): none | compensation_only |

@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 
 from hga_pointing.constants import (
     DEG,
+    MAIN_LOBE_CALIBRATION_DB,
     MRAD,
     PRIMARY_ONLY_UNTIL_DAY,
     SECONDARY_ONLY_FROM_DAY,
@@ -809,6 +810,19 @@ class FilterSettings:
 
 
 @dataclass(frozen=True)
+class AcquisitionSettings:
+    """Earth acquisition search (:mod:`hga_pointing.sequencing.acquisition`), SI."""
+
+    enabled: bool
+    extent_rad: float
+    step_rad: float
+    dwell_s: float
+    settle_s: float
+    level_sigmas: float
+    confirm_db: float
+
+
+@dataclass(frozen=True)
 class FlipFlopReset:
     """Flip-flop reset policy and, for ``covariance``, the parameters re-inflated."""
 
@@ -853,6 +867,7 @@ class Models:
     boresight: BoresightSettings
     link: LinkSettings
     filter: FilterSettings
+    acquisition: AcquisitionSettings
     flip_flop_reset: FlipFlopReset
     profile: ProfileSettings
     budget: BudgetSettings
@@ -866,6 +881,8 @@ MAX_RATE_URAD_PER_S = 1.0e4
 """Largest jet rate accepted, microrad/s (0.57 deg/s)."""
 MAX_ACCEL_URAD_PER_S2 = 10.0
 """Largest disturbance acceleration accepted, microrad/s^2."""
+MAX_SEARCH_DEG = 30.0
+"""Largest acquisition search extent accepted, deg."""
 MICRORAD_PER_RAD = 1.0e6
 MAX_NOISE_DB = 10.0
 MAX_TIME_S = 180.0
@@ -975,6 +992,15 @@ _MODEL_SECTIONS: dict[str, dict[str, Callable[[Any, _Where], Any]]] = {
         "backlash_allowance_boom_deg": _ranged(DEG, 0.0, MAX_ANGLE_DEG),
         "backlash_allowance_dish_deg": _ranged(DEG, 0.0, MAX_ANGLE_DEG),
     },
+    "acquisition": {
+        "enabled": _boolean,
+        "extent_deg": _ranged(DEG, 0.0, MAX_SEARCH_DEG, exclusive_minimum=True),
+        "step_deg": _ranged(DEG, 0.0, MAX_ANGLE_DEG, exclusive_minimum=True),
+        "dwell_s": _ranged(1.0, 0.0, MAX_TIME_S, exclusive_minimum=True),
+        "settle_s": _ranged(1.0, 0.0, MAX_TIME_S),
+        "level_sigmas": _ranged(1.0, 0.0, 10.0),
+        "confirm_db": _ranged(1.0, 0.0, -MAIN_LOBE_CALIBRATION_DB, exclusive_minimum=True),
+    },
     "flip_flop_reset": {
         "policy": lambda node, where: ResetPolicy(_choice(node, where, (p.value for p in ResetPolicy))),
         "covariance_parameters": _parameter_list,
@@ -1009,6 +1035,8 @@ _SI_FIELD_NAMES = {
     "x_band_profile_and_update_deg": "x_band_profile_and_update_rad",
     "backlash_allowance_boom_deg": "backlash_allowance_boom_rad",
     "backlash_allowance_dish_deg": "backlash_allowance_dish_rad",
+    "extent_deg": "extent_rad",
+    "step_deg": "step_rad",
 }
 """File key (human unit) -> dataclass field (SI) where they differ."""
 
@@ -1021,6 +1049,7 @@ _SECTION_CLASSES: dict[str, type] = {
     "boresight": BoresightSettings,
     "link": LinkSettings,
     "filter": FilterSettings,
+    "acquisition": AcquisitionSettings,
     "flip_flop_reset": FlipFlopReset,
     "profile": ProfileSettings,
     "budget": BudgetSettings,

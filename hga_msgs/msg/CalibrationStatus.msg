@@ -8,6 +8,7 @@ uint8 PHASE_PATTERN=3             # slewing the box pattern, collecting AGC
 uint8 PHASE_REDUCING=4            # finishing the calibration's estimate
 uint8 PHASE_DONE=5                # the whole schedule is done
 uint8 PHASE_PAUSED=6              # inputs lost (link outage); resumes by itself
+uint8 PHASE_ACQUIRING=7           # no main lobe at the set-up point: Earth acquisition search
 # A point degraded by a fault (link outage, APS restart) does not change the phase:
 # the pattern goes on, and degraded_points below counts them.
 

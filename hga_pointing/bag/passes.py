@@ -6,7 +6,7 @@ directory each, driven by ``/ground/calibration/status``
 
 - a **pass** segment holds one calibration (memo Table A1 number N): every
   message from the first status whose phase is in a calibration
-  (SETUP, PATTERN, REDUCING, PAUSED) with
+  (SETUP, ACQUIRING, PATTERN, REDUCING, PAUSED) with
   ``calibration_number`` N, up to the next status that leaves it;
 - a **cruise** segment holds what comes between passes (phase IDLE or DONE),
   and what comes before the first status.
@@ -73,7 +73,7 @@ def in_pass_phases() -> frozenset[int]:
     that a renumbering of the phases cannot desynchronise the split policy.
     """
     status = graph_typestore().types[STATUS_TYPE]
-    return frozenset({status.PHASE_SETUP, status.PHASE_PATTERN,
+    return frozenset({status.PHASE_SETUP, status.PHASE_ACQUIRING, status.PHASE_PATTERN,
                       status.PHASE_REDUCING, status.PHASE_PAUSED})
 
 

@@ -271,6 +271,7 @@ class GraphWatcher:
         from hga_msgs.msg import CalibrationEstimate, CalibrationStatus, PointingCorrection
 
         from hga_pointing import topics
+        from hga_pointing.monitoring.live_line import phase_names
         from hga_pointing.nodes.common import qos_profile
 
         self._rclpy = rclpy
@@ -291,6 +292,7 @@ class GraphWatcher:
         self.health: dict[str, NodeHealth] = {}
         """The latest /diagnostics status of each node, by node name."""
         self._last_key: tuple | None = None
+        self._phase_names = {number: name.lower() for number, name in phase_names(CalibrationStatus).items()}
         self._elapsed = ElapsedSimTime(max_step_s=SequencerConfig().shortest_jump_s)
         self.node.create_subscription(CalibrationStatus, topics.STATUS.name, self._on_status,
                                       qos_profile(topics.STATUS.qos))
@@ -335,8 +337,7 @@ class GraphWatcher:
         key = (msg.calibration_number, msg.phase, msg.point_index)
         if key != self._last_key and msg.calibration_number > 0:  # 0: between or after the calibrations
             self._last_key = key
-            phase = {0: "idle", 1: "waiting", 2: "set-up", 3: "pattern", 4: "reducing", 5: "done",
-                     6: "paused"}.get(msg.phase, str(msg.phase))
+            phase = self._phase_names.get(msg.phase, str(msg.phase))
             point = f" point {msg.point_index}/{msg.points_total}" if msg.phase == 3 else ""
             total = min(self.expected or msg.calibrations_total, msg.calibrations_total)
             # Once done the pass is closed: its count is in the final estimate's line.

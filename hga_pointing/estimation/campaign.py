@@ -262,6 +262,8 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
             elif isinstance(out, PassClosed):
                 start_nav = scoring_navigation.record(out.result.plan.start_time_s)
                 reports.append(calibration_report(world, truth_signal, out.result, start_nav))
+                searched = loop.acquisitions.get(out.result.plan.number)
+                reports[-1]["acquisition"] = None if searched is None else searched.to_json()
                 if progress:
                     rep = reports[-1]
                     progress(f"  calibration {rep['number']} done: {rep['samples_used']} samples used, "
@@ -331,6 +333,8 @@ def _mc_run(args: tuple[WorldConfig, int, SequencerConfig | None, bool]) -> dict
             "normalised_error": [[(c["estimate"][k] - c["truth"][k]) / c["sigma"][k] for k in PARAMETER_NAMES]
                                  for c in result.calibrations],
             "contradicted": [bool((c.get("contradiction") or {}).get("contradicted")) for c in result.calibrations],
+            "searched": [c.get("acquisition") is not None for c in result.calibrations],
+            "acquired": [bool((c.get("acquisition") or {}).get("found")) for c in result.calibrations],
             "numbers": [c["number"] for c in result.calibrations],
             "final_boresight_error_deg": result.calibrations[-1]["boresight_error_deg"] if result.calibrations else None,
             "wall_time_s": result.wall_time_s}
@@ -371,5 +375,9 @@ def run_monte_carlo(world: WorldConfig, runs: int, sequencer_config: SequencerCo
             "campaign_wall_time_s": [o["wall_time_s"] for o in outcomes],
             "final_boresight_error_deg": [o["final_boresight_error_deg"] for o in outcomes],
             "runs_contradicted": sum(1 for o in outcomes if any(o["contradicted"])),
+            "searches": sum(sum(o["searched"]) for o in outcomes),
+            "searches_found": sum(sum(o["acquired"]) for o in outcomes),
+            "runs_searched": sum(1 for o in outcomes if any(o["searched"])),
             "nees_per_run": [{"run": o["run"], "nees": o["nees"], "normalised_error": o["normalised_error"],
-                              "contradicted": o["contradicted"]} for o in outcomes]}
+                              "contradicted": o["contradicted"], "searched": o["searched"],
+                              "acquired": o["acquired"]} for o in outcomes]}

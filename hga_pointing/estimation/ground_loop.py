@@ -42,7 +42,9 @@ from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord, wire_time_s
 from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
+from hga_pointing.sequencing.acquisition import AcquisitionResult
 from hga_pointing.sequencing.sequencer import (
+    AcquisitionFinished,
     Action,
     CalibrationFinished,
     CalibrationPlan,
@@ -109,7 +111,8 @@ class GroundKnowledge:
 
     def sequencer(self, config: SequencerConfig | None = None) -> CalibrationSequencer:
         return CalibrationSequencer(self.schedule, self.mounting, config or SequencerConfig(),
-                                    compensation_reset(self.models.flip_flop_reset.policy))
+                                    compensation_reset(self.models.flip_flop_reset.policy),
+                                    acquisition=self.models.acquisition)
 
 
 # --- what a tick returns --------------------------------------------------------------
@@ -212,6 +215,8 @@ class GroundLoop:
         self.fed = 0
         """Input records fed so far (every stream, navigation included)."""
         self._held: list[tuple[str, Any, float | None]] = []
+        self.acquisitions: dict[int, AcquisitionResult] = {}
+        """Calibration number -> its Earth acquisition search (only the calibrations that searched)."""
 
     # --- inputs -------------------------------------------------------------------------
     # A record is held until the first tick later than its stamp, then fed in a fixed
@@ -267,6 +272,8 @@ class GroundLoop:
                 self._arrivals[AGC_STREAM] = wall_s
                 if self._agc_monitor.check(record.sequence, record.time_s) in USABLE:
                     self.last_agc_s = record.time_s
+                    if math.isfinite(record.signal_dbm):
+                        self.sequencer.note_agc(record.time_s, record.signal_dbm)
             self.inputs.feed(self.current, kind, record)
 
     def command_finished(self, axis: str, success: bool, reason: str = "") -> None:
@@ -329,6 +336,7 @@ class GroundLoop:
             assert self.nav is not None
             self.current = self.ground.begin(action.plan, self.nav)
             self.current.on_nav(self.nav)
+            self._expect_level()
             self._last_point = 0
             out.append(PassOpened(action.plan, self.nav))
             out.append(self._estimate(now_s, self.current.prior_mean, self.current.prior_cov, used=0, final=False))
@@ -341,11 +349,21 @@ class GroundLoop:
             self.current.end(now_s)
             self._finishing = (action, now_s)
             self._try_finish(now_s, wall_s, out)
+        elif isinstance(action, AcquisitionFinished):
+            self.acquisitions[action.result.calibration_number] = action.result
+            out.append(action)
         elif isinstance(action, (IssueCommand, RequestJump, GoalsAbandoned, Notice, PatternStarted,
                                  LinkLost, LinkRestored)):
             out.append(action)
         else:  # pragma: no cover - a new action type must be handled here
             raise TypeError(f"ground loop: unhandled sequencer action {action!r}")
+
+    def _expect_level(self) -> None:
+        """The open pass's prior z11 is the level the sequencer's acquisition expects."""
+        assert self.current is not None
+        z11 = len(self.current.prior_mean) - 1
+        self.sequencer.expect_level(float(self.current.prior_mean[z11]),
+                                    math.sqrt(max(float(self.current.prior_cov[z11, z11]), 0.0)))
 
     def _try_finish(self, now_s: float, wall_s: float | None, out: list[Output]) -> None:
         assert self._finishing is not None and self.current is not None
@@ -443,6 +461,7 @@ class GroundLoop:
         return {
             "time_s": now_s, "sequencer": self.sequencer.to_state_dict(), "ground": self.ground.to_state_dict(),
             "held": [[kind, dataclasses.asdict(record)] for kind, record, _ in self._held],
+            "acquisitions": [a.to_json() for a in self.acquisitions.values()],
             "pass": None if self.current is None else {
                 **self.current.to_state_dict(),
                 "prior_mean": self.current.prior_mean.tolist(), "prior_cov": self.current.prior_cov.tolist(),
@@ -454,6 +473,8 @@ class GroundLoop:
         inputs when the state was saved is finished at the next tick."""
         self.ground.restore(state["ground"])
         self._held = [(kind, _record_from_dict(kind, fields), None) for kind, fields in state.get("held", [])]
+        self.acquisitions = {int(a["calibration"]): AcquisitionResult.from_json(a)
+                             for a in state.get("acquisitions", [])}
         self.sequencer.restore(state["sequencer"], float(state["time_s"]))
         saved = state.get("pass")
         if saved is not None and self.sequencer.plan is not None and self.sequencer.phase is not Phase.WAITING:
@@ -461,6 +482,7 @@ class GroundLoop:
                                            np.array(saved["prior_cov"]), self.ground.settings,
                                            self.ground.backlash_rad)
             self.current.restore(saved)
+            self._expect_level()
             if self.sequencer.phase is Phase.REDUCING:
                 end_s = self.sequencer.previous_end_s
                 self.current.end(end_s)

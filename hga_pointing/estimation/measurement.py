@@ -337,3 +337,18 @@ def jacobian_batch(
 ) -> FloatArray:
     """Vectorised :func:`jacobian` over n observations -> (n, 11)."""
     return jacobian_from_geometry(z, geometry_batch(observations, mounting, alpha_x_rad))
+
+
+def signal_map_dbm(z: ArrayLike, mounting: HgaMounting, earth_unit_a: ArrayLike, beta_s_rad: float,
+                   boom_rad: ArrayLike, dish_rad: ArrayLike) -> FloatArray:
+    """The signal z predicts (Eqs. 1-2 through Eqs. 7-11) at telemetered angles, attitude at its null, dBm.
+
+    ``boom_rad`` and ``dish_rad`` broadcast together (a mesh gives a map over
+    the gimbal plane: what the report draws an acquisition search over).
+    """
+    boom, dish = np.broadcast_arrays(np.asarray(boom_rad, dtype=float), np.asarray(dish_rad, dtype=float))
+    earth = tuple(float(v) for v in np.asarray(earth_unit_a, dtype=float))
+    observations = [Observation(0.0, 0.0, float(b), float(d), 0.0, 0.0, 0.0, earth, float(beta_s_rad))
+                    for b, d in zip(boom.ravel(), dish.ravel(), strict=True)]
+    flat = signal_from_geometry(z, geometry_batch(observations, mounting))
+    return np.asarray(flat, dtype=float).reshape(boom.shape)

@@ -35,6 +35,7 @@ answer is ignored.  Also on /diagnostics: ``degraded_points``,
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -79,6 +80,7 @@ from hga_pointing.sequencing.sequencer import (
     CalibrationFinished,
     GoalsAbandoned,
     IssueCommand,
+    AcquisitionFinished,
     Notice,
     PatternStarted,
     RequestJump,
@@ -236,7 +238,11 @@ class CalibrationNode(HgaNode):
             log.info(f"calibration {plan.number} ({plan.index} of {plan.total}) started: day "
                      f"{plan.day_from_launch:g}, {plan.solution.value}, {plan.pattern}")
         elif isinstance(out, PatternStarted):
-            log.info(f"pattern {out.plan.pattern} started at {out.start_time_s:.0f} s")
+            log.info(f"pattern {out.plan.pattern} started at {out.start_time_s:.0f} s about boom "
+                     f"{math.degrees(out.plan.expected_boom_rad):.3f} deg, dish "
+                     f"{math.degrees(out.plan.expected_dish_rad):.3f} deg")
+        elif isinstance(out, AcquisitionFinished):
+            self._publish_diagnostics()  # the search's end at once (its Notice logs it)
         elif isinstance(out, CalibrationFinished):
             log.info(f"pattern of calibration {out.plan.number} ended at {now:.1f} s; "
                      f"degraded points {list(out.degraded_points)}")
@@ -335,6 +341,14 @@ class CalibrationNode(HgaNode):
             f"resumed from {self._state_path}: calibration index {self.loop.sequencer.index}, "
             f"{len(current.samples) if current else 0} accepted samples in the open pass")
 
+    def _fill_acquisition(self, health) -> None:  # type: ignore[no-untyped-def]
+        """Searching for the Earth, or a search that found nothing, is a WARN: the antenna is off it."""
+        values, warning = _acquisition_values(self.loop)
+        health.values.update(values)
+        if warning:
+            health.level = DiagnosticStatus.WARN
+            health.message += f"; {warning}"
+
     def fill_diagnostics(self, health) -> None:  # type: ignore[no-untyped-def]
         loop = self.loop
         health.message = f"{loop.sequencer.phase.name.lower()}: {loop.sequencer.message}"
@@ -366,12 +380,30 @@ class CalibrationNode(HgaNode):
             health.values["prior_check"] = verdict.summary()
             health.level = DiagnosticStatus.WARN
             health.message += f"; calibration {last.plan.number}: {verdict.summary()}"
+        self._fill_acquisition(health)
         if loop.current is not None:
             for name, monitor in loop.current.monitors.items():
                 health.values[f"{name}.gaps"] = str(monitor.gaps)
                 health.values[f"{name}.lost"] = str(monitor.lost)
                 if monitor.last_problem:
                     health.values[f"{name}.last_problem"] = monitor.last_problem
+
+
+def _acquisition_values(loop: GroundLoop) -> tuple[dict[str, str], str]:
+    """The /diagnostics keys of the Earth acquisition, and a WARN message ('' when none is due)."""
+    search = loop.sequencer.search
+    if search is not None:
+        best = max((p.level_dbm for p in search.probes if math.isfinite(p.level_dbm)), default=math.nan)
+        return ({"acquisition": "searching", "acquisition_probes": f"{len(search.probes)} of {search.lattice_size}",
+                 "acquisition_best_dbm": f"{best:.2f}", "acquisition_threshold_dbm": f"{search.threshold_dbm:.2f}"},
+                f"calibration {search.calibration_number}: no main lobe at the expected direction, "
+                f"searching ({search.describe()})")
+    plan = loop.sequencer.plan
+    result = loop.acquisitions.get(plan.number) if plan is not None else None
+    if result is None:
+        return {"acquisition": "none"}, ""
+    values = {"acquisition": "found" if result.found else "not found", "acquisition_result": result.summary()}
+    return values, "" if result.found else result.summary()
 
 
 def main() -> int:

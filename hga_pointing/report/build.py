@@ -28,6 +28,7 @@ from hga_pointing.errors import HgaError
 from hga_pointing.estimation.accuracy import earth_pointed_chain, calibration_accuracy
 from hga_pointing.estimation.contradiction import Contradiction, verdict_from
 from hga_pointing.estimation.information import pass_information
+from hga_pointing.estimation.measurement import signal_map_dbm
 from hga_pointing.model.earth_track import earth_track
 from hga_pointing.model.error_model import PARAMETER_NAMES, from_table_units, to_table_units
 from hga_pointing.model.pointing import Solution
@@ -62,6 +63,7 @@ FIGURE_FILES = {
     "fig10": "fig10_accuracy.png",
     "fig11": "fig11_error_ellipses.png",
     "fig13": "fig13_mercury_pointing.png",
+    "acquisition": "acquisition_search.png",
 }
 """Figure key -> file name in the report folder."""
 
@@ -210,6 +212,32 @@ def accuracy_history(world: WorldConfig, navigation: Navigation, calibrations: l
     return np.array(days), np.array(dish), np.array(cross)
 
 
+MAP_POINTS = 81
+"""Grid points per axis of the signal map under an acquisition search."""
+
+
+def acquisition_maps(world: WorldConfig, navigation: Navigation,
+                     calibrations: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per calibration that searched for the Earth: its search record and the signal map its estimate
+    predicts over the searched square (offsets from the expected direction, dB from the predicted level)."""
+    out = []
+    for cal in calibrations:
+        search = cal.get("acquisition")
+        if not search or "start_time_s" not in cal:
+            continue
+        nav = navigation.record(float(cal["start_time_s"]))
+        probes = search["probes"]
+        b0, d0 = search["expected_boom_deg"], search["expected_dish_deg"]
+        half = max(max(abs(p["boom_deg"] - b0), abs(p["dish_deg"] - d0)) for p in probes) + 1.0
+        offsets = np.linspace(-half, half, MAP_POINTS)
+        boom, dish = np.meshgrid(offsets, offsets)
+        level = signal_map_dbm(estimate_si(cal), world.mounting, nav.earth_unit_a_array, nav.beta_s_rad,
+                               (boom + b0) * DEG, (dish + d0) * DEG)
+        out.append({**search, "map_boom_deg": boom, "map_dish_deg": dish,
+                    "map_db": level - search["predicted_level_dbm"]})
+    return out
+
+
 def _last_before(calibrations: list[dict[str, Any]], day: float) -> dict[str, Any] | None:
     chosen = None
     for cal in calibrations:
@@ -324,6 +352,14 @@ def write_report(source: ReportSource, out_dir: Path | str, world: WorldConfig |
     figs["fig11"] = figures.fig11_ellipses(_ellipses(world, navigation, campaign), out / FIGURE_FILES["fig11"])
     captions["fig11"] = ("Error ellipses: one-tenth-sigma at launch (as the memo scaled it), one-sigma at Venus "
                          "and Mercury from the last calibration before each.")
+    searches = acquisition_maps(world, navigation, cals)
+    if searches:
+        figs["acquisition"] = figures.fig_acquisition(searches, out / FIGURE_FILES["acquisition"])
+        captions["acquisition"] = (
+            "Earth acquisition searches (no main lobe at the expected direction; hga_pointing.sequencing."
+            "acquisition): each probe's mean level against the predicted boresight level, the search path, and "
+            "the direction the pattern was re-centred on, over the signal the calibration's estimate predicts "
+            "there (attitude at its null; grey bands of 3 dB, green: its -10 dB main-lobe edge).")
     last = _last_before(cals, MERCURY_ENCOUNTER_DAY)
     counts = None
     if last is not None:

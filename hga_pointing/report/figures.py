@@ -280,3 +280,48 @@ def fig13_mercury(pointing: MercuryPointing, label: str, path: Path) -> Path:
     ax_t.legend(fontsize=7)
     fig.suptitle(f"Fig. 13 analogue: HGA pointing error at Mercury encounter - {label}", fontsize=10)
     return _save(fig, path)
+
+
+def fig_acquisition(searches: list[dict[str, Any]], path: Path) -> Path:
+    """The Earth acquisition searches: each probe's mean level over the signal map of the
+    calibration's estimate, the search path, the expected and the re-centred directions.
+
+    ``searches``: per searched calibration, its campaign-JSON ``acquisition`` record plus
+    ``map_boom_deg``, ``map_dish_deg`` (offsets from the expected direction) and ``map_db``
+    (the estimate's predicted level relative to the search's predicted level, dB), drawn in grey
+    bands of 3 dB down to -30 dB, its -10 dB main-lobe edge (Section II) in green.
+    """
+    n = len(searches)
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.8 * rows), squeeze=False)
+    levels = np.arange(-30.0, 0.1, 3.0)
+    for ax, search in zip(axes.ravel(), searches, strict=False):
+        b0, d0, predicted = search["expected_boom_deg"], search["expected_dish_deg"], search["predicted_level_dbm"]
+        ax.contourf(search["map_boom_deg"], search["map_dish_deg"], np.clip(search["map_db"], -30.0, 0.0),
+                             levels=levels, cmap="Greys_r", alpha=0.55)
+        ax.contour(search["map_boom_deg"], search["map_dish_deg"], search["map_db"], levels=[-10.0], colors="C2",
+                   linewidths=1.0)
+        probes = search["probes"]
+        boom = np.array([p["boom_deg"] - b0 for p in probes])
+        dish = np.array([p["dish_deg"] - d0 for p in probes])
+        rel = np.array([np.nan if p["level_dbm"] is None else p["level_dbm"] - predicted for p in probes])
+        ax.plot(boom, dish, "-", color="C0", lw=0.6, alpha=0.7, label="search path")
+        dots = ax.scatter(boom, dish, c=np.clip(np.nan_to_num(rel, nan=-40.0), -40.0, 0.0), cmap="viridis",
+                          vmin=-40.0, vmax=0.0, s=22, edgecolors="k", linewidths=0.3, zorder=3)
+        ax.plot([0], [0], "k+", ms=12, label="expected direction")
+        ax.plot([search["centre_boom_deg"] - b0], [search["centre_dish_deg"] - d0], "*", color="C3", ms=14,
+                label="re-centred" if search["found"] else "pattern flown here (not found)")
+        ax.set_title(f"calibration {search['calibration']}: {len(probes) - 1} probes, "
+                     f"{'found' if search['found'] else 'not found'}", fontsize=9)
+        ax.set_xlabel("boom offset from expected (deg)")
+        ax.set_ylabel("dish offset from expected (deg)")
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right", framealpha=0.8)
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    fig.colorbar(dots, ax=axes.ravel().tolist(), shrink=0.8, label="probe level - predicted level (dB)")
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")  # colour bars over several axes: no tight_layout
+    plt.close(fig)
+    return path

@@ -76,6 +76,7 @@ a restart of the calibration node):
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from collections import deque
@@ -85,7 +86,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hga_pointing.config import Calibration, Pattern, Schedule
+from hga_pointing.config import AcquisitionSettings, Calibration, Pattern, Schedule
 from hga_pointing.constants import (
     ACTUATOR_BACKLASH_RAD,
     INCREMENTAL_STEP_RAD,
@@ -99,6 +100,14 @@ from hga_pointing.model.actuator import RANGE_RAD, ApsCommand
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution, direction_in_n, in_range, nominal_solutions
 from hga_pointing.records import GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.sequencing.acquisition import (
+    AcquisitionResult,
+    AcquisitionSearch,
+    Probe,
+    check_settings,
+    main_lobe_threshold_dbm,
+    mean_level_dbm,
+)
 from hga_pointing.sequencing.link import (
     DEFAULT_MIN_WALL_S,
     DEFAULT_TIMEOUT_S,
@@ -133,6 +142,7 @@ class Phase(enum.IntEnum):
     REDUCING = 4
     DONE = 5
     PAUSED = 6
+    ACQUIRING = 7
 
 
 @dataclass(frozen=True)
@@ -228,6 +238,13 @@ class GoalsAbandoned:
 
 
 @dataclass(frozen=True)
+class AcquisitionFinished:
+    """The Earth acquisition search of a calibration is over (found or not)."""
+
+    result: AcquisitionResult
+
+
+@dataclass(frozen=True)
 class Notice:
     """Something an operator should read in the log (APS restart, recovery, resume)."""
 
@@ -236,7 +253,7 @@ class Notice:
 
 
 Action = (IssueCommand | RequestJump | CalibrationStarted | PatternStarted | CalibrationFinished | GoalsAbandoned
-          | Notice | LinkLost | LinkRestored)
+          | Notice | LinkLost | LinkRestored | AcquisitionFinished)
 
 
 def build_pattern(pattern: str, expected_boom_rad: float, expected_dish_rad: float,
@@ -401,6 +418,8 @@ class CalibrationSequencer:
         compensation_reset_at_flip_flop: True when the flip-flop policy throws
             out the primary-solution compensation (the first secondary
             calibration starts from the nominal angles).
+        acquisition: the Earth acquisition settings (None: never search); the
+            search also needs the predicted level (:meth:`expect_level`).
     """
 
     schedule: Schedule
@@ -432,10 +451,18 @@ class CalibrationSequencer:
     _pause_needs_recovery: bool = False
     _setup_retry_since_s: float | None = None
     _recovery: _Recovery | None = None
+    acquisition: AcquisitionSettings | None = None
+    _level: tuple[float, float] | None = None
+    _judged: bool = False
+    _setup_levels: list[tuple[float, float]] = field(default_factory=list)
+    _search: AcquisitionSearch | None = None
+    _search_issued_s: float = -math.inf
 
     def __post_init__(self) -> None:
         if self.link is None:
             self.link = LinkWatch(self.config.link_timeout_s, self.config.link_min_wall_s)
+        if self.acquisition is not None:
+            check_settings(self.acquisition)
 
     @property
     def calibrations(self) -> tuple[Calibration, ...]:
@@ -501,6 +528,24 @@ class CalibrationSequencer:
         return (self.index, int(self.phase), len(self._pending), tuple(sorted(self._in_flight)), len(self.degraded),
                 len(self.link.outages), self.link.lost, None if rec is None else (rec.planned, rec.resume_slot),
                 self.actuator_restarts, self._paused_from)
+
+    def expect_level(self, level_dbm: float, sigma_db: float) -> None:
+        """The current calibration's predicted boresight level (its prior z11) and 1-sigma, dBm and dB."""
+        self._level = (float(level_dbm), float(sigma_db))
+
+    def note_agc(self, time_s: float, level_dbm: float) -> None:
+        """A usable X-band AGC level stamped ``time_s``, fed in stamp order before the tick that follows it
+        (the ground loop): what the acquisition judges the set-up point and the search's probes on."""
+        if self.phase is Phase.ACQUIRING and self._search is not None:
+            self._search.note(time_s, level_dbm)
+        elif self.phase is Phase.PATTERN and not self._judged:
+            self._setup_levels.append((float(time_s), float(level_dbm)))
+
+    @property
+    def search(self) -> AcquisitionSearch | None:
+        """The Earth acquisition search in progress, if any."""
+        return self._search if self.phase is Phase.ACQUIRING or (
+            self.phase is Phase.PAUSED and self._paused_from is Phase.ACQUIRING) else None
 
     def note_link_sample(self, stream: str, time_s: float, wall_s: float | None = None) -> None:
         """A sample of a link stream (APS telemetry, X-band AGC) arrived (live node only)."""
@@ -570,7 +615,14 @@ class CalibrationSequencer:
                 self.message = f"pattern {self.plan.pattern} started"
                 actions.append(PatternStarted(self.plan, self.pattern_start_s))
             return actions
+        if self.phase is Phase.ACQUIRING:
+            actions.extend(self._acquire(time_s, gimbal))
+            return actions
         if self.phase is Phase.PATTERN:
+            if not self._judged and self._judge_due(time_s):
+                actions.extend(self._judge_setup_point(time_s))
+                if self.phase is not Phase.PATTERN:
+                    return actions
             if not actuator_ready and self._recovery is None and self._due(time_s):
                 self._disrupt(time_s, "APS Slew action server not available", needed=True)
             if self._recovery is not None:
@@ -594,6 +646,9 @@ class CalibrationSequencer:
             self._pending = deque()
             self._recovery = None
             self.degraded = []
+            self._level = None
+            self._search = None
+            self._setup_levels = []
             if self.current is None:
                 self.phase = Phase.DONE
                 self.message = "schedule complete"
@@ -621,9 +676,96 @@ class CalibrationSequencer:
             actions.append(CalibrationFinished(self.plan, (0,)))
             return actions
         self.phase = Phase.SETUP
+        self._judged = self.acquisition is None or not self.acquisition.enabled
+        self._setup_levels = []
+        self._search = None
         self.message = f"calibration {cal.number}: slewing to the expected Earth direction"
         actions.extend(self._setup_commands(time_s))
         return actions
+
+    # --- Earth acquisition (hga_pointing.sequencing.acquisition) ----------------------------
+    def _judge_due(self, time_s: float) -> bool:
+        """The acquire slot (the pattern's first, at the expected direction) is over."""
+        slots = self._slots
+        if slots is None or len(slots.starts_s) < 2 or slots.points[0].use != "setup":
+            self._judged = True
+            return False
+        return time_s >= slots.starts_s[1]
+
+    def _judge_setup_point(self, time_s: float) -> list[Action]:
+        """Judge the set-up point from the acquire slot's samples; search when it is not in the main lobe."""
+        self._judged = True
+        settings, level, plan, slots = self.acquisition, self._level, self.plan, self._slots
+        levels = [v for t, v in self._setup_levels
+                  if slots is not None and self.pattern_start_s is not None and settings is not None
+                  and self.pattern_start_s + settings.settle_s < t < slots.starts_s[1]]
+        self._setup_levels = []
+        if settings is None or level is None or plan is None or self._recovery is not None:
+            return []
+        mean = mean_level_dbm(levels)
+        threshold = main_lobe_threshold_dbm(settings, *level)
+        if not math.isfinite(mean) or mean >= threshold:
+            return []
+        setup = Probe(_grid(plan.expected_boom_rad), _grid(plan.expected_dish_rad), mean,
+                      sum(1 for v in levels if math.isfinite(v)), "setup", False)
+        self._search = AcquisitionSearch(settings, plan.number, plan.expected_boom_rad, plan.expected_dish_rad,
+                                         level[0], level[1], time_s, setup)
+        self.phase = Phase.ACQUIRING
+        self.pattern = None
+        self.pattern_start_s = None
+        self._slots = None
+        self._pending = deque()
+        self.degraded = []
+        self.message = (f"calibration {plan.number}: no main lobe at the expected direction (mean {mean:.2f} dBm "
+                        f"over {setup.samples} samples, threshold {threshold:.2f} dBm): acquisition search of "
+                        f"{self._search.lattice_size} probes, step {math.degrees(settings.step_rad):g} deg, "
+                        f"extent +-{math.degrees(settings.extent_rad):g} deg")
+        return [Notice(self.message)]
+
+    def _acquire(self, time_s: float, gimbal: GimbalRecord | None) -> list[Action]:
+        """One tick of the search: fly a probe, wait for the antenna, dwell, judge."""
+        search = self._search
+        assert search is not None and self.plan is not None
+        if self._in_flight or gimbal is None:
+            self.message = search.describe()
+            return []
+        if search.target is None:
+            target = search.next_target()
+            if target is None:
+                return self._end_search(time_s)
+            self._search_issued_s = time_s
+            self.message = search.describe()
+            return [self._issue(ApsCommand.position(axis, angle, SLEW_RATE_HIGH_RAD_PER_S), 0, -1, "acquisition",
+                                time_s) for axis, angle in zip(("boom", "dish"), target, strict=True)]
+        if gimbal.moving or gimbal.time_s < self._search_issued_s:
+            return []
+        if search.arrived_s is None:
+            search.arrive(time_s)
+            return []
+        if not search.ready(time_s):
+            return []
+        probe = search.conclude(time_s)
+        level = "no samples" if not math.isfinite(probe.level_dbm) else f"{probe.level_dbm:.2f} dBm"
+        actions: list[Action] = [Notice(f"acquisition {probe.stage} probe at boom {math.degrees(probe.boom_rad):.3f} "
+                                        f"deg, dish {math.degrees(probe.dish_rad):.3f} deg: {level}"
+                                        f"{', main lobe' if probe.in_main_lobe else ''}", warning=False)]
+        if search.done:
+            actions.extend(self._end_search(time_s))
+        return actions
+
+    def _end_search(self, time_s: float) -> list[Action]:
+        """The search is over: the pattern is set up at the re-centred (or the expected) direction."""
+        search = self._search
+        assert search is not None and search.result is not None and self.plan is not None
+        result = search.result
+        if result.found:
+            self.plan = dataclasses.replace(self.plan, expected_boom_rad=result.centre_boom_rad,
+                                            expected_dish_rad=result.centre_dish_rad)
+        self._search = None
+        self.phase = Phase.SETUP
+        self.message = result.summary()
+        return [AcquisitionFinished(result), Notice(self.message, warning=not result.found),
+                *self._setup_commands(time_s)]
 
     def _setup_commands(self, time_s: float) -> list[Action]:
         """The set-up slews: both axes to the expected direction at the high rate."""
@@ -697,6 +839,8 @@ class CalibrationSequencer:
                 self._disrupt(previous[1], reason, needed=True, fresh_after_s=key[1])
         elif phase is Phase.SETUP:
             self._setup_retry_since_s = key[1]
+        elif phase is Phase.ACQUIRING and self._search is not None:
+            self._search.again()
         return actions
 
     def _release_stale_goals(self, gimbal: GimbalRecord | None) -> list[Action]:
@@ -715,7 +859,7 @@ class CalibrationSequencer:
 
     def _watch_link(self, time_s: float, wall_s: float | None, lagging: bool) -> list[Action]:
         assert self.link is not None
-        active = self.phase in (Phase.WAITING, Phase.SETUP, Phase.PATTERN)
+        active = self.phase in (Phase.WAITING, Phase.SETUP, Phase.PATTERN, Phase.ACQUIRING)
         event = self.link.update(time_s, wall_s, active=active, lagging=lagging)
         if isinstance(event, LinkLost):
             self._paused_from = self.phase
@@ -732,6 +876,8 @@ class CalibrationSequencer:
                 resumed = self._paused_from or Phase.WAITING
                 self.phase = resumed
                 self._paused_from = None
+                if resumed is Phase.ACQUIRING and self._search is not None:
+                    self._search.again()
                 if resumed is Phase.PATTERN:
                     assert outage.end_s is not None
                     self._degrade_span(outage.start_s, outage.end_s)
@@ -937,6 +1083,7 @@ class CalibrationSequencer:
             "last_issue_s": self._last_issue_s if math.isfinite(self._last_issue_s) else None,
             "skipped_commands": self.skipped_commands, "actuator_restarts": self.actuator_restarts,
             "recoveries": self.recoveries, "link": self.link.to_state_dict(),
+            "level": None if self._level is None else list(self._level), "judged": self._judged,
         }
 
     def restore(self, state: dict, time_s: float) -> None:
@@ -971,6 +1118,11 @@ class CalibrationSequencer:
         self._paused_from = None
         self._recovery = None
         self._in_flight = {}
+        level = state.get("level")
+        self._level = None if level is None else (float(level[0]), float(level[1]))
+        self._judged = bool(state.get("judged", True))
+        self._search = None
+        self._setup_levels = []
         if plan is None or self.phase in (Phase.WAITING, Phase.DONE):
             self.phase = Phase.WAITING if self.current is not None else Phase.DONE
             self.plan = None
@@ -983,9 +1135,9 @@ class CalibrationSequencer:
             expected_boom_rad=float(plan["expected_boom_rad"]), expected_dish_rad=float(plan["expected_dish_rad"]),
             compensated=bool(plan["compensated"]),
         )
-        if self.phase is Phase.SETUP or state["pattern_start_s"] is None:
+        if self.phase in (Phase.SETUP, Phase.ACQUIRING) or state["pattern_start_s"] is None:
             # Start the calibration again: the set-up slews re-establish a
-            # known backlash state.
+            # known backlash state (a search is flown again from its start).
             self.phase = Phase.WAITING
             self.plan = None
             self._pause_if_lost()

@@ -18,8 +18,8 @@ STATUS = graph_typestore().types["hga_msgs/msg/CalibrationStatus"]
 
 
 def test_phases_come_from_the_message_definition() -> None:
-    assert known_phases() == frozenset(range(7))
-    assert in_pass_phases() == {STATUS.PHASE_SETUP, STATUS.PHASE_PATTERN,
+    assert known_phases() == frozenset(range(8))
+    assert in_pass_phases() == {STATUS.PHASE_SETUP, STATUS.PHASE_ACQUIRING, STATUS.PHASE_PATTERN,
                                 STATUS.PHASE_REDUCING, STATUS.PHASE_PAUSED}
     assert STATUS.PHASE_IDLE not in in_pass_phases() and STATUS.PHASE_DONE not in in_pass_phases()
 

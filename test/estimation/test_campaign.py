@@ -223,7 +223,8 @@ def test_run_monte_carlo_aggregates_nees_per_calibration(world: WorldConfig,
         seen.append((run, w.sources["truth"] == "drawn"))
         cals = [{"number": n, "nees": 10.0 + run + k, "boresight_error_deg": 0.01 * run,
                  "estimate": {p: 1.0 + run for p in PARAMETER_NAMES}, "truth": {p: 1.0 for p in PARAMETER_NAMES},
-                 "sigma": {p: 2.0 for p in PARAMETER_NAMES}, "contradiction": {"contradicted": run == 3}}
+                 "sigma": {p: 2.0 for p in PARAMETER_NAMES}, "contradiction": {"contradicted": run == 3},
+                 "acquisition": {"found": run == 1} if run in (1, 2) and k == 0 else None}
                 for k, n in enumerate((1, 2))]
         return CampaignRun(w.seed, cals, {}, 0.0, 0.0)
 
@@ -240,6 +241,9 @@ def test_run_monte_carlo_aggregates_nees_per_calibration(world: WorldConfig,
     assert [r["normalised_error"][1][0] for r in mc["nees_per_run"]] == [0.0, 0.5, 1.0, 1.5]
     assert [r["contradicted"] for r in mc["nees_per_run"]] == [[False, False]] * 3 + [[True, True]]
     assert mc["runs_contradicted"] == 1
+    assert (mc["searches"], mc["searches_found"], mc["runs_searched"]) == (2, 1, 2)
+    assert [r["acquired"] for r in mc["nees_per_run"]] == [[False, False], [True, False], [False, False],
+                                                           [False, False]]
     seen.clear()
     run_monte_carlo(world, 2, SHORT, draw_from_prior=False, workers=1)
     assert seen == [(0, False), (1, False)]

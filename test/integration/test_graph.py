@@ -436,6 +436,51 @@ def test_a_prior_the_data_contradict_is_said_on_diagnostics_and_solved_as_offlin
     assert warned[0][1] == verdict["summary"]
 
 
+def test_an_earth_off_the_main_lobe_is_searched_for_on_the_graph_as_offline(tmp_path: Path) -> None:
+    """A truth along the memo's late estimates that misses the Earth by 2.5 deg at calibration 1:
+    the box at the expected direction would see no main lobe.  The graph judges the set-up point,
+    searches (status phase ACQUIRING, a WARN on /diagnostics, the probes in the log), re-centres
+    and flies the pattern there, and its answer is the offline campaign's to the last bit."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    from hga_pointing.bag.passes import load_index
+    from hga_pointing.bag.reader import split_files
+    from hga_pointing.estimation.campaign import run_offline
+    from hga_pointing.sequencing.sequencer import Phase, SequencerConfig
+    from hga_pointing.sim.world import WorldConfig
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+    from far_truth import memo_direction_truth, write_truth_yaml
+
+    truth = write_truth_yaml(memo_direction_truth(WorldConfig.load(seed=3), 2.5), tmp_path / "truth.yaml")
+    graph = _campaign(tmp_path, "--truth", str(truth), "--max-calibrations", "1", record=True)
+    offline = run_offline(WorldConfig.load(seed=3, truth=truth),
+                          SequencerConfig(shortened_points=6, shortened_dwell_s=150.0), max_calibrations=1)
+    searched = offline.calibrations[0]["acquisition"]
+    assert searched is not None and searched["found"] and len(searched["probes"]) > 5
+    _assert_the_offline_answer(graph, offline.calibrations, [1])
+    assert graph["calibrations"][0]["boresight_error_deg"] < 0.1
+    log = (tmp_path / "short" / "calibration.log").read_text()
+    assert "no main lobe at the expected direction" in log and "Earth acquired after" in log
+    phases, diagnostics = [], []
+    campaign_dir = tmp_path / "short"
+    for entry in load_index(campaign_dir).segments:
+        for split in split_files(campaign_dir / entry.name):
+            for message in read_ros2_messages(str(split), topics=["/diagnostics", topics.STATUS.name]):
+                msg = message.ros_msg
+                if message.channel.topic == topics.STATUS.name:
+                    phases.append((msg.phase, msg.message))
+                    continue
+                for status in msg.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if status.name == "/calibration" and "acquisition" in values:
+                        diagnostics.append((status.level, values["acquisition"]))
+    searching = [text for phase, text in phases if phase == int(Phase.ACQUIRING)]
+    assert searching and any(text.startswith("acquisition: probe") for text in searching)
+    assert any(value == "searching" and level in (b"\x01", 1) for level, value in diagnostics)  # WARN
+    assert any(value == "found" for _, value in diagnostics)
+
+
 WALL_KEYS = {"wall_time_s", "real_time_factor", "wall_breakdown_s", "clock_running_real_time_factor",
              "speedup_requested", "bag", "stdout", "node_exit_codes", "sim_time_s"}
 """Fields of the wall clock or of the run's place (``sim_time_s`` is the orchestrator's reckoning

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,7 @@ from hga_pointing.report.build import FIGURE_FILES, ReportResult, load_source, w
 from hga_pointing.report.memo_tables import MEMO_TABLE3, memo_table4
 from hga_pointing.report.tables import MISSING, TABLE3_DECIMALS, TABLE4_DECIMALS, parse_markdown_tables
 from hga_pointing.sequencing.sequencer import SequencerConfig
-from hga_pointing.sim.world import WorldConfig
+from hga_pointing.sim.world import Navigation, WorldConfig
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE_BAG = REPO / "bags" / "example"
@@ -146,19 +147,48 @@ def check_table4(md: str, campaign: dict[str, Any]) -> int:
 
 # --- the offline-JSON report -----------------------------------------------------------------
 
+ALWAYS_DRAWN = {key: name for key, name in FIGURE_FILES.items() if key != "acquisition"}
+"""The acquisition figure is drawn only when a calibration searched for the Earth (below)."""
+
+
 def test_json_report_has_every_figure_as_a_real_png(json_report: ReportResult) -> None:
-    assert set(json_report.figures) == set(FIGURE_FILES)
-    for key, name in FIGURE_FILES.items():
+    assert set(json_report.figures) == set(ALWAYS_DRAWN)
+    for key, name in ALWAYS_DRAWN.items():
         check_png(json_report.out_dir / name)
 
 
 def test_json_report_embeds_every_figure(json_report: ReportResult) -> None:
     md = json_report.markdown.read_text()
-    for name in FIGURE_FILES.values():
+    for name in ALWAYS_DRAWN.values():
         assert f"]({name})" in md
     assert json_report.html is not None
     html = json_report.html.read_text()
-    assert all(f"src='{name}'" in html for name in FIGURE_FILES.values())
+    assert all(f"src='{name}'" in html for name in ALWAYS_DRAWN.values())
+
+
+def test_a_search_for_the_earth_is_drawn_over_the_estimate_s_signal_map(tmp_path: Path, world: WorldConfig) -> None:
+    """A truth that misses the Earth by 2.5 deg: calibration 1 searches, and the report draws it."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
+    from far_truth import memo_direction_truth
+
+    from hga_pointing.report.build import acquisition_maps
+
+    far = memo_direction_truth(world, 2.5)
+    run = run_offline(far, SequencerConfig(shortened_points=6, shortened_dwell_s=150.0), max_calibrations=1)
+    path = tmp_path / "campaign.json"
+    path.write_text(json.dumps(run.to_json()))
+    report = write_report(load_source(path), tmp_path / "report", far)
+    assert "acquisition" in report.figures
+    check_png(report.out_dir / FIGURE_FILES["acquisition"])
+    assert f"]({FIGURE_FILES['acquisition']})" in report.markdown.read_text()
+    # The map is the estimate's: its peak lies where the pattern was re-centred (within the main lobe's core).
+    (search,) = acquisition_maps(far, Navigation(far), run.to_json()["calibrations"])
+    peak = np.unravel_index(np.argmax(search["map_db"]), search["map_db"].shape)
+    centre = (search["centre_boom_deg"] - search["expected_boom_deg"],
+              search["centre_dish_deg"] - search["expected_dish_deg"])
+    assert math.hypot(search["map_boom_deg"][peak] - centre[0], search["map_dish_deg"][peak] - centre[1]) < 0.3
+    assert abs(float(np.max(search["map_db"])) - (run.calibrations[0]["estimate"]["z11"]
+                                                   - search["predicted_level_dbm"])) < 0.1
 
 
 def test_json_report_table3_equals_the_source(json_report: ReportResult, campaign_json: Path,
