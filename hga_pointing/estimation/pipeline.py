@@ -53,7 +53,7 @@ from hga_pointing.constants import (
     PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
     ROLL_TELEMETRY_RESOLUTION_RAD,
 )
-from hga_pointing.errors import MeasurementError
+from hga_pointing.errors import HgaError, MeasurementError
 from hga_pointing.estimation.backlash import (
     SidedObservation,
     quantisation_covariance,
@@ -76,6 +76,7 @@ from hga_pointing.estimation.measurement import (
     signal_from_geometry,
 )
 from hga_pointing.model.agc import AgcSample, validate_sample
+from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.error_model import Z11
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord, flat_dict
@@ -110,6 +111,8 @@ REASON_ABOVE_LEVEL = "above boresight level"
 REASON_BELOW_MAIN_LOBE = "below the main lobe"
 SEARCH_SIGMAS = np.arange(-3.0, 3.01, 0.5)
 """Coarse search grid over z7 and z9, in prior sigmas."""
+BRIGHTEST_MIN_OFFSET_RAD = math.radians(0.5)
+"""The brightest sample's angles off the prior's compensated angles before a second grid is laid there."""
 
 
 @dataclass(frozen=True)
@@ -618,6 +621,9 @@ class CalibrationPass:
         Two rounds: the telemetry-noise variances are evaluated at the prior
         mean, then again at the first solution.  ``quick`` (the live estimate
         after each point, for monitors) runs one round from the prior mean.
+        The first round starts from each of the coarse starts
+        (:meth:`_coarse_starts`) and keeps the solution of the lowest MAP cost,
+        each sample's term capped at the innovation gate (the filter's gating).
         """
         flt = self._filter()
         pointing = self._pointing()
@@ -626,15 +632,31 @@ class CalibrationPass:
         reference = self.prior_mean
         converged = False
         for round_ in range(1 if quick else 2):
-            flt = self._filter()
             observations = self._corrected(pointing, reference)
-            start = reference if quick else (self._coarse_start(observations) if round_ == 0 else reference)
-            converged = flt.process_global(observations, initial_reference=start).converged
+            starts = [reference] if quick or round_ > 0 else self._coarse_starts(observations)
+            best_cost = math.inf
+            for start in starts:
+                trial = self._filter()
+                trial_converged = trial.process_global(observations, initial_reference=start).converged
+                cost = self._gated_cost(trial.x, observations) if len(starts) > 1 else 0.0
+                if cost < best_cost:
+                    flt, converged, best_cost = trial, trial_converged, cost
             reference = flt.x
         return flt, converged
 
-    def _coarse_start(self, observations: list[Observation]) -> NDArray[np.float64]:
-        """Where to start the relinearisation: the best point of a coarse grid.
+    def _gated_cost(self, z: NDArray[np.float64], observations: list[Observation]) -> float:
+        """The MAP cost at ``z`` of the pass's prior and ``observations``, each sample's
+        normalised squared residual capped at the gate (a gated sample costs the gate)."""
+        batch = geometry_batch(observations, self.settings.mounting)
+        signals = np.array([o.signal_dbm for o in observations])
+        variances = self.settings.noise_sigma_db**2 + np.array([o.extra_variance_db2 for o in observations])
+        normalised = (signals - signal_from_geometry(z, batch)) ** 2 / variances
+        deviation = z - self.prior_mean
+        info = np.linalg.pinv(self.prior_cov, hermitian=True)
+        return float(np.sum(np.minimum(normalised, self.settings.gate_sigma**2)) + deviation @ info @ deviation)
+
+    def _coarse_starts(self, observations: list[Observation]) -> list[NDArray[np.float64]]:
+        """Where to start the relinearisation: the best point of a coarse grid, or of each of two.
 
         With the a priori pointing error comparable to the 0.9 deg
         half-beamwidth (calibration 1: 1.6 deg), Gauss-Newton from the prior
@@ -642,6 +664,14 @@ class CalibrationPass:
         of z7 (boom) and z9 (dish) offsets of -3..+3 prior sigmas, with z11
         profiled out in closed form (the signal is linear in it), and the
         best grid point starts the iteration.  The prior is unchanged.
+
+        A pattern re-centred by an Earth acquisition search
+        (:mod:`hga_pointing.sequencing.acquisition`) can lie far outside
+        that grid, so the same grid is also laid around the z7/z9 that put the
+        boresight on the brightest sample's telemetered angles (Fig. 9's
+        compensation solved for z7, z9), and its best point is a second start:
+        the data, not the search's record, say where the main lobe was, so a
+        replay of the bag finds the same starts.
         """
         x0 = self.prior_mean
         sigma = np.sqrt(np.diag(self.prior_cov))
@@ -649,21 +679,59 @@ class CalibrationPass:
         batch = geometry_batch(observations, self.settings.mounting)
         signals = np.array([o.signal_dbm for o in observations])
         weights = 1.0 / (self.settings.noise_sigma_db**2 + np.array([o.extra_variance_db2 for o in observations]))
-        best, best_cost = x0.copy(), math.inf
-        for a in SEARCH_SIGMAS:
-            for b in SEARCH_SIGMAS:
-                z = x0.copy()
-                z[6] += a * sigma[6]
-                z[8] += b * sigma[8]
-                residual = signals - signal_from_geometry(z, batch)
-                shift = float(np.sum(weights * residual)) / (float(np.sum(weights)) + 1.0 / sigma[Z11] ** 2)
-                z[Z11] += shift
-                residual = residual - shift
-                deviation = z - x0
-                cost = float(np.sum(weights * residual**2) + deviation @ info @ deviation)
-                if cost < best_cost:
-                    best, best_cost = z, cost
+        centres = [x0]
+        through = self._through_brightest(observations)
+        if through is not None:
+            centres.append(through)
+        return [self._grid_best(centre, x0, sigma, info, batch, signals, weights) for centre in centres]
+
+    def _grid_best(self, centre: NDArray[np.float64], x0: NDArray[np.float64], sigma: NDArray[np.float64],
+                   info: NDArray[np.float64], batch: Any, signals: NDArray[np.float64],
+                   weights: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The best point of the z7 x z9 grid about ``centre`` (z11 profiled out)."""
+        best, best_cost = centre.copy(), math.inf
+        for a, b in ((a, b) for a in SEARCH_SIGMAS for b in SEARCH_SIGMAS):
+            z = centre.copy()
+            z[6] += a * sigma[6]
+            z[8] += b * sigma[8]
+            residual = signals - signal_from_geometry(z, batch)
+            shift = float(np.sum(weights * residual)) / (float(np.sum(weights)) + 1.0 / sigma[Z11] ** 2)
+            z[Z11] += shift
+            residual = residual - shift
+            deviation = z - x0
+            cost = float(np.sum(weights * residual**2) + deviation @ info @ deviation)
+            if cost < best_cost:
+                best, best_cost = z, cost
         return best
+
+    def _through_brightest(self, observations: list[Observation]) -> NDArray[np.float64] | None:
+        """The prior mean with z7, z9 moved so that Fig. 9's compensated angles are the
+        brightest sample's telemetered angles (None when they already nearly are, or no solve)."""
+        bright = max(observations, key=lambda o: o.signal_dbm)
+        target = np.array([bright.boom_rad, bright.dish_rad])
+        z = np.array(self.prior_mean, dtype=float)
+        step = 1.0e-3
+
+        def angles(zz: NDArray[np.float64]) -> NDArray[np.float64]:
+            a = compensated_angles(zz, self.settings.mounting, np.asarray(bright.earth_unit_a), bright.beta_s_rad,
+                                   self.plan.solution)
+            return np.array([a.boom_rad, a.dish_rad])
+
+        try:
+            at = angles(z)
+            if float(np.max(np.abs(target - at))) < BRIGHTEST_MIN_OFFSET_RAD:
+                return None
+            for _ in range(3):
+                jac = np.empty((2, 2))
+                for column, k in enumerate((6, 8)):
+                    dz = z.copy()
+                    dz[k] += step
+                    jac[:, column] = (angles(dz) - at) / step
+                z[[6, 8]] += np.linalg.solve(jac, target - at)
+                at = angles(z)
+        except (HgaError, np.linalg.LinAlgError):
+            return None
+        return z
 
     def _solve_joint(self, start: NDArray[np.float64]):  # -> JointSolution
         """The joint (z, gap) solution over every accepted sample, from ``start``."""
@@ -795,8 +863,17 @@ class CalibrationPass:
         toward = first.mean.copy()
         if not first.used:
             toward[Z11] = level  # no sample used: the data moved only the level
+        directions = [toward]
+        pointing = [s.observation for s in self._pointing()]
+        through = self._through_brightest(pointing) if pointing else None
+        if through is not None:
+            # A pattern far from the prior's direction (an acquisition search re-centred it):
+            # the first solution is a compromise with the prior, so widen toward the
+            # direction of the brightest sample as well.
+            through[Z11] = level
+            directions.append(through)
         try:
-            for scale in INFLATION_LADDER:
+            for toward, scale in ((t, k) for t in directions for k in INFLATION_LADDER):
                 self.prior_cov = widened_prior(prior_cov, self.prior_mean, toward, scale)
                 level_sigma = math.sqrt(float(self.prior_cov[Z11, Z11]))
                 self._rescreen(candidates, level, level_sigma)

@@ -133,7 +133,7 @@ def world() -> WorldConfig:
 
 
 def _first_calibration(world: WorldConfig, z_sigmas: dict[str, float] | None = None,
-                       z11_offset_dbm: float | None = None) -> dict:
+                       z11_offset_dbm: float | None = None, acquisition: bool = True) -> dict:
     truth = world.truth
     z = truth.z_si.copy()
     sigma = np.sqrt(np.diag(world.prior_cov))
@@ -143,7 +143,11 @@ def _first_calibration(world: WorldConfig, z_sigmas: dict[str, float] | None = N
     offsets = dict(truth.z11_offset_dbm)
     if z11_offset_dbm is not None:
         offsets = {c.number: z11_offset_dbm for c in world.schedule.calibrations}
-    run = run_offline(world.with_truth(replace(truth, z_si=z, z11_offset_dbm=offsets)), max_calibrations=1)
+    flown = world.with_truth(replace(truth, z_si=z, z11_offset_dbm=offsets))
+    if not acquisition:
+        flown = replace(flown, models=replace(flown.models,
+                                              acquisition=replace(flown.models.acquisition, enabled=False)))
+    run = run_offline(flown, max_calibrations=1)
     return run.calibrations[0]
 
 
@@ -157,16 +161,20 @@ def test_a_truth_inside_the_prior_is_not_contradicted_and_keeps_its_answer(world
     assert cal["contradiction"]["summary"] == ""
 
 
-@pytest.mark.parametrize(("z_sigmas", "z11", "cue"), [
-    ({"z6": 10.0}, None, "shift chi2"),
-    (None, 10.0, "samples above the prior's boresight level"),
-    ({"z2": 10.0}, None, "samples below the main lobe where the solution puts the main lobe"),
+@pytest.mark.parametrize(("z_sigmas", "z11", "acquisition", "cue"), [
+    ({"z6": 10.0}, None, True, "shift chi2"),
+    ({"z9": 10.0}, None, True, "shift chi2"),
+    (None, 10.0, True, "samples above the prior's boresight level"),
+    ({"z2": 10.0}, None, False, "samples below the main lobe where the solution puts the main lobe"),
 ])
-def test_a_truth_ten_sigma_out_is_contradicted_and_still_converges(world: WorldConfig, z_sigmas, z11, cue) -> None:
-    """z6 10 sigma out (observed), z11 10 dB above its prediction (the level screens would reject
-    every on-boresight sample), z2 10 sigma out (the prior's solution settles in a wrong basin 2 deg
-    off): each is said, and the pass solved from a wider prior ends on the Earth."""
-    cal = _first_calibration(world, z_sigmas, z11)
+def test_a_truth_ten_sigma_out_is_contradicted_and_still_converges(world: WorldConfig, z_sigmas, z11, acquisition,
+                                                                   cue) -> None:
+    """z6 10 sigma out (observed), z9 10 sigma out (1.8 deg: the Earth is found by the acquisition
+    search), z11 10 dB above its prediction (the level screens would reject every on-boresight
+    sample), z2 10 sigma out without the search (the pattern misses the main lobe and the prior's
+    solution settles in a wrong basin 2 deg off): each is said, and the pass solved from a wider
+    prior ends on the Earth."""
+    cal = _first_calibration(world, z_sigmas, z11, acquisition)
     verdict = cal["contradiction"]
     assert verdict["contradicted"] is True
     assert any(cue in r for r in verdict["reasons"]), verdict["reasons"]
@@ -174,3 +182,15 @@ def test_a_truth_ten_sigma_out_is_contradicted_and_still_converges(world: WorldC
     assert cal["samples_used"] > 30
     assert cal["boresight_error_deg"] < 0.1
     assert max(abs(e) for e in _normalised(cal, ("z4", "z5", "z6", "z7", "z8", "z9"))) < 3.0
+
+
+def test_a_truth_ten_sigma_out_in_z2_is_found_by_the_search_and_seen_as_z7(world: WorldConfig) -> None:
+    """z2 (yaw sensor null) barely shows in one pass (Section V: z1..z3 barely improve): 15 mrad of
+    it points the boresight 0.9 deg off, which the search finds; over the box the data see it as a
+    z7 (boom telemetry) error of about 4 sigma, a shift the test does not call beyond chance.  The
+    pass ends on the Earth all the same."""
+    cal = _first_calibration(world, {"z2": 10.0})
+    assert cal["acquisition"] is not None and cal["acquisition"]["found"]
+    assert cal["samples_used"] > 200
+    assert cal["boresight_error_deg"] < 0.05
+    assert cal["rejections"].get("below the main lobe", 0) == 0
