@@ -479,6 +479,14 @@ def test_an_earth_off_the_main_lobe_is_searched_for_on_the_graph_as_offline(tmp_
     assert searching and any(text.startswith("acquisition: probe") for text in searching)
     assert any(value == "searching" and level in (b"\x01", 1) for level, value in diagnostics)  # WARN
     assert any(value == "found" for _, value in diagnostics)
+    # The recorded pass reduces to the live answer: the reduction needs no record of the search.
+    reduced_json = tmp_path / "reduced.json"
+    proc = subprocess.run([str(EXE_DIR / "hga-reduce"), str(campaign_dir), "--json", str(reduced_json), "--check"],
+                          capture_output=True, text=True, timeout=300, env=dict(os.environ))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    (reduced,) = json.loads(reduced_json.read_text())["calibrations"]
+    assert reduced["samples_used"] == reduced["recorded_samples_used"] == graph["calibrations"][0]["samples_used"]
+    assert reduced["max_relative_difference"] <= EXACT_RTOL
 
 
 WALL_KEYS = {"wall_time_s", "real_time_factor", "wall_breakdown_s", "clock_running_real_time_factor",
