@@ -358,7 +358,14 @@ def test_aps_restart_mid_slew_degrades_the_point_and_the_pass_still_converges(gr
     aps_diag = probe.values(probe.diagnostics["/aps_emulator"][-1])
     assert aps_diag["boots"] == "2" and aps_diag["boot"].startswith("warm")
     degraded = _degraded_logged(calibration_log)
-    assert 3 in degraded, degraded
+    # The point flown when the APS went silent is degraded.  It is read from the statuses stamped up
+    # to the silence the calibration node logged, not assumed to be point 3, the point the probe
+    # waited for: under load the probe sees a status late and the SIGKILL can land in the next slot.
+    silent = re.search(r"APS restarted \(telemetry sequence \d+ -> \d+, silent from ([\d.]+) to", calibration_log)
+    assert silent, calibration_log[-3000:]
+    flown = [s.point_index for s in probe.statuses
+             if s.calibration_number == 1 and _stamp(s) <= float(silent.group(1))][-1]
+    assert flown >= 3 and flown in degraded, (flown, degraded)
     diag = probe.values(probe.diagnostics["/calibration"][-1])
     assert diag["actuator_restarts"] == "1" and int(diag["recoveries"]) >= 1
     _assert_within_truth(probe.final(), _truth(graph.world, probe))
