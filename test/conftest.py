@@ -13,6 +13,8 @@ import random
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
@@ -25,3 +27,11 @@ os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 os.environ["ROS_DOMAIN_ID"] = os.environ.get(
     "HGA_TEST_DOMAIN_ID", str(random.SystemRandom().randint(11, 199))
 )
+
+
+@pytest.fixture(scope="session")
+def world():  # type: ignore[no-untyped-def]
+    """The shipped configuration with seed 0 (a frozen WorldConfig: safe to share)."""
+    from hga_pointing.sim.world import WorldConfig
+
+    return WorldConfig.load(seed=0)

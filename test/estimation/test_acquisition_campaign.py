@@ -28,11 +28,6 @@ from far_truth import memo_direction_truth  # noqa: E402
 OBSERVED = ("z4", "z5", "z6", "z7", "z8", "z9")
 
 
-@pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load(seed=0)
-
-
 @pytest.mark.parametrize("miss_deg", [2.5, 4.0, 6.0])
 def test_a_truth_far_outside_the_prior_is_acquired_and_the_campaign_ends_on_the_earth(world: WorldConfig,
                                                                                     miss_deg: float) -> None:

@@ -38,11 +38,6 @@ NEES_999 = float(stats.chi2.ppf(0.999, N_PARAMS))
 
 
 @pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load(seed=0)
-
-
-@pytest.fixture(scope="module")
 def full_run(world: WorldConfig) -> dict[str, Any]:
     """The default campaign, seed 0 (about 12 s)."""
     return run_offline(world).to_json()

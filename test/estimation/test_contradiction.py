@@ -127,11 +127,6 @@ def test_a_verdict_survives_the_message_fields() -> None:
 
 # --- whole passes: truths far outside the prior ------------------------------------------
 
-@pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load(seed=0)
-
-
 def _first_calibration(world: WorldConfig, z_sigmas: dict[str, float] | None = None,
                        z11_offset_dbm: float | None = None, acquisition: bool = True) -> dict:
     truth = world.truth

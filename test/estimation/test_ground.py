@@ -26,11 +26,6 @@ GEOMETRY = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
 
 
 @pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load(seed=0)
-
-
-@pytest.fixture(scope="module")
 def nav(world: WorldConfig) -> NavRecord:
     return Navigation(world).record(73.0 * 86400.0)
 

@@ -98,11 +98,6 @@ def _estimate(t: float, z_si: np.ndarray, sigma_si: np.ndarray) -> bytes:
 
 
 @pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load()
-
-
-@pytest.fixture(scope="module")
 def simulated(world: WorldConfig) -> PassTrace:
     return simulate_pass(world, CALIBRATION)
 

@@ -25,11 +25,6 @@ from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
 
 
 @pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load()
-
-
-@pytest.fixture(scope="module")
 def navigation(world: WorldConfig) -> Navigation:
     return Navigation(world)
 

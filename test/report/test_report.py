@@ -35,11 +35,6 @@ MIN_PNG_BYTES = 10_000
 
 
 @pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load()
-
-
-@pytest.fixture(scope="module")
 def campaign_json(tmp_path_factory: pytest.TempPathFactory, world: WorldConfig) -> Path:
     run = run_offline(world, SequencerConfig(shortened_points=6, shortened_dwell_s=150.0), max_calibrations=2)
     path = tmp_path_factory.mktemp("campaign") / "campaign.json"

@@ -59,11 +59,6 @@ def moving(time_s: float) -> GimbalRecord:
 
 
 @pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load(seed=0)
-
-
-@pytest.fixture(scope="module")
 def navigation(world: WorldConfig) -> Navigation:
     return Navigation(world)
 

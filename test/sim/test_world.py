@@ -33,11 +33,6 @@ from hga_pointing.sim.world import (
 
 
 @pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load(seed=0)
-
-
-@pytest.fixture(scope="module")
 def navigation(world: WorldConfig) -> Navigation:
     return Navigation(world)
 
