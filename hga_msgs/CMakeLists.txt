@@ -20,6 +20,7 @@ set(msg_files
   "msg/AgcMeasurement.msg"
   "msg/Navigation.msg"
   "msg/PriorCheck.msg"
+  "msg/AcquisitionSearch.msg"
   "msg/CalibrationEstimate.msg"
   "msg/CalibrationStatus.msg"
   "msg/PointingCorrection.msg"

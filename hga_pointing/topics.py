@@ -47,6 +47,8 @@ class Topic:
     rate: str
     units: str
     truth: bool = False
+    every_campaign: bool = True
+    """Published in every campaign that finishes a calibration (False: only when something happens)."""
 
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", Qos.CLOCK, "mission_clock",
@@ -67,6 +69,8 @@ STATUS = Topic("/ground/calibration/status", "hga_msgs/msg/CalibrationStatus", Q
                "calibration", "1 Hz sim and on every phase change", "counts")
 CORRECTION = Topic("/ground/calibration/correction", "hga_msgs/msg/PointingCorrection", Qos.LATCHED,
                    "calibration", "once per calibration", "rad")
+ACQUISITION = Topic("/ground/calibration/acquisition", "hga_msgs/msg/AcquisitionSearch", Qos.LATCHED,
+                    "calibration", "once per Earth acquisition search", "rad, dBm, s", every_campaign=False)
 ATTITUDE_TRUTH = Topic("/truth/attitude", "hga_msgs/msg/AttitudeTruth", Qos.TELEMETRY,
                        "attitude_control", "1 Hz sim", "rad, rad/s", truth=True)
 GIMBAL_TRUTH = Topic("/truth/aps", "hga_msgs/msg/GimbalTruth", Qos.TELEMETRY, "aps_emulator",
@@ -82,7 +86,7 @@ LOCKSTEP_ACK = Topic("/lockstep/ack", "hga_msgs/msg/LockstepAck", Qos.LATCHED, "
 
 TOPICS: tuple[Topic, ...] = (
     CLOCK, NAVIGATION, ATTITUDE_TELEMETRY, GIMBAL_TELEMETRY, AGC_X, AGC_S, ESTIMATE, STATUS,
-    CORRECTION, ATTITUDE_TRUTH, GIMBAL_TRUTH, TRUTH_PARAMETERS, DIAGNOSTICS, LOCKSTEP_STEP, LOCKSTEP_ACK,
+    CORRECTION, ACQUISITION, ATTITUDE_TRUTH, GIMBAL_TRUTH, TRUTH_PARAMETERS, DIAGNOSTICS, LOCKSTEP_STEP, LOCKSTEP_ACK,
 )
 
 SLEW_ACTION = "/spacecraft/aps/slew"

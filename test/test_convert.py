@@ -146,3 +146,19 @@ def test_status_record() -> None:
                           samples_rejected=31, degraded_points=1, message="pattern revised_backlash started")
     assert status_record(msg) == StatusRecord(7.0, 4, 3, 8, 6, 9, 5, 9, 120, 31, 1,
                                               "pattern revised_backlash started")
+
+
+def test_an_acquisition_search_survives_its_message() -> None:
+    """AcquisitionSearch carries the whole search: the graph's JSON equals the offline one."""
+    pytest.importorskip("hga_msgs.msg")
+    from hga_pointing.nodes.convert import acquisition_message
+    from hga_pointing.sequencing.acquisition import AcquisitionResult, Probe, result_from
+
+    probes = (Probe(1.5, 0.3, -140.25, 5, "setup", False), Probe(1.51745, 0.3, math.nan, 0, "search", False),
+              Probe(1.53, 0.31, -121.0, 5, "refine", True))
+    result = AcquisitionResult(4, 1.5, 0.3, -119.5, -131.5, True, 1.53, 0.31, 1641801.0, 1642739.5, probes)
+    msg = acquisition_message(result, 7)
+    assert msg.sequence == 7 and msg.header.stamp.sec == 1642739 and msg.header.stamp.nanosec == 500_000_000
+    back = result_from(msg)
+    assert back.to_json() == result.to_json()
+    assert math.isnan(back.probes[1].level_dbm)

@@ -204,7 +204,7 @@ class GraphError(HgaError):
 
 def required_outputs(node: str) -> tuple[str, ...]:
     """The topics ``node`` publishes in every campaign that finishes a calibration (topics.py)."""
-    return tuple(t.name for t in topics.TOPICS if t.publisher == node)
+    return tuple(t.name for t in topics.TOPICS if t.publisher == node and t.every_campaign)
 
 
 @dataclass
@@ -268,7 +268,7 @@ class GraphWatcher:
 
     def __init__(self, expected: int | None = None) -> None:
         import rclpy
-        from hga_msgs.msg import CalibrationEstimate, CalibrationStatus, PointingCorrection
+        from hga_msgs.msg import AcquisitionSearch, CalibrationEstimate, CalibrationStatus, PointingCorrection
 
         from hga_pointing import topics
         from hga_pointing.monitoring.live_line import phase_names
@@ -282,6 +282,8 @@ class GraphWatcher:
         self.finals: dict[int, Any] = {}
         self.starts: dict[int, float] = {}
         self.corrections: dict[int, Any] = {}
+        self.acquisitions: dict[int, Any] = {}
+        """Calibration number -> its Earth acquisition search (AcquisitionResult), for the calibrations that searched."""
         self.final_wall_s: dict[int, float] = {}
         """time.perf_counter() at which each calibration's final estimate arrived."""
         self.lines: list[str] = []
@@ -300,6 +302,8 @@ class GraphWatcher:
                                       qos_profile(topics.ESTIMATE.qos))
         self.node.create_subscription(PointingCorrection, topics.CORRECTION.name, self._on_correction,
                                       qos_profile(topics.CORRECTION.qos))
+        self.node.create_subscription(AcquisitionSearch, topics.ACQUISITION.name, self._on_acquisition,
+                                      qos_profile(topics.ACQUISITION.qos))
         from diagnostic_msgs.msg import DiagnosticArray
 
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
@@ -376,6 +380,13 @@ class GraphWatcher:
 
     def _on_correction(self, msg: Any) -> None:
         self.corrections[msg.calibration_number] = msg
+
+    def _on_acquisition(self, msg: Any) -> None:
+        from hga_pointing.sequencing.acquisition import result_from
+
+        result = result_from(msg)
+        self.acquisitions[result.calibration_number] = result
+        self.lines.append(result.summary())
 
     def spin(self, seconds: float) -> None:
         """Spin for ``seconds``; KeyboardInterrupt between two spins once a stop signal came.
@@ -590,7 +601,8 @@ def run_graph_campaign(args: Any) -> int:
         start = watcher.starts.get(number, world.schedule.calibration(number).time_from_launch_s)
         result = result_from_message(world, msg, start)
         results.append(result)
-        reports.append(calibration_report(world, truth_signal, result, navigation.record(start)))
+        reports.append(calibration_report(world, truth_signal, result, navigation.record(start),
+                                          watcher.acquisitions.get(number)))
     summary = finish_reports(world, truth_signal, navigation, reports, results)
     problems = node_problems(list(procs), watcher.health) + unmeasured_calibrations(reports)
     sim_s = watcher.sim_elapsed_s

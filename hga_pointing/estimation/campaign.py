@@ -32,6 +32,7 @@ from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.estimation.ground import GroundSegment
 from hga_pointing.estimation.ground_loop import TELEMETRY_PERIOD_S, GroundKnowledge, GroundLoop, PassClosed, PassOpened
 from hga_pointing.estimation.information import pass_information
+from hga_pointing.sequencing.acquisition import AcquisitionResult
 from hga_pointing.estimation.pipeline import PassResult, PassSettings
 from hga_pointing.estimation.scoring import accuracy_at, boresight_error, budget_at, nees, truth_vector
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, covariance_to_table_units, to_table_units
@@ -65,8 +66,9 @@ def _table(z_si: np.ndarray) -> dict[str, float]:
 
 
 def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: PassResult,
-                       nav: NavRecord) -> dict[str, Any]:
-    """The per-calibration JSON record (residual error and budget filled later)."""
+                       nav: NavRecord, acquisition: AcquisitionResult | None = None) -> dict[str, Any]:
+    """The per-calibration JSON record (residual error and budget filled later), with the
+    calibration's Earth acquisition search if it flew one."""
     plan = result.plan
     truth = truth_vector(world, plan.number, nav)
     sigma = np.sqrt(np.diag(result.cov))
@@ -105,6 +107,7 @@ def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: Pa
         "gap_sigma_deg": {"boom": math.degrees(result.gap_sigma_rad[0]), "dish": math.degrees(result.gap_sigma_rad[1])},
         "taught": None if result.prior_cov is None else pass_information(result.prior_cov, result.cov).to_json(),
         "contradiction": None if result.contradiction is None else result.contradiction.to_json(),
+        "acquisition": None if acquisition is None else acquisition.to_json(),
     }
 
 
@@ -261,9 +264,8 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
                          f"{plan.solution.value}, {plan.pattern}")
             elif isinstance(out, PassClosed):
                 start_nav = scoring_navigation.record(out.result.plan.start_time_s)
-                reports.append(calibration_report(world, truth_signal, out.result, start_nav))
-                searched = loop.acquisitions.get(out.result.plan.number)
-                reports[-1]["acquisition"] = None if searched is None else searched.to_json()
+                reports.append(calibration_report(world, truth_signal, out.result, start_nav,
+                                                  loop.acquisitions.get(out.result.plan.number)))
                 if progress:
                     rep = reports[-1]
                     progress(f"  calibration {rep['number']} done: {rep['samples_used']} samples used, "

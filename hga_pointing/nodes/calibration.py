@@ -46,6 +46,7 @@ from rclpy.clock import Clock, ClockType
 
 from hga_msgs.action import Slew
 from hga_msgs.msg import (
+    AcquisitionSearch,
     AgcMeasurement,
     AttitudeTelemetry,
     CalibrationEstimate,
@@ -61,6 +62,7 @@ from hga_pointing.estimation.ground_loop import CorrectionOut, EstimateOut, Grou
 from hga_pointing.files import write_text_atomic
 from hga_pointing.nodes.common import LOCKSTEP_PARAM, SUBSCRIBER_DEPTH, HgaNode, ParamSpec, qos_profile, run_node
 from hga_pointing.nodes.convert import (
+    acquisition_message,
     agc_record,
     attitude_record,
     correction_message,
@@ -116,7 +118,7 @@ class CalibrationNode(HgaNode):
                                      link_min_wall_s=float(self.param("link_min_wall_s")))
         self.loop = GroundLoop(GroundKnowledge.of(world_from_node(self)), seq_config,
                                int(self.param("max_calibrations")) or None)
-        self._sequence = {"estimate": 0, "correction": 0}
+        self._sequence = {"estimate": 0, "correction": 0, "acquisition": 0}
         self._save_policy = SavePolicy()
         self._last_tick_s: float | None = None
         self._goal_tokens: dict[str, int] = {}
@@ -127,6 +129,8 @@ class CalibrationNode(HgaNode):
         self._status_pub = self.create_publisher(CalibrationStatus, topics.STATUS.name, qos_profile(topics.STATUS.qos))
         self._corr_pub = self.create_publisher(PointingCorrection, topics.CORRECTION.name,
                                                qos_profile(topics.CORRECTION.qos))
+        self._acq_pub = self.create_publisher(AcquisitionSearch, topics.ACQUISITION.name,
+                                              qos_profile(topics.ACQUISITION.qos))
         self.create_subscription(Navigation, topics.NAVIGATION.name, self._on_nav,
                                  qos_profile(topics.NAVIGATION.qos, SUBSCRIBER_DEPTH))
         self.create_subscription(AttitudeTelemetry, topics.ATTITUDE_TELEMETRY.name, self._on_attitude,
@@ -242,6 +246,8 @@ class CalibrationNode(HgaNode):
                      f"{math.degrees(out.plan.expected_boom_rad):.3f} deg, dish "
                      f"{math.degrees(out.plan.expected_dish_rad):.3f} deg")
         elif isinstance(out, AcquisitionFinished):
+            self._sequence["acquisition"] += 1
+            self._acq_pub.publish(acquisition_message(out.result, self._sequence["acquisition"]))
             self._publish_diagnostics()  # the search's end at once (its Notice logs it)
         elif isinstance(out, CalibrationFinished):
             log.info(f"pattern of calibration {out.plan.number} ended at {now:.1f} s; "

@@ -14,6 +14,7 @@ import numpy as np
 from hga_pointing.estimation.contradiction import Contradiction
 from hga_pointing.model.error_model import Z10, Z11
 from hga_pointing.model.pointing import Solution
+from hga_pointing.sequencing.acquisition import AcquisitionResult
 from hga_pointing.records import (  # noqa: F401  (the readers, for the nodes)
     BAND_CODES,
     BAND_NAMES,
@@ -103,6 +104,25 @@ def prior_check_into(msg: Any, verdict: Contradiction) -> None:
     msg.gated, msg.pointing_samples, msg.above_level = verdict.gated, verdict.pointing_samples, verdict.above_level
     msg.misplaced, msg.no_main_lobe, msg.inflation = verdict.misplaced, verdict.no_main_lobe, verdict.inflation
 
+
+
+def acquisition_message(result: AcquisitionResult, sequence: int) -> Any:
+    """AcquisitionSearch from a finished :class:`~hga_pointing.sequencing.acquisition.AcquisitionResult`."""
+    from hga_msgs.msg import AcquisitionSearch
+
+    msg = AcquisitionSearch(
+        calibration_number=result.calibration_number, found=result.found,
+        expected_boom_rad=result.expected_boom_rad, expected_dish_rad=result.expected_dish_rad,
+        centre_boom_rad=result.centre_boom_rad, centre_dish_rad=result.centre_dish_rad,
+        predicted_level_dbm=result.predicted_level_dbm, threshold_dbm=result.threshold_dbm,
+        started_s=result.started_s, ended_s=result.ended_s)
+    msg.probe_boom_rad = [p.boom_rad for p in result.probes]
+    msg.probe_dish_rad = [p.dish_rad for p in result.probes]
+    msg.probe_level_dbm = [p.level_dbm for p in result.probes]
+    msg.probe_samples = [p.samples for p in result.probes]
+    msg.probe_stage = [p.stage for p in result.probes]
+    msg.probe_in_main_lobe = [p.in_main_lobe for p in result.probes]
+    return fill_header(msg, result.ended_s, "ground", sequence)
 
 
 def correction_message(out: CorrectionOut, sequence: int) -> Any:

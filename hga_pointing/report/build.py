@@ -29,6 +29,7 @@ from hga_pointing.estimation.accuracy import earth_pointed_chain, calibration_ac
 from hga_pointing.estimation.contradiction import Contradiction, verdict_from
 from hga_pointing.estimation.information import pass_information
 from hga_pointing.estimation.measurement import signal_map_dbm
+from hga_pointing.sequencing.acquisition import result_from
 from hga_pointing.model.earth_track import earth_track
 from hga_pointing.model.error_model import PARAMETER_NAMES, from_table_units, to_table_units
 from hga_pointing.model.pointing import Solution
@@ -95,9 +96,13 @@ def calibration_from_pass_bag(bag_dir: Path) -> dict[str, Any]:
         HgaError: the bag has no estimate.
     """
     reader = BagReader(bag_dir, allow_unclosed=True)
-    last = None
-    for message in reader.messages([topics.ESTIMATE.name]):
-        last = reader.decode(message)
+    last, searches = None, {}
+    for message in reader.messages([topics.ESTIMATE.name, topics.ACQUISITION.name]):
+        decoded = reader.decode(message)
+        if message.topic == topics.ACQUISITION.name:
+            searches[int(decoded.calibration_number)] = result_from(decoded).to_json()
+        else:
+            last = decoded
     if last is None:
         raise HgaError(f"report: pass bag {bag_dir} has no {topics.ESTIMATE.name} message and no "
                        f"campaign.json beside it")
@@ -116,7 +121,8 @@ def calibration_from_pass_bag(bag_dir: Path) -> dict[str, Any]:
             "samples_used": int(last.samples_used), "final": bool(last.final),
             "taught": None if prior is None else pass_information(np.array(prior, dtype=float).reshape(11, 11),
                                                                    cov).to_json(),
-            "contradiction": _to_json_or_none(verdict_from(getattr(last, "prior_check", None)))}
+            "contradiction": _to_json_or_none(verdict_from(getattr(last, "prior_check", None))),
+            "acquisition": searches.get(int(last.calibration_number))}
 
 
 def _to_json_or_none(verdict: Contradiction | None) -> dict[str, Any] | None:

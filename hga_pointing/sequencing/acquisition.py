@@ -429,6 +429,18 @@ class AcquisitionSearch:
         self.target = None
 
 
+def result_from(fields: Any) -> AcquisitionResult:
+    """The :class:`AcquisitionResult` an ``hga_msgs/AcquisitionSearch`` carries (rclpy's message or a
+    bag decoder's: anything with its fields)."""
+    probes = tuple(Probe(float(b), float(d), float(v), int(n), str(stage), bool(lobe)) for b, d, v, n, stage, lobe
+                   in zip(fields.probe_boom_rad, fields.probe_dish_rad, fields.probe_level_dbm, fields.probe_samples,
+                          fields.probe_stage, fields.probe_in_main_lobe, strict=True))
+    return AcquisitionResult(int(fields.calibration_number), float(fields.expected_boom_rad),
+                             float(fields.expected_dish_rad), float(fields.predicted_level_dbm),
+                             float(fields.threshold_dbm), bool(fields.found), float(fields.centre_boom_rad),
+                             float(fields.centre_dish_rad), float(fields.started_s), float(fields.ended_s), probes)
+
+
 __all__ = [
     "AcquisitionResult",
     "AcquisitionSearch",
@@ -440,5 +452,6 @@ __all__ = [
     "main_lobe_threshold_dbm",
     "mean_level_dbm",
     "parabola_vertex",
+    "result_from",
     "search_offsets",
 ]

@@ -58,7 +58,7 @@ def _roundtrip(cls: type) -> None:
 
 def test_the_interface_set_is_the_designed_one() -> None:
     assert _interface_names("msg") == sorted([
-        "AgcMeasurement", "AttitudeTelemetry", "AttitudeTruth", "CalibrationEstimate",
+        "AcquisitionSearch", "AgcMeasurement", "AttitudeTelemetry", "AttitudeTruth", "CalibrationEstimate",
         "CalibrationStatus", "ErrorParameters", "GimbalAxisTelemetry", "GimbalAxisTruth",
         "GimbalTelemetry", "GimbalTruth", "LockstepAck", "LockstepStep", "Navigation", "PointingCorrection", "PriorCheck",
         "TruthParameters",
@@ -89,7 +89,7 @@ def test_action_roundtrip(name: str) -> None:
 def test_rate_messages_carry_header_and_sequence() -> None:
     """Every message that flows at a rate lets receivers detect gaps."""
     msgs = importlib.import_module("hga_msgs.msg")
-    for name in ("AttitudeTelemetry", "AttitudeTruth", "GimbalTelemetry", "GimbalTruth",
+    for name in ("AcquisitionSearch", "AttitudeTelemetry", "AttitudeTruth", "GimbalTelemetry", "GimbalTruth",
                  "AgcMeasurement", "Navigation", "CalibrationEstimate", "CalibrationStatus",
                  "PointingCorrection", "TruthParameters"):
         fields = getattr(msgs, name).get_fields_and_field_types()

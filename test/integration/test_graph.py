@@ -364,6 +364,8 @@ def _assert_the_offline_answer(graph: dict, offline_calibrations: list[dict], nu
         assert taught["unobserved"] == off_taught["unobserved"]
         # Whether the data contradicted the prior: the estimate message carries the whole verdict.
         assert graph_cal["contradiction"] == off_cal["contradiction"]
+        # The Earth acquisition search, if any: /ground/calibration/acquisition carries it whole.
+        assert graph_cal["acquisition"] == off_cal["acquisition"]
 
 
 @pytest.mark.parametrize("which", ["graph_campaign", "capped_campaign"])
