@@ -337,9 +337,10 @@ def bench_monte_carlo_pooled(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str,
             "per_seed_max_nees": {str(mc["seed"]): [round(max(r["nees"][k] for r in mc["nees_per_run"]), 2)
                                                     for k in range(len(mc["calibrations"]))] for mc in per_seed},
             "final_boresight_error_deg": {str(mc["seed"]): mc["final_boresight_error_deg"] for mc in per_seed},
-            "acquisition_searches": {str(mc["seed"]): {"searches": mc["searches"], "found": mc["searches_found"],
-                                                       "runs_that_searched": mc["runs_searched"]}
-                                     for mc in per_seed},
+            "acquisition_searches": {str(mc["seed"]): {
+                "searches": mc["searches"], "found": mc["searches_found"], "runs_that_searched": mc["runs_searched"],
+                "by_calibration": {str(c["number"]): sum(r["searched"][k] for r in mc["nees_per_run"])
+                                   for k, c in enumerate(mc["calibrations"])}} for mc in per_seed},
             "what": "run_monte_carlo per seed (run i's truth from seed and i), pooled: mean NEES per calibration "
                     "against the chi-square band of all runs, every run against the 1e-6 tail, and the mean and "
                     "variance of (estimate - truth) / sigma per parameter"}
