@@ -60,7 +60,7 @@ from typing import Any
 from hga_pointing.config import AcquisitionSettings
 from hga_pointing.constants import MAIN_LOBE_CALIBRATION_DB, POSITION_MODE_RESOLUTION_RAD
 from hga_pointing.errors import ConfigError
-from hga_pointing.model.actuator import RANGE_RAD
+from hga_pointing.model.pointing import in_range
 
 MIN_SAMPLES = 2
 """Finite AGC samples needed to judge a point."""
@@ -117,13 +117,9 @@ def in_main_lobe(settings: AcquisitionSettings, levels_dbm: list[float], level_d
     return mean >= main_lobe_threshold_dbm(settings, level_dbm, level_sigma_db)
 
 
-def _on_grid(angle_rad: float) -> float:
+def on_position_grid(angle_rad: float) -> float:
+    """The nearest Position Mode command angle, on the 0.125 deg grid (Section II)."""
     return round(angle_rad / POSITION_MODE_RESOLUTION_RAD) * POSITION_MODE_RESOLUTION_RAD
-
-
-def _reachable(boom_rad: float, dish_rad: float) -> bool:
-    (b_low, b_high), (d_low, d_high) = RANGE_RAD["boom"], RANGE_RAD["dish"]
-    return b_low <= boom_rad <= b_high and d_low <= dish_rad <= d_high
 
 
 def search_offsets(settings: AcquisitionSettings) -> list[tuple[int, int]]:
@@ -274,10 +270,10 @@ class AcquisitionSearch:
 
     def __post_init__(self) -> None:
         check_settings(self.settings)
-        b0, d0 = _on_grid(self.expected_boom_rad), _on_grid(self.expected_dish_rad)
+        b0, d0 = on_position_grid(self.expected_boom_rad), on_position_grid(self.expected_dish_rad)
         step = self.settings.step_rad
-        self._lattice = [(_on_grid(b0 + i * step), _on_grid(d0 + j * step)) for i, j in search_offsets(self.settings)
-                         if _reachable(b0 + i * step, d0 + j * step)]
+        self._lattice = [(on_position_grid(b0 + i * step), on_position_grid(d0 + j * step)) for i, j in search_offsets(self.settings)
+                         if in_range(b0 + i * step, d0 + j * step)]
 
     @property
     def threshold_dbm(self) -> float:
@@ -382,9 +378,9 @@ class AcquisitionSearch:
         half = 0.5 * self.settings.step_rad
         self._refine_centre = centre
         self._refined[self._cell(centre)] = centre
-        self._refine_queue = [(_on_grid(centre.boom_rad + db), _on_grid(centre.dish_rad + dd))
+        self._refine_queue = [(on_position_grid(centre.boom_rad + db), on_position_grid(centre.dish_rad + dd))
                               for db, dd in ((-half, 0.0), (half, 0.0), (0.0, -half), (0.0, half))
-                              if _reachable(centre.boom_rad + db, centre.dish_rad + dd)
+                              if in_range(centre.boom_rad + db, centre.dish_rad + dd)
                               and (round((centre.boom_rad + db) / half), round((centre.dish_rad + dd) / half))
                               not in self._refined]
 
@@ -416,7 +412,7 @@ class AcquisitionSearch:
         vb = parabola_vertex(near.get((-1, 0), nan), centre.level_dbm, near.get((1, 0), nan), half)
         vd = parabola_vertex(near.get((0, -1), nan), centre.level_dbm, near.get((0, 1), nan), half)
         self._refined = {}
-        self._finish(True, _on_grid(centre.boom_rad + vb), _on_grid(centre.dish_rad + vd), time_s)
+        self._finish(True, on_position_grid(centre.boom_rad + vb), on_position_grid(centre.dish_rad + vd), time_s)
 
     def _finish(self, found: bool, boom_rad: float, dish_rad: float, time_s: float | None = None) -> None:
         last = self.started_s if self._last_time_s is None else self._last_time_s
@@ -451,6 +447,7 @@ __all__ = [
     "in_main_lobe",
     "main_lobe_threshold_dbm",
     "mean_level_dbm",
+    "on_position_grid",
     "parabola_vertex",
     "result_from",
     "search_offsets",

@@ -90,7 +90,6 @@ from hga_pointing.config import AcquisitionSettings, Calibration, Pattern, Sched
 from hga_pointing.constants import (
     ACTUATOR_BACKLASH_RAD,
     INCREMENTAL_STEP_RAD,
-    POSITION_MODE_RESOLUTION_RAD,
     SECONDS_PER_DAY,
     SLEW_RATE_HIGH_RAD_PER_S,
     SLEW_RATE_LOW_RAD_PER_S,
@@ -107,6 +106,7 @@ from hga_pointing.sequencing.acquisition import (
     check_settings,
     main_lobe_threshold_dbm,
     mean_level_dbm,
+    on_position_grid,
 )
 from hga_pointing.sequencing.link import (
     DEFAULT_MIN_WALL_S,
@@ -299,10 +299,6 @@ def expected_direction(
     return angles.boom_rad, angles.dish_rad, False
 
 
-def _grid(angle_rad: float) -> float:
-    return round(angle_rad / POSITION_MODE_RESOLUTION_RAD) * POSITION_MODE_RESOLUTION_RAD
-
-
 def _axis_angle(gimbal: GimbalRecord, axis: str) -> float:
     return gimbal.boom_rad if axis == "boom" else gimbal.dish_rad
 
@@ -338,10 +334,10 @@ def approach_legs(axis: str, target_rad: float, side: int) -> list[ApsCommand]:
     pattern does not care) one slew at the high rate.  A dip that would leave
     the axis range is left out (one slew at the low rate).
     """
-    target = _grid(target_rad)
+    target = on_position_grid(target_rad)
     if side == 0:
         return [ApsCommand.position(axis, target, SLEW_RATE_HIGH_RAD_PER_S)]
-    dip = _grid(target - side * PRELOAD_RAD)
+    dip = on_position_grid(target - side * PRELOAD_RAD)
     low, high = RANGE_RAD[axis]
     if not low <= dip <= high:
         return [ApsCommand.position(axis, target, SLEW_RATE_LOW_RAD_PER_S)]
@@ -706,7 +702,7 @@ class CalibrationSequencer:
         threshold = main_lobe_threshold_dbm(settings, *level)
         if not math.isfinite(mean) or mean >= threshold:
             return []
-        setup = Probe(_grid(plan.expected_boom_rad), _grid(plan.expected_dish_rad), mean,
+        setup = Probe(on_position_grid(plan.expected_boom_rad), on_position_grid(plan.expected_dish_rad), mean,
                       sum(1 for v in levels if math.isfinite(v)), "setup", False)
         self._search = AcquisitionSearch(settings, plan.number, plan.expected_boom_rad, plan.expected_dish_rad,
                                          level[0], level[1], time_s, setup)
@@ -771,7 +767,7 @@ class CalibrationSequencer:
         """The set-up slews: both axes to the expected direction at the high rate."""
         assert self.plan is not None
         actions: list[Action] = []
-        targets = {"boom": _grid(self.plan.expected_boom_rad), "dish": _grid(self.plan.expected_dish_rad)}
+        targets = {"boom": on_position_grid(self.plan.expected_boom_rad), "dish": on_position_grid(self.plan.expected_dish_rad)}
         for axis, target in targets.items():
             cmd = ApsCommand.position(axis, target, SLEW_RATE_HIGH_RAD_PER_S)
             actions.append(self._issue(cmd, 0, -1, "setup", time_s))
