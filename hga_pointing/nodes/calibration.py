@@ -60,7 +60,15 @@ from hga_pointing import topics
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.ground_loop import CorrectionOut, EstimateOut, GroundKnowledge, GroundLoop, PassClosed, PassOpened
 from hga_pointing.files import write_text_atomic
-from hga_pointing.nodes.common import LOCKSTEP_PARAM, SUBSCRIBER_DEPTH, HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import (
+    LOCKSTEP_PARAM,
+    MATCH_SETTLE_S,
+    SUBSCRIBER_DEPTH,
+    HgaNode,
+    ParamSpec,
+    qos_profile,
+    run_node,
+)
 from hga_pointing.nodes.convert import (
     acquisition_message,
     agc_record,
@@ -73,7 +81,7 @@ from hga_pointing.nodes.convert import (
     status_message,
 )
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
-from hga_pointing.records import StatusRecord
+from hga_pointing.records import StatusRecord, stamp_s
 from hga_pointing.sequencing.link import LinkLost, LinkRestored
 from hga_pointing.sequencing.save_policy import SAVE_PERIOD_WALL_S, SavePolicy
 from hga_pointing.constants import SECONDS_PER_DAY
@@ -139,6 +147,8 @@ class CalibrationNode(HgaNode):
                                  qos_profile(topics.GIMBAL_TELEMETRY.qos, SUBSCRIBER_DEPTH))
         self.create_subscription(AgcMeasurement, topics.AGC_X.name, self._on_agc, qos_profile(topics.AGC_X.qos, SUBSCRIBER_DEPTH))
         self._slew = ActionClient(self, Slew, topics.SLEW_ACTION)
+        self._server_ready_since_s: float | None = None
+        """Wall time (monotonic, s) this client first saw the Slew server ready, in lockstep."""
         self._jump = self.create_client(JumpTo, topics.JUMP_SERVICE)
         if self._state_path is not None and self.param("resume") and self._state_path.is_file():
             try:
@@ -153,6 +163,8 @@ class CalibrationNode(HgaNode):
             self.join_lockstep(consumes=(topics.NAVIGATION.name, topics.ATTITUDE_TELEMETRY.name,
                                          topics.GIMBAL_TELEMETRY.name, topics.AGC_X.name, SLEW_RESULT),
                                on_step=self._on_tick)
+            self.create_timer(MATCH_SETTLE_S / 4.0, self._watch_slew_server,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
             self.ticker = self.create_sim_ticker(self.param("period_s"), self._on_tick)
         self.create_timer(SAVE_PERIOD_WALL_S, self._save_between_ticks, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -171,22 +183,22 @@ class CalibrationNode(HgaNode):
         problem = self.loop.feed_nav(nav_record(msg))
         if problem:
             self.health.reject(problem)
-        self.lockstep_received(topics.NAVIGATION.name)
+        self.lockstep_received(topics.NAVIGATION.name, stamp_s(msg.header))
 
     def _on_attitude(self, msg: AttitudeTelemetry) -> None:
         self.note_sample(topics.ATTITUDE_TELEMETRY.name)
         self.loop.feed_attitude(attitude_record(msg))
-        self.lockstep_received(topics.ATTITUDE_TELEMETRY.name)
+        self.lockstep_received(topics.ATTITUDE_TELEMETRY.name, stamp_s(msg.header))
 
     def _on_gimbal(self, msg: GimbalTelemetry) -> None:
         self.note_sample(topics.GIMBAL_TELEMETRY.name)
         self.loop.feed_gimbal(gimbal_record(msg), self._arrival_wall_s())
-        self.lockstep_received(topics.GIMBAL_TELEMETRY.name)
+        self.lockstep_received(topics.GIMBAL_TELEMETRY.name, stamp_s(msg.header))
 
     def _on_agc(self, msg: AgcMeasurement) -> None:
         self.note_sample(topics.AGC_X.name)
         self.loop.feed_agc(agc_record(msg), self._arrival_wall_s())
-        self.lockstep_received(topics.AGC_X.name)
+        self.lockstep_received(topics.AGC_X.name, stamp_s(msg.header))
 
     # --- the tick: the loop's outputs -> publishers, the Slew client, the log ------------
     def _on_tick(self, now: float) -> None:
@@ -264,9 +276,8 @@ class CalibrationNode(HgaNode):
     # --- the Slew action client -----------------------------------------------------------
     def _send(self, action: IssueCommand) -> None:
         axis = action.command.axis
-        if self._lockstep and not self._slew.server_is_ready():
-            # The step waits (the clock shows it): in lockstep a goal is never lost to discovery.
-            self._slew.wait_for_server(timeout_sec=SERVER_WAIT_S)
+        if self._lockstep:
+            self._settle_slew_server()
         if not self._slew.server_is_ready():
             self.loop.command_finished(axis, False, "APS Slew action server not available")
             return
@@ -280,6 +291,29 @@ class CalibrationNode(HgaNode):
         future = self._slew.send_goal_async(goal)
         self.lockstep_sent(SLEW_GOAL)
         future.add_done_callback(lambda f, axis=axis, token=token: self._goal_sent(f, axis, token))
+
+    def _watch_slew_server(self) -> None:
+        if not self._slew.server_is_ready():
+            self._server_ready_since_s = None
+        elif self._server_ready_since_s is None:
+            self._server_ready_since_s = time.monotonic()
+
+    def _settle_slew_server(self) -> None:
+        """In lockstep the step waits (the clock shows it) until the APS Slew server has been
+        matched for :data:`MATCH_SETTLE_S`, so that a goal is not lost to discovery.
+
+        ``server_is_ready`` is this client's side of the match; the server's readers and
+        writers match this client separately, a little later, and a goal sent in between
+        is lost or never answered (the APS would then wait for it at its next step).  A
+        ground node that has just joined sends its first goal right after the jump."""
+        if not self._slew.server_is_ready():
+            self._slew.wait_for_server(timeout_sec=SERVER_WAIT_S)
+        self._watch_slew_server()
+        if self._server_ready_since_s is None:
+            return
+        wait_s = self._server_ready_since_s + MATCH_SETTLE_S - time.monotonic()
+        if wait_s > 0.0:
+            time.sleep(wait_s)
 
     def _current_goal(self, axis: str, token: int) -> bool:
         return self._goal_tokens.get(axis) == token
@@ -313,7 +347,7 @@ class CalibrationNode(HgaNode):
 
     def _request_jump(self, days: float) -> None:
         if self._lockstep:
-            self.lockstep_jump_to_s = float(days) * SECONDS_PER_DAY  # it goes with this step's answer
+            self.lockstep_jump_to_s = float(days) * SECONDS_PER_DAY  # the answers carry it until the clock has jumped
             return
         if not self._jump.service_is_ready():
             self.get_logger().info(f"mission clock has no {topics.JUMP_SERVICE}: waiting for day {days:.3f}")

@@ -343,7 +343,10 @@ class HgaNode(Node):
         self._lockstep_heard_s: dict[str, float] = {}
         """Per consumed channel, the monotonic wall time its last message arrived."""
         self.lockstep_jump_to_s = math.nan
-        """A jump the next answer asks the clock for, s since launch (NaN: none)."""
+        """A jump the answers ask the clock for, s since launch (NaN: none).  Every answer repeats it
+        until a step at or past it arrives: the clock keeps only each participant's latest answer
+        (the topic is latched), so the answer of a node that joins late may reach it only after a
+        later one has replaced it."""
         self._ack_type = LockstepAck
         self._ack_pub = self.create_publisher(LockstepAck, topics.LOCKSTEP_ACK.name,
                                               qos_profile(topics.LOCKSTEP_ACK.qos))
@@ -372,6 +375,8 @@ class HgaNode(Node):
         step = Step(int(msg.index), float(msg.time_s), dict(zip(msg.channels, (int(n) for n in msg.sent),
                                                                 strict=True)))
         if self.lockstep.announce(step, uncounted=self._unsettled_inputs()):
+            if step.time_s >= self.lockstep_jump_to_s:
+                self.lockstep_jump_to_s = math.nan  # the clock has jumped
             if self._on_lockstep_step is not None:
                 self._lockstep_stamps[step.index] = msg.stamp
             else:
@@ -397,12 +402,13 @@ class HgaNode(Node):
             + ", ".join(f"{n} message(s) on {c}" for c, n in lost.items()) + " that never arrived")
         self._run_lockstep()
 
-    def lockstep_received(self, channel: str) -> None:
-        """One message arrived on ``channel`` (a step waiting for it may now run)."""
+    def lockstep_received(self, channel: str, stamp_s: float | None = None) -> None:
+        """One message arrived on ``channel``, stamped with the sim time ``stamp_s`` of the step
+        that sent it (None for a Slew goal or result); a step waiting for it may now run."""
         gate = self.lockstep
         if gate is not None:
             self._lockstep_heard_s[channel] = time.monotonic()
-            gate.receive(channel)
+            gate.receive(channel, stamp_s=stamp_s)
             if gate.pending is not None:
                 self._run_lockstep()
 
@@ -427,7 +433,6 @@ class HgaNode(Node):
         msg = self._ack_type(node=self.get_fully_qualified_name(), instance=self._lockstep_instance,
                              leaving=leaving, channels=list(sent), sent=[int(n) for n in sent.values()],
                              jump_to_s=float(self.lockstep_jump_to_s))
-        self.lockstep_jump_to_s = math.nan
         msg.stamp = stamp
         self._lockstep_answered_ns = max(self._lockstep_answered_ns, stamp_ns(stamp))
         self._ack_pub.publish(msg)

@@ -31,6 +31,11 @@ SLEW_RESULT = "/spacecraft/aps/slew/result"
 """Channel of the Slew results (counted when the APS finishes a goal, when the ground gets it)."""
 
 
+STAMP_RESOLUTION_S = 1e-6
+"""A message stamp and a step time closer than this are the same time (a stamp is whole
+nanoseconds, a step time a float; steps are at least 0.01 s apart)."""
+
+
 @dataclass(frozen=True)
 class Step:
     """One step as a participant sees it: index, sim time (s) and the channel totals
@@ -63,11 +68,17 @@ class StepGate:
         self.steps = 0
         self.forgiven: dict[str, int] = {}
         """Messages given up on, per channel (:meth:`forgive`)."""
+        self._stamps: dict[str, list[float]] = {}
+        """Per channel, the stamps (sim s) of the messages that arrived since the last step was announced."""
 
-    def receive(self, channel: str, count: int = 1) -> None:
-        """``count`` messages arrived on ``channel``."""
+    def receive(self, channel: str, count: int = 1, stamp_s: float | None = None) -> None:
+        """``count`` messages arrived on ``channel``; ``stamp_s`` is their sim time, where
+        they carry the time of the step that sent them (telemetry, the navigation product,
+        AGC samples) and None where they do not (Slew goals and results)."""
         if channel in self.received:
             self.received[channel] += count
+            if stamp_s is not None:
+                self._stamps.setdefault(channel, []).extend([stamp_s] * count)
 
     def announce(self, step: Step, uncounted: Iterable[str] = ()) -> bool:
         """A step arrived; False when it is one already run or announced.
@@ -80,12 +91,17 @@ class StepGate:
             return False
         if self.pending is not None and step.index <= self.pending.index:
             return False
-        # At the first step every channel starts even; later, the uncounted ones again.
+        # At the first step every channel starts even; later, the uncounted ones again.  A
+        # message stamped at or after this step was sent in it: it can arrive before the step
+        # itself (another topic, another writer), and counting it as one sent before the step
+        # would leave this node waiting, at a later step, for a message that was never missing.
         even = list(self.received) if self._offset is None else [c for c in uncounted if c in self.received]
         offset = {} if self._offset is None else self._offset
         for c in even:
-            offset[c] = max(0, int(step.sent.get(c, 0)) - self.received[c])
+            ahead = sum(1 for t in self._stamps.get(c, ()) if t > step.time_s - STAMP_RESOLUTION_S)
+            offset[c] = max(0, int(step.sent.get(c, 0)) - (self.received[c] - ahead))
         self._offset = offset
+        self._stamps = {}
         self.pending = step
         return True
 

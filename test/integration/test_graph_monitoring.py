@@ -164,6 +164,37 @@ def test_a_refused_slew_shows_its_reason_on_diagnostics(tmp_path: Path) -> None:
             f"/aps_emulator never reported last_rejection containing {reason!r}")
 
 
+LATE_GROUND_TIMEOUT_S = 180.0
+"""Wall seconds for the late ground node's shortened calibration 1 (about 20 s on an idle
+machine; a step that gave up on a message would show in the logs after 30 s)."""
+
+
+def test_a_ground_node_started_late_by_hand_joins_the_lockstep_and_flies_its_calibration(tmp_path: Path) -> None:
+    """A user starts the emulators, then the calibration node by hand: it joins the running
+    lockstep, asks for the jump over the cruise and flies calibration 1, and no step of any
+    node waits for a message that was never missing."""
+    require_nodes(*GRAPH_NODES)
+    ground = ("calibration", ["--ros-args", "-p", "short_points:=3", "-p", "short_dwell_s:=60.0",
+                              "-p", "max_calibrations:=1"])
+    with running([(n, NODE_ARGS[n]) for n in BRIDGE_GRAPH], log_dir=tmp_path) as emulators, \
+            ros_node("late_ground_watcher") as (node, executor):
+        clock: list[Any] = []
+        node.create_subscription(message_class(topics.CLOCK.type_name), topics.CLOCK.name,
+                                 lambda m: clock.append(m.clock.sec), qos_profile(topics.CLOCK.qos))
+        assert spin_until(executor, lambda: bool(clock) and clock[-1] >= 60, TIMEOUT_S), (
+            f"the emulators' lockstep never reached 60 s: {clock[-1:]}")
+        with running([ground], log_dir=tmp_path) as (calibration,):
+            done = spin_until(executor, lambda: "calibration 1 done" in calibration.log(), LATE_GROUND_TIMEOUT_S)
+            logs = {p.name: p.log() for p in [*emulators, calibration]}
+    assert done, f"calibration 1 never finished:\n{logs['calibration'][-3000:]}"
+    line = next(l for l in logs["calibration"].splitlines() if "calibration 1 done" in l)
+    used = int(line.split("done: ")[1].split(" samples used")[0])
+    assert used > 0, line
+    stalled = {n: [l for l in log.splitlines() if "gave up" in l] for n, log in logs.items()}
+    assert not any(stalled.values()), f"a step waited for a message that never came: {stalled}"
+    assert "jumped to day" in logs["mission_clock"]
+
+
 def test_bridge_relays_the_real_graph(tmp_path: Path) -> None:
     """Foxglove client vs an rclpy subscriber: the same GimbalTelemetry, matched by sequence."""
     require_nodes(*BRIDGE_GRAPH, "foxglove_bridge")

@@ -124,6 +124,40 @@ def test_a_channel_not_yet_matched_is_not_waited_for_and_is_counted_once_it_is()
     assert gate.ready()
 
 
+def test_a_message_of_the_step_that_arrives_before_the_step_is_not_counted_as_sent_before_it() -> None:
+    """The navigation product of a jump's step reached a late-joining ground before the step
+    itself; counted as one sent before the step, it left the ground waiting, at the next
+    product, for a message that was never missing (the graph stood 30 s wall)."""
+    gate = StepGate([TM])
+    gate.announce(Step(1, 9.0, {TM: 3}))
+    gate.take()
+    gate.receive(TM, stamp_s=10.0)  # the sender ran step 10 s first: its message overtakes the step
+    # The step's time is a float, the stamp whole nanoseconds: they are the same time.
+    assert gate.announce(Step(2, 10.0 + 4e-10, {TM: 3}), uncounted=[TM])
+    gate.take()
+    # Counted from now on: the message stamped 10 s is the one the next step announces.
+    gate.announce(Step(3, 11.0, {TM: 4}))
+    assert gate.ready()
+    gate.take()
+    gate.announce(Step(4, 12.0, {TM: 5}))
+    assert gate.missing() == {TM: 1}
+    gate.receive(TM, stamp_s=11.0)
+    assert gate.ready()
+
+
+def test_an_early_message_is_told_from_the_stamps_not_from_the_order_of_arrival() -> None:
+    gate = StepGate([TM])
+    gate.receive(TM, stamp_s=4.0)  # sent before the node's first step: counted before it
+    gate.receive(TM, stamp_s=5.0)  # sent in the first step itself
+    gate.announce(Step(7, 5.0, {TM: 40}))
+    gate.take()
+    gate.announce(Step(8, 6.0, {TM: 41}))
+    assert gate.ready()  # the message stamped 5 s is the one step 8 announces
+    gate.take()
+    gate.announce(Step(9, 7.0, {TM: 42}))
+    assert gate.missing() == {TM: 1}
+
+
 def test_a_topic_is_counted_once_matched_for_the_settle_time_and_heard_from_since() -> None:
     settle = 0.5
     assert not channel_counted(None, None, 10.0, settle)  # no writer matched
