@@ -43,14 +43,10 @@ SEGMENTS = {"spacecraft", "ground", "infrastructure"}
 TIMEOUT_S = 25.0
 STATUS_ABORTED = 6
 BRIDGE_TOPICS = [topics.CLOCK, topics.DIAGNOSTICS, topics.ATTITUDE_TELEMETRY, topics.GIMBAL_TELEMETRY,
-                 topics.NAVIGATION]
-"""Topics the bridge's graph publishes from the start with default parameters (the bridge must advertise them)."""
-BRIDGE_GRAPH = tuple(name for name in GRAPH_NODES if name != "calibration")
-"""The graph the bridge relays: the emulators without the ground's calibration node.  Started node by
-node, the calibration node joins the lockstep a few hundred sim seconds late and asks at once for the
-jump over the cruise; twice on a loaded machine the graph then stood still for the whole collection
-(the node logs show the jump and nothing after it).  That stall belongs to the lockstep, not to the
-bridge, and this test is about the bridge."""
+                 topics.NAVIGATION, topics.STATUS]
+"""Topics the graph publishes from the start with default parameters (the bridge must advertise them)."""
+EMULATORS = tuple(name for name in GRAPH_NODES if name != "calibration")
+"""The graph without the ground's calibration node."""
 
 
 def require_nodes(*names: str) -> None:
@@ -176,7 +172,7 @@ def test_a_ground_node_started_late_by_hand_joins_the_lockstep_and_flies_its_cal
     require_nodes(*GRAPH_NODES)
     ground = ("calibration", ["--ros-args", "-p", "short_points:=3", "-p", "short_dwell_s:=60.0",
                               "-p", "max_calibrations:=1"])
-    with running([(n, NODE_ARGS[n]) for n in BRIDGE_GRAPH], log_dir=tmp_path) as emulators, \
+    with running([(n, NODE_ARGS[n]) for n in EMULATORS], log_dir=tmp_path) as emulators, \
             ros_node("late_ground_watcher") as (node, executor):
         clock: list[Any] = []
         node.create_subscription(message_class(topics.CLOCK.type_name), topics.CLOCK.name,
@@ -197,7 +193,7 @@ def test_a_ground_node_started_late_by_hand_joins_the_lockstep_and_flies_its_cal
 
 def test_bridge_relays_the_real_graph(tmp_path: Path) -> None:
     """Foxglove client vs an rclpy subscriber: the same GimbalTelemetry, matched by sequence."""
-    require_nodes(*BRIDGE_GRAPH, "foxglove_bridge")
+    require_nodes(*GRAPH_NODES, "foxglove_bridge")
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     from hga_pointing.monitoring.ws_client import FoxgloveClient
@@ -220,7 +216,7 @@ def test_bridge_relays_the_real_graph(tmp_path: Path) -> None:
                 decoded[value.sequence] = plain(value)
         return decoded
 
-    with graph(BRIDGE_GRAPH, tmp_path, [("foxglove_bridge", bridge_args)]), ros_node("telemetry_watcher") as (
+    with graph(GRAPH_NODES, tmp_path, [("foxglove_bridge", bridge_args)]), ros_node("telemetry_watcher") as (
             node, executor):
         seen: dict[int, Any] = {}
         node.create_subscription(message_class(topics.GIMBAL_TELEMETRY.type_name), topics.GIMBAL_TELEMETRY.name,
