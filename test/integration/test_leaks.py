@@ -125,7 +125,11 @@ def _sample(root: int, trace: RunTrace) -> None:
                 cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
             except OSError:
                 continue
-            trace.procs[pid] = Proc(pid, stat[2], stat[1], cmdline)
+            # Empty while the process is inside execve (its old image gone, the new one not yet
+            # mapped): seen so, a node would never be known by its command line.  The next sample
+            # reads it again.
+            if cmdline:
+                trace.procs[pid] = Proc(pid, stat[2], stat[1], cmdline)
         shm, sockets = _held(pid)
         trace.shm_names |= shm
         trace.socket_inodes |= sockets
