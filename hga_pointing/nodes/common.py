@@ -569,27 +569,32 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     known, rest = parser.parse_known_args(args[1:])
     terms: list[float] = []
     interrupts: list[float] = []
+    initialised: list[bool] = []
 
+    # Both handlers are installed before rclpy.init, whose own handlers (they shut the context
+    # down, from rclpy's signal thread) call them after theirs.  Once rclpy runs they only
+    # remember the signal: the executor then leaves spin() at a point of its own choosing.  A
+    # KeyboardInterrupt raised at whatever bytecode the main thread is at could land inside the
+    # executor's wait, between entering an entity's handle and registering its exit, and leave
+    # the handle in use for ever: destroy_node then hangs, and the node has to be killed.
     def _on_sigint(*_: object) -> None:
-        # Ctrl-C, every time (a second one interrupts a stuck shutdown), remembered so that a
-        # take it interrupts counts as a stop.  Installed before rclpy.init, whose own handler
-        # (it shuts the context down) calls this one after it.
         interrupts.append(time.monotonic())
-        raise KeyboardInterrupt
+        if not initialised or len(interrupts) > 1:
+            # Before rclpy (nothing to clean up yet), or a second Ctrl-C: interrupt a stuck stop.
+            raise KeyboardInterrupt
+
+    def _on_sigterm(*_: object) -> None:
+        # Like Ctrl-C, except that a second SIGTERM must not break the shutdown: the
+        # parent-death signal (exit_with_parent) comes once per thread of a SIGKILLed launcher.
+        terms.append(time.monotonic())
+        if not initialised and len(terms) == 1:
+            raise KeyboardInterrupt
 
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _on_sigint)
-    rclpy.init(args=[args[0], *rest])
-
-    def _on_sigterm(*_: object) -> None:
-        # Like Ctrl-C: unwind out of spin() into the clean shutdown below, once.  A
-        # second SIGTERM must not break that shutdown: the parent-death signal
-        # (exit_with_parent) comes once per thread of a SIGKILLed launcher.
-        terms.append(time.monotonic())
-        if len(terms) == 1:
-            raise KeyboardInterrupt
-
     signal.signal(signal.SIGTERM, _on_sigterm)
+    rclpy.init(args=[args[0], *rest])
+    initialised.append(True)
     name = getattr(factory, "__name__", "node")
     node = None
     executor = None
@@ -617,10 +622,9 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except RuntimeError:
-            # A take interrupted by a stop signal is a clean stop; anything else is not.  The
-            # KeyboardInterrupt of a SIGINT or SIGTERM handler, raised inside pybind11's message
-            # conversion, comes out as "Unable to convert call argument" while the context is
-            # still valid (rclpy shuts it down from its own signal thread, a moment later).
+            # A take or a publish that the stop's context shutdown cut off is a clean stop;
+            # anything else is not.  (The KeyboardInterrupt of a second Ctrl-C, raised inside
+            # pybind11's message conversion, comes out as "Unable to convert call argument".)
             if rclpy.ok() and not terms and not interrupts:
                 raise
         return 0
