@@ -10,7 +10,6 @@ bag reduction and the offline campaign run the same code on the same data.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, fields, replace
 from typing import Any
 

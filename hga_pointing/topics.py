@@ -108,8 +108,10 @@ def markdown_table() -> str:
     rows = ["| topic | type | QoS | publisher | rate | units |", "|---|---|---|---|---|---|"]
     for t in TOPICS:
         rows.append(f"| `{t.name}` | `{t.type_name}` | {t.qos.value} | {t.publisher} | {t.rate} | {t.units} |")
-    rows.append(f"| `{SLEW_ACTION}` (action) | `hga_msgs/action/Slew` | action defaults | aps_emulator | per command | rad, rad/s |")
-    rows.append(f"| `{JUMP_SERVICE}` (service) | `hga_msgs/srv/JumpTo` | service defaults | mission_clock | per call | days |")
+    rows.append(f"| `{SLEW_ACTION}` (action) | `hga_msgs/action/Slew` | action defaults | aps_emulator | "
+                "per command | rad, rad/s |")
+    rows.append(f"| `{JUMP_SERVICE}` (service) | `hga_msgs/srv/JumpTo` | service defaults | mission_clock | "
+                "per call | days |")
     return "\n".join(rows)
 
 

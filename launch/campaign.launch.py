@@ -9,12 +9,12 @@ same graph.  hga-campaign adds what a launch file cannot: it watches the
 graph, prints the progress and writes the scored result.
 """
 
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from hga_pointing.cli.orchestrator import LAUNCH_ARGUMENTS, launch_processes
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
 
 
 def _nodes(context, *args, **kwargs):

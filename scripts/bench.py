@@ -170,11 +170,16 @@ def start_node(name: str, args: Sequence[str], log_path: Path) -> subprocess.Pop
 BOX = [(0, 0), (1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)]
 
 
-def synthetic_observations(rng: np.random.Generator, samples_per_point: int = 30) -> tuple[Any, np.ndarray, np.ndarray, list]:
+def synthetic_observations(rng: np.random.Generator,
+                           samples_per_point: int = 30) -> tuple[Any, np.ndarray, np.ndarray, list]:
     """A box calibration about the nominal Earth direction, as in test/estimation/test_filter.py."""
     from hga_pointing.constants import MRAD
-    from hga_pointing.estimation.measurement import (MEASUREMENT_NOISE_SIGMA_DB, Observation, geometry_batch,
-                                                     signal_from_geometry)
+    from hga_pointing.estimation.measurement import (
+        MEASUREMENT_NOISE_SIGMA_DB,
+        Observation,
+        geometry_batch,
+        signal_from_geometry,
+    )
     from hga_pointing.model.frames import HgaMounting
     from hga_pointing.model.pointing import a_to_n, boresight_in_n
 
@@ -531,7 +536,8 @@ def recorder_trial(work: Path, tag: str, executor: str, ticks: int, rate_hz: flo
         "recorder_log_tail": (out_dir / "recorder.log").read_text(errors="replace")[-600:]}
     return {**failure, "executor": executor, "ticks": ticks, "requested_tick_rate_hz": rate_hz, "published": total_pub,
             "recorded": total_rec, "lost_by_topic": lost, "lossless": not lost, "publish_span_s": span,
-            "published_msgs_per_s": total_pub * (len(ticks_wall) - 1) / len(ticks_wall) / span if span > 0 else math.nan,
+            "published_msgs_per_s": (total_pub * (len(ticks_wall) - 1) / len(ticks_wall) / span
+                                     if span > 0 else math.nan),
             "recorder_exit_code": code}
 
 

@@ -85,7 +85,8 @@ def test_a_calibration_that_used_no_samples_is_not_a_result(tmp_path: Path,
                  "--seed", "3", "--json", str(out)])
     assert code == EXIT_NOT_MEASURED == 3
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["hga-campaign: not a result: calibration 1: used no samples (16 rejected: not in a pattern point 1, slew 12, transient 3)"]
+    assert err == ["hga-campaign: not a result: calibration 1: used no samples "
+                   "(16 rejected: not in a pattern point 1, slew 12, transient 3)"]
     payload = json.loads(out.read_text())
     assert payload["calibrations"][0]["samples_used"] == 0
 

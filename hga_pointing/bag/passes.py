@@ -44,8 +44,8 @@ import yaml
 from hga_pointing import topics
 from hga_pointing.bag.typestore import graph_typestore
 from hga_pointing.bag.yaml_text import load_yaml
-from hga_pointing.errors import BagError
 from hga_pointing.constants import SECONDS_PER_DAY
+from hga_pointing.errors import BagError
 from hga_pointing.files import write_text_atomic
 
 INDEX_FILE = "index.yaml"

@@ -669,6 +669,10 @@ class RecorderOptions:
                            f"{self.max_open_segments} and {self.segment_idle_close_s}")
 
 
+DEFAULT_RECORDER_OPTIONS = RecorderOptions()
+"""The recorder node's parameter defaults (frozen: safe to share as a default argument)."""
+
+
 @dataclass
 class TopicStats:
     """What the recorder saw on one topic (reported on /diagnostics)."""
@@ -716,7 +720,7 @@ class CampaignRecorder:
         BagError: if the existing index uses another log time base.
     """
 
-    def __init__(self, campaign_dir: Path | str, campaign: str, options: RecorderOptions = RecorderOptions(),
+    def __init__(self, campaign_dir: Path | str, campaign: str, options: RecorderOptions = DEFAULT_RECORDER_OPTIONS,
                  clock: Callable[[], float] = time.monotonic) -> None:
         self.campaign_dir = Path(campaign_dir)
         self.options = options

@@ -30,7 +30,7 @@ _WALL_EPOCH_THRESHOLD_NS = 10**17  # ~3 years of ns: below it a log time is sim 
 def format_time(time_ns: int, base: str) -> str:
     """A log time for people: days from launch (sim base) or UTC (wall base)."""
     if base == "wall" or (base != "sim" and time_ns >= _WALL_EPOCH_THRESHOLD_NS):
-        return dt.datetime.fromtimestamp(time_ns / 1e9, tz=dt.timezone.utc).isoformat(timespec="milliseconds")
+        return dt.datetime.fromtimestamp(time_ns / 1e9, tz=dt.UTC).isoformat(timespec="milliseconds")
     return f"day {passes.days_from_ns(time_ns):.5f} ({time_ns / 1e9:.3f} s)"
 
 

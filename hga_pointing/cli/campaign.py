@@ -23,6 +23,7 @@ from hga_pointing.errors import HgaError
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.ros_env import stop_on_sigint
 
+
 def run_offline_cli(args: argparse.Namespace) -> int:
     from hga_pointing.estimation.campaign import run_monte_carlo, run_offline
 

@@ -33,10 +33,10 @@ import numpy as np
 import yaml
 
 from hga_pointing import topics
+from hga_pointing.errors import ConfigError, HgaError
 from hga_pointing.estimation.campaign import calibration_report, finish_reports
 from hga_pointing.estimation.contradiction import verdict_from
 from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
-from hga_pointing.errors import ConfigError, HgaError
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
@@ -268,8 +268,8 @@ class GraphWatcher:
 
     def __init__(self, expected: int | None = None) -> None:
         import rclpy
-        from hga_msgs.msg import AcquisitionSearch, CalibrationEstimate, CalibrationStatus, PointingCorrection
 
+        from hga_msgs.msg import AcquisitionSearch, CalibrationEstimate, CalibrationStatus, PointingCorrection
         from hga_pointing import topics
         from hga_pointing.monitoring.live_line import phase_names
         from hga_pointing.nodes.common import qos_profile
@@ -283,7 +283,8 @@ class GraphWatcher:
         self.starts: dict[int, float] = {}
         self.corrections: dict[int, Any] = {}
         self.acquisitions: dict[int, Any] = {}
-        """Calibration number -> its Earth acquisition search (AcquisitionResult), for the calibrations that searched."""
+        """Calibration number -> its Earth acquisition search (AcquisitionResult), for the calibrations that
+        searched."""
         self.final_wall_s: dict[int, float] = {}
         """time.perf_counter() at which each calibration's final estimate arrived."""
         self.lines: list[str] = []
@@ -557,7 +558,8 @@ def run_graph_campaign(args: Any) -> int:
             watcher.spin(0.5)
             clock = watcher.health.get("mission_clock")
             # The clock's WARN of a lockstep wait names the nodes it waits for (its diagnostics).
-            holding = clock.values.get("waiting_for", "") if clock and clock.message.startswith("lockstep: waiting") else ""
+            holding = (clock.values.get("waiting_for", "")
+                       if clock and clock.message.startswith("lockstep: waiting") else "")
             if not args.quiet:
                 for line in watcher.drain_lines():
                     print(line, flush=True)

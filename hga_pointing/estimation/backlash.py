@@ -249,12 +249,14 @@ def solve_joint(
         raise MeasurementError("solve_joint: no samples")
     sigma_g = np.asarray(gap_prior_sigma_rad, dtype=float)
     if sigma_g.shape != (2,) or not np.all(sigma_g > 0.0):
-        raise MeasurementError(f"solve_joint: gap prior sigmas must be two positive numbers, got {gap_prior_sigma_rad!r}")
+        raise MeasurementError(f"solve_joint: gap prior sigmas must be two positive numbers, "
+                               f"got {gap_prior_sigma_rad!r}")
     sigma_q = np.asarray(telemetry_bias_sigma_rad, dtype=float)
     if sigma_q.shape != (2,) or not np.all(sigma_q >= 0.0):
         raise MeasurementError(f"solve_joint: telemetry bias sigmas must be two numbers >= 0, "
                                f"got {telemetry_bias_sigma_rad!r}")
-    groups = (np.array([s.boom_group for s in samples], dtype=int), np.array([s.dish_group for s in samples], dtype=int))
+    groups = (np.array([s.boom_group for s in samples], dtype=int),
+              np.array([s.dish_group for s in samples], dtype=int))
     if min(int(g.min()) for g in groups) < 0:
         raise MeasurementError("solve_joint: pot groups must be >= 0")
     counts = tuple(int(g.max()) + 1 if sigma_q[k] > 0.0 else 0 for k, g in enumerate(groups))

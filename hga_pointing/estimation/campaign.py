@@ -25,26 +25,34 @@ from typing import Any
 import numpy as np
 
 from hga_pointing import constants as memo
-from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.config import Truth
+from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.errors import CommandError
-from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.estimation.ground import GroundSegment
 from hga_pointing.estimation.ground_loop import TELEMETRY_PERIOD_S, GroundKnowledge, GroundLoop, PassClosed, PassOpened
 from hga_pointing.estimation.information import pass_information
-from hga_pointing.sequencing.acquisition import AcquisitionResult
 from hga_pointing.estimation.pipeline import PassResult, PassSettings
 from hga_pointing.estimation.scoring import accuracy_at, boresight_error, budget_at, nees, truth_vector
+from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, covariance_to_table_units, to_table_units
 from hga_pointing.model.pointing import Solution
 from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.records import AttitudeRecord, GimbalRecord, NavRecord, on_the_wire, wire_time_s
+from hga_pointing.sequencing.acquisition import AcquisitionResult
 from hga_pointing.sequencing.sequencer import IssueCommand, RequestJump, SequencerConfig
 from hga_pointing.sim import seeds
 from hga_pointing.sim.clock import MissionClock, campaign_end_days, campaign_start_days
 from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.station import Dss14Station
-from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation, TruthSignal, WorldConfig, initial_gimbal_angles, make_aps, make_attitude
+from hga_pointing.sim.world import (
+    NAVIGATION_PERIOD_S,
+    Navigation,
+    TruthSignal,
+    WorldConfig,
+    initial_gimbal_angles,
+    make_aps,
+    make_attitude,
+)
 from hga_pointing.workers import process_pool
 
 STEP_S = TELEMETRY_PERIOD_S
@@ -338,7 +346,8 @@ def _mc_run(args: tuple[WorldConfig, int, SequencerConfig | None, bool]) -> dict
             "searched": [c.get("acquisition") is not None for c in result.calibrations],
             "acquired": [bool((c.get("acquisition") or {}).get("found")) for c in result.calibrations],
             "numbers": [c["number"] for c in result.calibrations],
-            "final_boresight_error_deg": result.calibrations[-1]["boresight_error_deg"] if result.calibrations else None,
+            "final_boresight_error_deg": (result.calibrations[-1]["boresight_error_deg"]
+                                          if result.calibrations else None),
             "wall_time_s": result.wall_time_s}
 
 

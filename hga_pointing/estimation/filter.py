@@ -278,7 +278,8 @@ class CalibrationFilter:
             raise ConfigError(f"noise_sigma_db must be positive, got {noise_sigma_db!r}")
         if not (math.isfinite(gate_sigma) and gate_sigma > 0.0):
             raise ConfigError(f"gate_sigma must be positive, got {gate_sigma!r}")
-        rate = np.zeros(N_PARAMS) if process_noise_rate is None else _as_vector(process_noise_rate, "process_noise_rate")
+        rate = (np.zeros(N_PARAMS) if process_noise_rate is None
+                else _as_vector(process_noise_rate, "process_noise_rate"))
         if np.any(rate < 0.0):
             raise ConfigError("process_noise_rate must be >= 0 for every parameter")
         try:
@@ -401,7 +402,8 @@ class CalibrationFilter:
         reference = x0.copy() if initial_reference is None else _as_vector(initial_reference, "initial_reference")
         converged = False
         passes = 0
-        for passes in range(1, max_passes + 1):
+        for pass_number in range(1, max_passes + 1):
+            passes = pass_number
             results = self._linearised_pass(signals, variances, batch, times, reference, x0, p0, time0)
             accepted = np.array([r.accepted for r in results], dtype=bool)
             step = self._x - reference

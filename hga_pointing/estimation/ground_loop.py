@@ -25,24 +25,24 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from hga_pointing import config as cfg
-from hga_pointing.estimation.contradiction import Contradiction
 from hga_pointing.estimation.accuracy import calibration_accuracy, earth_pointed_chain
 from hga_pointing.estimation.budget import BudgetGeometry, worst_case_budget
-from hga_pointing.model.compensation import gimbal_compensation
+from hga_pointing.estimation.contradiction import Contradiction
 from hga_pointing.estimation.ground import GroundSegment, compensation_reset
 from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings
 from hga_pointing.estimation.reduction import PassInputs
+from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord, wire_time_s
-from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
 from hga_pointing.sequencing.acquisition import AcquisitionResult
+from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
 from hga_pointing.sequencing.sequencer import (
     AcquisitionFinished,
     Action,
@@ -177,7 +177,7 @@ class PassClosed:
     frontier_s: float
 
 
-Output = Union[Action, EstimateOut, CorrectionOut, PassOpened, PassClosed, StatusRecord]
+Output = Action | EstimateOut | CorrectionOut | PassOpened | PassClosed | StatusRecord
 """What :meth:`GroundLoop.tick` returns: sequencer actions the shell carries out
 (:class:`IssueCommand`, :class:`RequestJump`, :class:`GoalsAbandoned`), messages
 to publish (:class:`EstimateOut`, :class:`CorrectionOut`, the status record),

@@ -49,8 +49,8 @@ from numpy.typing import NDArray
 from hga_pointing.constants import (
     FINE_POT_RESOLUTION_RAD,
     MAIN_LOBE_CALIBRATION_DB,
-    POSITION_MODE_RESOLUTION_RAD,
     PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
+    POSITION_MODE_RESOLUTION_RAD,
     ROLL_TELEMETRY_RESOLUTION_RAD,
 )
 from hga_pointing.errors import HgaError, MeasurementError

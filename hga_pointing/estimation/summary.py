@@ -21,14 +21,17 @@ def summary_lines(run: dict[str, Any]) -> list[str]:
     cals = run["calibrations"]
     summary = run.get("summary", {})
     lines = [
-        "cal  day  sol  pattern           used  3sig-ellipse   residual err (deg)   worst X (deg)    worst S (deg)   NEES",
-        "                                       (arcmin)       ours   memo          ours   memo      ours   memo",
+        "cal  day  sol  pattern           used  3sig-ellipse   residual err (deg)   "
+        "worst X (deg)    worst S (deg)   NEES",
+        "                                       (arcmin)       ours   memo          "
+        "ours   memo      ours   memo",
     ]
     prior = summary.get("a_priori")
     if prior:
         lines.append(
             f"a priori                               {prior['ellipse_3sigma_semimajor_arcmin']:7.1f}     "
-            f"{prior['residual_calibration_error_deg']:6.2f} {_memo(memo.MEMO_RESIDUAL_CALIBRATION_ERROR_DEG, 'a_priori')}"
+            f"{prior['residual_calibration_error_deg']:6.2f} "
+            f"{_memo(memo.MEMO_RESIDUAL_CALIBRATION_ERROR_DEG, 'a_priori')}"
             f"        {prior['worst_case_pointing_deg']['x']:6.2f} {_memo(memo.MEMO_WORST_CASE_X_DEG, 'a_priori')}"
             f"    {prior['worst_case_pointing_deg']['s']:6.2f} {_memo(memo.MEMO_WORST_CASE_S_DEG, 'a_priori')}"
         )
@@ -48,7 +51,8 @@ def summary_lines(run: dict[str, Any]) -> list[str]:
     lines.append("")
     lines.append("3-sigma error-ellipse semi-major axis (arcmin)      ours    memo")
     if prior:
-        lines.append(f"  a priori                                        {prior['ellipse_3sigma_semimajor_arcmin']:6.1f}  {memo_ell['a_priori']:6.1f}")
+        lines.append(f"  a priori                                        "
+                     f"{prior['ellipse_3sigma_semimajor_arcmin']:6.1f}  {memo_ell['a_priori']:6.1f}")
     for name in ("venus", "mercury"):
         if name in enc:
             e = enc[name]

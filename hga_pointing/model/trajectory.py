@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -89,7 +89,7 @@ class TrajectoryError(HgaError):
 
 def julian_date_from_iso_utc(iso_utc: str) -> float:
     """Julian Date of an ISO-8601 UTC timestamp (taken as TDB, see module docstring)."""
-    instant = datetime.fromisoformat(iso_utc).replace(tzinfo=timezone.utc)
+    instant = datetime.fromisoformat(iso_utc).replace(tzinfo=UTC)
     return JD_UNIX_EPOCH + instant.timestamp() / SECONDS_PER_DAY
 
 

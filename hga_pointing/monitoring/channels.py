@@ -103,7 +103,7 @@ class TopicFilter:
 
     def refusal(self, topic: str) -> str | None:
         """Why ``topic`` is not relayed, or None when it is."""
-        for pattern, compiled in zip(self.deny, self._deny_re):
+        for pattern, compiled in zip(self.deny, self._deny_re, strict=False):
             if compiled.fullmatch(topic):
                 return f"denied by {pattern!r}"
         if not any(compiled.fullmatch(topic) for compiled in self._allow_re):

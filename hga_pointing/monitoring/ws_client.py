@@ -272,7 +272,7 @@ class FoxgloveClient:
             return False
         try:
             frame = await asyncio.wait_for(self._connection.recv(), remaining)
-        except asyncio.TimeoutError:
+        except TimeoutError:
             return False
         if isinstance(frame, str):
             self._on_text(frame)
@@ -403,7 +403,8 @@ async def _watch(url: str, count: int, timeout_s: float, topics: Sequence[str]) 
             await client.pump_for(min(1.0, timeout_s))
         chosen = [c for c in client.channels.values() if not topics or c.topic in topics]
         for channel in sorted(chosen, key=lambda c: c.topic):
-            print(f"channel {channel.id:4d} {channel.topic} {channel.schema_name} ({channel.encoding}/{channel.schema_encoding})")
+            print(f"channel {channel.id:4d} {channel.topic} {channel.schema_name} "
+                  f"({channel.encoding}/{channel.schema_encoding})")
         if count <= 0 or not chosen:
             return 0
         await client.subscribe(c.id for c in chosen)

@@ -57,8 +57,16 @@ from hga_msgs.msg import (
 )
 from hga_msgs.srv import JumpTo
 from hga_pointing import topics
+from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.errors import HgaError
-from hga_pointing.estimation.ground_loop import CorrectionOut, EstimateOut, GroundKnowledge, GroundLoop, PassClosed, PassOpened
+from hga_pointing.estimation.ground_loop import (
+    CorrectionOut,
+    EstimateOut,
+    GroundKnowledge,
+    GroundLoop,
+    PassClosed,
+    PassOpened,
+)
 from hga_pointing.files import write_text_atomic
 from hga_pointing.nodes.common import (
     LOCKSTEP_PARAM,
@@ -84,18 +92,17 @@ from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.records import StatusRecord, stamp_s
 from hga_pointing.sequencing.link import LinkLost, LinkRestored
 from hga_pointing.sequencing.save_policy import SAVE_PERIOD_WALL_S, SavePolicy
-from hga_pointing.constants import SECONDS_PER_DAY
-from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT
 from hga_pointing.sequencing.sequencer import (
+    AcquisitionFinished,
     CalibrationFinished,
     GoalsAbandoned,
     IssueCommand,
-    AcquisitionFinished,
     Notice,
     PatternStarted,
     RequestJump,
     SequencerConfig,
 )
+from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT
 
 PARAMS = (
     *WORLD_PARAMS,
@@ -133,7 +140,8 @@ class CalibrationNode(HgaNode):
         self._results_applied = 0
         self._next_goal_token = 0
         self._state_path = Path(self.param("state_file")) if self.param("state_file") else None
-        self._est_pub = self.create_publisher(CalibrationEstimate, topics.ESTIMATE.name, qos_profile(topics.ESTIMATE.qos))
+        self._est_pub = self.create_publisher(CalibrationEstimate, topics.ESTIMATE.name,
+                                              qos_profile(topics.ESTIMATE.qos))
         self._status_pub = self.create_publisher(CalibrationStatus, topics.STATUS.name, qos_profile(topics.STATUS.qos))
         self._corr_pub = self.create_publisher(PointingCorrection, topics.CORRECTION.name,
                                                qos_profile(topics.CORRECTION.qos))
@@ -145,7 +153,8 @@ class CalibrationNode(HgaNode):
                                  qos_profile(topics.ATTITUDE_TELEMETRY.qos, SUBSCRIBER_DEPTH))
         self.create_subscription(GimbalTelemetry, topics.GIMBAL_TELEMETRY.name, self._on_gimbal,
                                  qos_profile(topics.GIMBAL_TELEMETRY.qos, SUBSCRIBER_DEPTH))
-        self.create_subscription(AgcMeasurement, topics.AGC_X.name, self._on_agc, qos_profile(topics.AGC_X.qos, SUBSCRIBER_DEPTH))
+        self.create_subscription(AgcMeasurement, topics.AGC_X.name, self._on_agc,
+                                 qos_profile(topics.AGC_X.qos, SUBSCRIBER_DEPTH))
         self._slew = ActionClient(self, Slew, topics.SLEW_ACTION)
         self._server_ready_since_s: float | None = None
         """Wall time (monotonic, s) this client first saw the Slew server ready, in lockstep."""

@@ -52,7 +52,6 @@ from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, exit_with_
 from hga_pointing.sequencing.streams import StreamMonitor
 from hga_pointing.sim.lockstep import Step, StepGate, channel_counted
 
-
 SUBSCRIBER_DEPTH = 50000
 """Reader-side depth of the ground's sample subscriptions: DDS threads fill it
 while a busy Python executor catches up, so no sample is lost to a slow

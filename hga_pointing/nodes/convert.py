@@ -14,7 +14,6 @@ import numpy as np
 from hga_pointing.estimation.contradiction import Contradiction
 from hga_pointing.model.error_model import Z10, Z11
 from hga_pointing.model.pointing import Solution
-from hga_pointing.sequencing.acquisition import AcquisitionResult
 from hga_pointing.records import (  # noqa: F401  (the readers, for the nodes)
     BAND_CODES,
     BAND_NAMES,
@@ -27,6 +26,7 @@ from hga_pointing.records import (  # noqa: F401  (the readers, for the nodes)
     stamp_s,
     status_record,
 )
+from hga_pointing.sequencing.acquisition import AcquisitionResult
 
 if TYPE_CHECKING:
     from hga_pointing.estimation.ground_loop import CorrectionOut, EstimateOut

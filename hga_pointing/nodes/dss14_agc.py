@@ -33,7 +33,8 @@ class Dss14AgcNode(HgaNode):
         self._pending: dict[float, dict] = {}
         self._last_t: float | None = None
         self._pubs = {
-            "X": self.create_publisher(AgcMeasurement, topics.AGC_X.name, qos_profile(topics.AGC_X.qos, SUBSCRIBER_DEPTH)),
+            "X": self.create_publisher(AgcMeasurement, topics.AGC_X.name,
+                                       qos_profile(topics.AGC_X.qos, SUBSCRIBER_DEPTH)),
             "S": self.create_publisher(AgcMeasurement, topics.AGC_S.name, qos_profile(topics.AGC_S.qos)),
         }
         self._truth_pub = self.create_publisher(TruthParameters, topics.TRUTH_PARAMETERS.name,

@@ -58,7 +58,6 @@ The pure logic lives in :mod:`hga_pointing.monitoring`.
 from __future__ import annotations
 
 import importlib
-import os
 import threading
 import time
 from pathlib import Path
@@ -69,6 +68,7 @@ from foxglove.websocket import Capability, PlaybackCommand, PlaybackControlReque
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hga_pointing import topics
 from hga_pointing.files import write_text_atomic
 from hga_pointing.monitoring.channels import (
     DEFAULT_ALLOW,
@@ -83,7 +83,6 @@ from hga_pointing.monitoring.channels import (
     TopicFilter,
     check_bind_host,
 )
-from hga_pointing import topics
 from hga_pointing.monitoring.playback import BagSource, PlaybackClock
 from hga_pointing.nodes.common import Health, HgaNode, ParamSpec, qos_profile, run_node
 

@@ -27,16 +27,16 @@ import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
-from rosgraph_msgs.msg import Clock as ClockMsg
 from rclpy.clock import Clock, ClockType
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from hga_msgs.msg import LockstepAck, LockstepStep
 from hga_msgs.srv import JumpTo
 from hga_pointing import topics
+from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.errors import CommandError
 from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node, stamp_from_s
 from hga_pointing.records import stamp_ns
-from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.sim.clock import MissionClock
 from hga_pointing.sim.lockstep import LockstepBarrier
 

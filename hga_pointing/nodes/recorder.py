@@ -33,8 +33,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from hga_pointing.bag.reader import INFINITE_NS, OfferedQos
 from hga_pointing.bag.replay import parse_topic_list
-from hga_pointing.bag.writer import (COMPRESSIONS, LOG_TIME_BASES, CampaignRecorder, RecorderOptions, TopicSpec,
-                                     flush_loss_bound_s)
+from hga_pointing.bag.writer import (
+    COMPRESSIONS,
+    LOG_TIME_BASES,
+    CampaignRecorder,
+    RecorderOptions,
+    TopicSpec,
+    flush_loss_bound_s,
+)
 from hga_pointing.errors import BagError, ConfigError
 from hga_pointing.nodes.common import HgaNode, ParamSpec, run_node
 

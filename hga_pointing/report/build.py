@@ -25,11 +25,10 @@ from hga_pointing import topics
 from hga_pointing.bag.reader import BagReader, is_campaign_dir, list_passes, segment_dir
 from hga_pointing.constants import DEG, FLIP_FLOP_DAY, MERCURY_ENCOUNTER_DAY, SECONDS_PER_DAY, VENUS_ENCOUNTER_DAY
 from hga_pointing.errors import HgaError
-from hga_pointing.estimation.accuracy import earth_pointed_chain, calibration_accuracy
+from hga_pointing.estimation.accuracy import calibration_accuracy, earth_pointed_chain
 from hga_pointing.estimation.contradiction import Contradiction, verdict_from
 from hga_pointing.estimation.information import pass_information
 from hga_pointing.estimation.measurement import signal_map_dbm
-from hga_pointing.sequencing.acquisition import result_from
 from hga_pointing.model.earth_track import earth_track
 from hga_pointing.model.error_model import PARAMETER_NAMES, from_table_units, to_table_units
 from hga_pointing.model.pointing import Solution
@@ -45,6 +44,7 @@ from hga_pointing.report.tables import (
     taught_markdown,
 )
 from hga_pointing.report.traces import PassTrace, simulate_pass, trace_from_bag
+from hga_pointing.sequencing.acquisition import result_from
 from hga_pointing.sequencing.sequencer import build_pattern, expected_direction
 from hga_pointing.sim.world import Navigation, WorldConfig
 

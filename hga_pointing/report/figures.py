@@ -60,13 +60,13 @@ def fig3_earth_track(track: EarthTrack, calibration_days: list[tuple[int, float]
         ax.plot(days, _deg(prim), "C0-", label="primary solution (dish < 90 deg)")
         ax.plot(days, _deg(sec), "C1--", label="secondary solution (dish > 90 deg)")
         commanded = track.commanded_boom_rad if name == "boom" else track.commanded_dish_rad
-        ax.plot(days, _deg(commanded), color="k", lw=3, alpha=0.25, label="commanded (flip-flop on day %g)"
-                % track.flip_flop_day)
+        ax.plot(days, _deg(commanded), color="k", lw=3, alpha=0.25,
+                label=f"commanded (flip-flop on day {track.flip_flop_day:g})")
         for limit in (lo, hi):
             ax.axhline(np.degrees(limit), color="r", lw=1.2, ls=":")
         ax.axhspan(np.degrees(lo), np.degrees(hi), color="g", alpha=0.04)
         ax.axvline(track.flip_flop_day, color="m", lw=1.5, label="flip-flop")
-        for number, day in calibration_days:
+        for _number, day in calibration_days:
             ax.axvline(day, color="grey", lw=0.8, ls="--")
         ax.set_ylabel(f"{name} actuator angle (deg)")
         ax.grid(alpha=0.3)
@@ -258,7 +258,8 @@ def fig11_ellipses(ellipses: list[tuple[str, np.ndarray, float, str]], path: Pat
 def fig13_mercury(pointing: MercuryPointing, label: str, path: Path) -> Path:
     """Fig. 13: boresight pointing error samples at Mercury encounter, 0.5 and 0.7 deg marks."""
     fig, (ax_s, ax_t) = plt.subplots(1, 2, figsize=(11.0, 5.2))
-    ax_s.scatter(pointing.cross_dish_deg, pointing.dish_deg, s=14, color="C0", label=f"{pointing.error_deg.size} samples")
+    ax_s.scatter(pointing.cross_dish_deg, pointing.dish_deg, s=14, color="C0",
+                 label=f"{pointing.error_deg.size} samples")
     theta = np.linspace(0, 2 * np.pi, 200)
     counts = pointing.counts
     memo = {0.5: MEMO_MERCURY_POINTING["above_0p5_deg"], 0.7: MEMO_MERCURY_POINTING["above_0p7_deg"]}

@@ -184,7 +184,8 @@ def table4_columns(campaign: dict[str, Any]) -> list[Table4Column]:
         columns.append(Table4Column("a_priori", prior["worst_case_items_deg"], prior["worst_case_pointing_deg"]))
     for cal in campaign.get("calibrations", []):
         if "worst_case_items_deg" in cal:
-            columns.append(Table4Column(int(cal["number"]), cal["worst_case_items_deg"], cal["worst_case_pointing_deg"]))
+            columns.append(Table4Column(int(cal["number"]), cal["worst_case_items_deg"],
+                                        cal["worst_case_pointing_deg"]))
     return columns
 
 

@@ -115,7 +115,7 @@ def longest_run(times_s: list[float], gap_s: float = GAP_S) -> tuple[float, floa
     """
     best = (times_s[0], times_s[0])
     start = times_s[0]
-    for before, after in zip(times_s, times_s[1:]):
+    for before, after in zip(times_s, times_s[1:], strict=False):
         if after - before > gap_s:
             start = after
         if after - start > best[1] - best[0]:

@@ -272,8 +272,8 @@ class AcquisitionSearch:
         check_settings(self.settings)
         b0, d0 = on_position_grid(self.expected_boom_rad), on_position_grid(self.expected_dish_rad)
         step = self.settings.step_rad
-        self._lattice = [(on_position_grid(b0 + i * step), on_position_grid(d0 + j * step)) for i, j in search_offsets(self.settings)
-                         if in_range(b0 + i * step, d0 + j * step)]
+        self._lattice = [(on_position_grid(b0 + i * step), on_position_grid(d0 + j * step))
+                         for i, j in search_offsets(self.settings) if in_range(b0 + i * step, d0 + j * step)]
 
     @property
     def threshold_dbm(self) -> float:

@@ -94,8 +94,8 @@ from hga_pointing.constants import (
     SLEW_RATE_HIGH_RAD_PER_S,
     SLEW_RATE_LOW_RAD_PER_S,
 )
-from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.actuator import RANGE_RAD, ApsCommand
+from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution, direction_in_n, in_range, nominal_solutions
 from hga_pointing.records import GimbalRecord, NavRecord, StatusRecord
@@ -767,7 +767,8 @@ class CalibrationSequencer:
         """The set-up slews: both axes to the expected direction at the high rate."""
         assert self.plan is not None
         actions: list[Action] = []
-        targets = {"boom": on_position_grid(self.plan.expected_boom_rad), "dish": on_position_grid(self.plan.expected_dish_rad)}
+        targets = {"boom": on_position_grid(self.plan.expected_boom_rad),
+                   "dish": on_position_grid(self.plan.expected_dish_rad)}
         for axis, target in targets.items():
             cmd = ApsCommand.position(axis, target, SLEW_RATE_HIGH_RAD_PER_S)
             actions.append(self._issue(cmd, 0, -1, "setup", time_s))

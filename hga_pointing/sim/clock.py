@@ -16,7 +16,6 @@ from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.errors import CommandError
 
 
-
 def campaign_start_days(first_window_s: float, lead_s: float) -> float:
     """Where a campaign's clock starts: ``lead_s`` before the first calibration
     window, in days from launch (the mission clock's start parameter; sim time

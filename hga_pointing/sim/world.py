@@ -34,6 +34,7 @@ from hga_pointing.sequencing.transients import TransientConfig
 from hga_pointing.sim import seeds
 from hga_pointing.sim.downlink import Downlink
 
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Everything the emulation and the ground need, loaded once.

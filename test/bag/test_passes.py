@@ -9,8 +9,18 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hga_pointing.bag import passes
-from hga_pointing.bag.passes import (CampaignIndex, PassPolicy, Segment, SegmentEntry, SegmentKind, in_pass_phases,
-                                     known_phases, load_index, save_index, segment_for_status)
+from hga_pointing.bag.passes import (
+    CampaignIndex,
+    PassPolicy,
+    Segment,
+    SegmentEntry,
+    SegmentKind,
+    in_pass_phases,
+    known_phases,
+    load_index,
+    save_index,
+    segment_for_status,
+)
 from hga_pointing.bag.typestore import graph_typestore
 from hga_pointing.errors import BagError
 

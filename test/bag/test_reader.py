@@ -18,8 +18,18 @@ from mcap.writer import Writer as McapWriter
 
 from hga_pointing import topics
 from hga_pointing.bag import passes
-from hga_pointing.bag.reader import (BagReader, OfferedQos, list_passes, parse_qos, qos_yaml, read_all, scan_split,
-                                     split_files, store_for_schema, types_from_schema)
+from hga_pointing.bag.reader import (
+    BagReader,
+    OfferedQos,
+    list_passes,
+    parse_qos,
+    qos_yaml,
+    read_all,
+    scan_split,
+    split_files,
+    store_for_schema,
+    types_from_schema,
+)
 from hga_pointing.bag.typestore import rihs01_hash, ros2msg_schema
 from hga_pointing.bag.writer import BagWriter, TopicSpec
 from hga_pointing.errors import BagError

@@ -6,8 +6,14 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from hga_pointing.bag.replay import (ReplayOptions, Scheduled, clock_between, compressed_delta_ns, parse_topic_list,
-                                     schedule)
+from hga_pointing.bag.replay import (
+    ReplayOptions,
+    Scheduled,
+    clock_between,
+    compressed_delta_ns,
+    parse_topic_list,
+    schedule,
+)
 from hga_pointing.errors import BagError
 
 NS = 1_000_000_000
@@ -97,7 +103,7 @@ def test_schedule_invariants(steps: list[int], rate: float, max_gap_s: float) ->
         bag.append(bag[-1] + step)
     items = run(bag, ReplayOptions(rate=rate, max_gap_s=max_gap_s))
     assert [i.bag_time_ns for i in items] == bag
-    for (a, b), step in zip(zip(items, items[1:]), steps):
+    for (a, b), step in zip(zip(items, items[1:], strict=False), steps, strict=False):
         expected = compressed_delta_ns(step, max_gap_s) / NS / rate
         assert b.due_s - a.due_s == pytest.approx(expected, rel=1e-9, abs=1e-9)
         assert b.due_s >= a.due_s

@@ -16,8 +16,15 @@ from hga_pointing import topics
 from hga_pointing.bag import passes
 from hga_pointing.bag.reader import BagReader, split_files
 from hga_pointing.bag.typestore import graph_typestore, rihs01_hash
-from hga_pointing.bag.writer import (CUSTOM_REPAIRED, BagWriter, CampaignRecorder, RecorderOptions, TopicSpec,
-                                     flush_loss_bound_s, recover_bag)
+from hga_pointing.bag.writer import (
+    CUSTOM_REPAIRED,
+    BagWriter,
+    CampaignRecorder,
+    RecorderOptions,
+    TopicSpec,
+    flush_loss_bound_s,
+    recover_bag,
+)
 from hga_pointing.errors import BagError
 
 START_NS = 19 * DAY_NS

@@ -51,8 +51,12 @@ def draw(rng: np.random.Generator) -> np.ndarray:
     return PRIOR_MEAN + PRIOR_SIGMA * rng.standard_normal(PRIOR_MEAN.size)
 
 
-def solve(samples: list[SidedObservation], gap_prior=(np.radians(0.20), np.radians(0.15)),
-          gap_sigma=(np.radians(0.1), np.radians(0.1)), prior_sigma=PRIOR_SIGMA, **kwargs):
+GAP_PRIOR_RAD = (np.radians(0.20), np.radians(0.15))
+GAP_PRIOR_SIGMA_RAD = (np.radians(0.1), np.radians(0.1))
+
+
+def solve(samples: list[SidedObservation], gap_prior=GAP_PRIOR_RAD, gap_sigma=GAP_PRIOR_SIGMA_RAD,
+          prior_sigma=PRIOR_SIGMA, **kwargs):
     variances = [MEASUREMENT_NOISE_SIGMA_DB**2] * len(samples)
     return solve_joint(samples, variances, PRIOR_MEAN, np.diag(prior_sigma**2), gap_prior, gap_sigma, MOUNTING,
                        **kwargs)

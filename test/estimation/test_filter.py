@@ -97,7 +97,8 @@ def test_numpy_update_equals_filterpy_update_to_1e12() -> None:
         prediction, measured, noise_var = -130.2, -129.7, 0.03
         ekf = ExtendedKalmanFilter(dim_x=11, dim_z=1)
         ekf.x, ekf.P, ekf.R = x.copy(), cov.copy(), np.array([[noise_var]])
-        ekf.update(np.array([measured]), lambda _x: jac.reshape(1, 11), lambda _x: np.array([prediction]))
+        ekf.update(np.array([measured]), lambda _x, jac=jac: jac.reshape(1, 11),
+                   lambda _x, prediction=prediction: np.array([prediction]))
         x_np, p_np = numpy_update(x, cov, prediction, jac, measured, noise_var)
         np.testing.assert_allclose(x_np, ekf.x, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(p_np, ekf.P, rtol=1e-12, atol=1e-12 * np.max(np.abs(cov)))

@@ -21,9 +21,9 @@ import pytest
 
 from hga_pointing.constants import DEG, MAIN_LOBE_CALIBRATION_DB
 from hga_pointing.estimation.campaign import pass_settings
-from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.estimation.measurement import Observation, expected_signal_dbm_batch
 from hga_pointing.estimation.pipeline import CalibrationPass, PassSettings
+from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.error_model import Z11
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
@@ -412,7 +412,7 @@ def _telemetry_after(records: list[Any], from_s: float, until_s: float) -> list[
             for kind in (AttitudeRecord, GimbalRecord, StatusRecord)}
     out: list[Any] = []
     for k, t in enumerate(np.arange(from_s, until_s, 1.0), start=1):
-        for kind, rec in last.items():
+        for _kind, rec in last.items():
             out.append(replace(rec, time_s=float(t), sequence=rec.sequence + k))
     return out
 

@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-rclpy_serialization = pytest.importorskip("rclpy.serialization", reason="needs the colcon-built environment (make test)")
+rclpy_serialization = pytest.importorskip("rclpy.serialization",
+                                          reason="needs the colcon-built environment (make test)")
 
 HGA_MSGS = Path(__file__).resolve().parents[2] / "hga_msgs"
 
@@ -60,8 +61,8 @@ def test_the_interface_set_is_the_designed_one() -> None:
     assert _interface_names("msg") == sorted([
         "AcquisitionSearch", "AgcMeasurement", "AttitudeTelemetry", "AttitudeTruth", "CalibrationEstimate",
         "CalibrationStatus", "ErrorParameters", "GimbalAxisTelemetry", "GimbalAxisTruth",
-        "GimbalTelemetry", "GimbalTruth", "LockstepAck", "LockstepStep", "Navigation", "PointingCorrection", "PriorCheck",
-        "TruthParameters",
+        "GimbalTelemetry", "GimbalTruth", "LockstepAck", "LockstepStep", "Navigation", "PointingCorrection",
+        "PriorCheck", "TruthParameters",
     ])
     assert _interface_names("srv") == ["JumpTo"]
     assert _interface_names("action") == ["Slew"]

@@ -35,16 +35,19 @@ from typing import Any
 import pytest
 
 pytest.importorskip("rclpy", reason="needs the colcon-built environment (make test)")
+import rclpy  # noqa: E402
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
-
-import rclpy  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from hga_msgs.action import Slew  # noqa: E402
 from hga_msgs.msg import AgcMeasurement, AttitudeTelemetry, GimbalTelemetry, Navigation  # noqa: E402
 from hga_msgs.srv import JumpTo  # noqa: E402
-from hga_pointing.constants import INCREMENTAL_MAX_STEPS, SLEW_RATE_HIGH_RAD_PER_S, SLEW_RATE_LOW_RAD_PER_S  # noqa: E402
+from hga_pointing.constants import (  # noqa: E402
+    INCREMENTAL_MAX_STEPS,
+    SLEW_RATE_HIGH_RAD_PER_S,
+    SLEW_RATE_LOW_RAD_PER_S,
+)
 from hga_pointing.nodes.common import stamp_from_s  # noqa: E402
 from hga_pointing.sequencing.streams import USABLE  # noqa: E402
 from hga_pointing.sim.world import WorldConfig  # noqa: E402

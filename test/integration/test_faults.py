@@ -59,8 +59,13 @@ pytest.importorskip("rclpy", reason="needs the colcon-built environment (make te
 import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 
-from hga_msgs.msg import (AgcMeasurement, AttitudeTelemetry, CalibrationEstimate, CalibrationStatus,  # noqa: E402
-                          GimbalTelemetry)
+from hga_msgs.msg import (  # noqa: E402
+    AgcMeasurement,
+    AttitudeTelemetry,
+    CalibrationEstimate,
+    CalibrationStatus,
+    GimbalTelemetry,
+)
 from hga_msgs.msg import Navigation as NavigationMsg  # noqa: E402
 from hga_pointing import topics  # noqa: E402
 from hga_pointing.cli.orchestrator import graph_processes, write_params  # noqa: E402
@@ -124,8 +129,10 @@ class Probe:
             create(CalibrationStatus, topics.STATUS.name, self.statuses.append, qos_profile(topics.STATUS.qos, 1000)),
             create(CalibrationEstimate, topics.ESTIMATE.name, self.estimates.append,
                    qos_profile(topics.ESTIMATE.qos, 1000)),
-            create(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics, qos_profile(topics.DIAGNOSTICS.qos)),
-            *(create(msg_type, topic.name, lambda m, name=topic.name: self._on_published(name, m), qos_profile(topic.qos))
+            create(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
+                   qos_profile(topics.DIAGNOSTICS.qos)),
+            *(create(msg_type, topic.name, lambda m, name=topic.name: self._on_published(name, m),
+                     qos_profile(topic.qos))
               for topic, msg_type in ((topics.ATTITUDE_TELEMETRY, AttitudeTelemetry),
                                       (topics.GIMBAL_TELEMETRY, GimbalTelemetry), (topics.AGC_X, AgcMeasurement),
                                       (topics.NAVIGATION, NavigationMsg))),
@@ -381,7 +388,8 @@ def _saved_frontier(graph: Graph) -> dict[str, float]:
     except (OSError, ValueError):
         return {}
     # Records the node holds for its next tick are saved with it (and restored) too.
-    held = {"attitude": (topics.ATTITUDE_TELEMETRY.name, "sequence"), "gimbal": (topics.GIMBAL_TELEMETRY.name, "sequence"),
+    held = {"attitude": (topics.ATTITUDE_TELEMETRY.name, "sequence"),
+            "gimbal": (topics.GIMBAL_TELEMETRY.name, "sequence"),
             "nav": (topics.NAVIGATION.name, "sequence"), "agc": (topics.AGC_X.name, "time_s")}
     newest_held: dict[str, float] = {}
     for kind, fields in state.get("held") or []:

@@ -133,7 +133,8 @@ def test_bridge_relays_every_topic_decodable_with_its_advertised_schema(tmp_path
     assert info["op"] == "serverInfo" and info["capabilities"] == ["time"]
     assert server_time_ns == clock_ns
     assert {m.log_time_ns for m in received} == {clock_ns}
-    assert not {name for name in advertised if name.startswith("/truth/")}, "the default deny list let a truth topic through"
+    assert not {name for name in advertised if name.startswith("/truth/")}, \
+        "the default deny list let a truth topic through"
     for topic in LIVE_TOPICS:
         channel = channels[topic.name]
         assert (channel.encoding, channel.schema_encoding, channel.schema_name) == ("cdr", "ros2msg", topic.type_name)

@@ -79,7 +79,8 @@ def _diagnostics_names(node, seconds: float, wanted: str) -> set[str]:
 
     names: set[str] = set()
     sub = node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name,
-                                   lambda m: names.update(s.name for s in m.status), qos_profile(topics.DIAGNOSTICS.qos))
+                                   lambda m: names.update(s.name for s in m.status),
+                                   qos_profile(topics.DIAGNOSTICS.qos))
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline and wanted not in names:
         rclpy.spin_once(node, timeout_sec=0.05)
@@ -236,6 +237,7 @@ def test_diagnostics_count_matched_endpoints_and_a_reconnect_as_a_new_match(ros,
     """attitude_control reports its /clock publisher and its telemetry readers; a reader that
     leaves and comes back counts as a second match (the total never goes down)."""
     from diagnostic_msgs.msg import DiagnosticArray
+
     from hga_msgs.msg import AttitudeTelemetry
 
     latest: dict[str, str] = {}
@@ -247,7 +249,8 @@ def test_diagnostics_count_matched_endpoints_and_a_reconnect_as_a_new_match(ros,
                 latest.update({kv.key: kv.value for kv in status.values})
 
     telemetry = topics.ATTITUDE_TELEMETRY.name
-    diag = ros.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag, qos_profile(topics.DIAGNOSTICS.qos))
+    diag = ros.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag,
+                                   qos_profile(topics.DIAGNOSTICS.qos))
 
     def wait_for(predicate, what: str) -> None:
         deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
@@ -324,7 +327,8 @@ def test_shortened_campaign_moves_estimate_toward_truth(graph_campaign: dict) ->
     for key, sigma in prior_sigma.items():
         assert cals[-1]["sigma"][key] <= sigma + 1e-9, key
     assert "real-time factor" in graph_campaign["stdout"]
-    assert graph_campaign["node_exit_codes"] and all(code in (0, -2) for code in graph_campaign["node_exit_codes"].values())
+    assert graph_campaign["node_exit_codes"]
+    assert all(code in (0, -2) for code in graph_campaign["node_exit_codes"].values())
     assert graph_campaign["problems"] == []
 
 

@@ -183,10 +183,10 @@ def test_a_ground_node_started_late_by_hand_joins_the_lockstep_and_flies_its_cal
             done = spin_until(executor, lambda: "calibration 1 done" in calibration.log(), LATE_GROUND_TIMEOUT_S)
             logs = {p.name: p.log() for p in [*emulators, calibration]}
     assert done, f"calibration 1 never finished:\n{logs['calibration'][-3000:]}"
-    line = next(l for l in logs["calibration"].splitlines() if "calibration 1 done" in l)
+    line = next(ln for ln in logs["calibration"].splitlines() if "calibration 1 done" in ln)
     used = int(line.split("done: ")[1].split(" samples used")[0])
     assert used > 0, line
-    stalled = {n: [l for l in log.splitlines() if "gave up" in l] for n, log in logs.items()}
+    stalled = {n: [ln for ln in log.splitlines() if "gave up" in ln] for n, log in logs.items()}
     assert not any(stalled.values()), f"a step waited for a message that never came: {stalled}"
     assert "jumped to day" in logs["mission_clock"]
 

@@ -180,17 +180,17 @@ def test_a_campaign_whose_node_cannot_start_is_refused_naming_it(tmp_path: Path)
 
 def test_exit_with_parent_reports_a_parent_already_gone_and_refuses_a_bad_pid() -> None:
     """In a child interpreter: arming the parent-death signal is process-wide state."""
-    script = f"""
+    script = """
 import os
 from hga_pointing.errors import ConfigError
 from hga_pointing.ros_env import PARENT_PID_VAR, exit_with_parent
-assert exit_with_parent({{}}) is True  # nothing to watch
-assert exit_with_parent({{PARENT_PID_VAR: str(os.getppid())}}) is True
-assert exit_with_parent({{PARENT_PID_VAR: str(os.getpid())}}) is False  # not our parent: it is gone
+assert exit_with_parent({}) is True  # nothing to watch
+assert exit_with_parent({PARENT_PID_VAR: str(os.getppid())}) is True
+assert exit_with_parent({PARENT_PID_VAR: str(os.getpid())}) is False  # not our parent: it is gone
 try:
-    exit_with_parent({{PARENT_PID_VAR: "x1"}})
+    exit_with_parent({PARENT_PID_VAR: "x1"})
 except ConfigError as exc:
-    assert str(exc) == f"{{PARENT_PID_VAR}}='x1': not a process id", exc
+    assert str(exc) == f"{PARENT_PID_VAR}='x1': not a process id", exc
 else:
     raise AssertionError("a bad pid was accepted")
 print("ok")

@@ -129,9 +129,9 @@ def test_replay_delivers_every_message_in_order_with_original_timing(tmp_path: P
     nav = [r["sequence"] for r in received["received"] if r["topic"] == topics.NAVIGATION.name]
     assert nav == list(range(1, 7))
     expected_s = [0.0]
-    for earlier, later in zip(bag_times, bag_times[1:]):
+    for earlier, later in zip(bag_times, bag_times[1:], strict=False):
         expected_s.append(expected_s[-1] + compressed_delta_ns(later - earlier, MAX_GAP_S) / NS / RATE)
-    errors_s = [(r["wall_s"] - agc[0]["wall_s"]) - due for r, due in zip(agc, expected_s)]
+    errors_s = [(r["wall_s"] - agc[0]["wall_s"]) - due for r, due in zip(agc, expected_s, strict=False)]
     assert max(abs(e) for e in errors_s) <= TIMING_TOLERANCE_S, errors_s
     clock = received["clock_ns"]
     assert clock == sorted(clock) and len(clock) > len(bag_times)  # interpolated between messages

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hga_pointing.config import load_mission
 from hga_pointing.constants import DEG, FLIP_FLOP_DAY
 from hga_pointing.errors import HgaError
 from hga_pointing.model.earth_track import (
@@ -17,7 +18,6 @@ from hga_pointing.model.earth_track import (
     range_margin_rad,
 )
 from hga_pointing.model.frames import HgaMounting
-from hga_pointing.config import load_mission
 from hga_pointing.model.pointing import (
     Solution,
     boresight_in_n,
@@ -61,7 +61,7 @@ def test_vectorised_inversion_matches_pointing(x: float, y: float, z: float) -> 
 def test_vectorised_direction_matches_pointing(trajectory: Trajectory, mounting: HgaMounting) -> None:
     unit_a = trajectory.states(np.arange(0.0, 151.0, 10.0)).earth_unit_a
     vectorised = directions_in_n(mounting, unit_a)
-    for row, direction in zip(vectorised, unit_a):
+    for row, direction in zip(vectorised, unit_a, strict=False):
         assert np.allclose(row, direction_in_n(mounting, direction), atol=1e-12)
 
 

@@ -99,7 +99,7 @@ def test_kepler_propagation_matches_integration_and_reverses() -> None:
     v0 = np.array([-8000.0, 32000.0, 500.0])
     times = np.array([10.0, 45.0, 90.0]) * DAY
     positions, velocities = propagate_kepler(r0, v0, times, MU_SUN)
-    for time_s, position, velocity in zip(times, positions, velocities):
+    for time_s, position, velocity in zip(times, positions, velocities, strict=False):
         final = integrate(r0, v0, float(time_s), MU_SUN)
         assert np.linalg.norm(final[:3] - position) < HIT_TOLERANCE_M
         assert np.linalg.norm(final[3:] - velocity) < 1.0e-3

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import yaml
 
+from hga_pointing.cli.mounting import mission_yaml_text, write_mission_yaml
+from hga_pointing.config import default_path, load_mission
 from hga_pointing.constants import DEG
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.frames import HgaMounting
-from hga_pointing.config import default_path, load_mission
-from hga_pointing.cli.mounting import mission_yaml_text, write_mission_yaml
 from hga_pointing.model.mounting_search import (
     PRIMARY_CALIBRATION_DAYS,
     SECONDARY_CALIBRATION_DAYS,

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hga_pointing.config import load_mission
 from hga_pointing.constants import DEG, POSITION_MODE_RESOLUTION_RAD
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.earth_track import EarthTrack, earth_track
-from hga_pointing.config import load_mission
 from hga_pointing.model.pointing import boresight_in_n
 from hga_pointing.model.profile import (
     CRUISE_S_BAND,
@@ -78,7 +78,7 @@ def test_error_decreases_with_segments_on_a_smooth_track(curvature: float, rate:
     boom = 60.0 * DEG + rate * DEG * days + curvature * DEG * days**2 / 40.0
     dish = 15.0 * DEG + 0.5 * curvature * DEG * np.sin(days / 12.0)
     errors = [approximation_rad(days, boom, dish, n) for n in (1, 2, 4, 8, 16)]
-    assert all(later < earlier for earlier, later in zip(errors, errors[1:]))
+    assert all(later < earlier for earlier, later in zip(errors, errors[1:], strict=False))
 
 
 @pytest.mark.parametrize("phase", ["primary", "secondary"])
@@ -91,7 +91,7 @@ def test_error_decreases_with_segments_on_the_earth_track(
     dish = dense_track.commanded_dish_rad[mask]
     fixed = (trajectory.venus_day,)  # the flyby kink (primary phase only)
     errors = [approximation_rad(days, boom, dish, n, fixed) for n in range(1, 13)]
-    assert all(later < earlier for earlier, later in zip(errors, errors[1:]))
+    assert all(later < earlier for earlier, later in zip(errors, errors[1:], strict=False))
 
 
 def test_fixed_knot_moves_the_nearest_interior_knot() -> None:

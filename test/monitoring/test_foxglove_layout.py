@@ -27,11 +27,11 @@ def resolve(path: str) -> str:
         assert match, f"{path}: {part!r} is not a field"
         fields = dict(store.fielddefs[type_name][1])
         assert match.group(1) in fields, f"{path}: {type_name} has no field {match.group(1)!r}"
-        kind, detail = fields[match.group(1)]
+        _kind, detail = fields[match.group(1)]
         if match.group(2) is not None:  # an array element: fixed-size arrays are (element, size)
-            (element_kind, element), size = detail
+            (_element_kind, element), size = detail
             assert size == 0 or int(match.group(2)) < size, f"{path}: index beyond {size}"
-            kind, detail = element_kind, element
+            detail = element
         type_name = detail if isinstance(detail, str) else detail[0]
     return type_name
 

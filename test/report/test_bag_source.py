@@ -10,7 +10,6 @@ must be its estimate message.
 from __future__ import annotations
 
 import math
-
 from pathlib import Path
 from typing import Any
 

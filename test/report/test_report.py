@@ -148,7 +148,7 @@ ALWAYS_DRAWN = {key: name for key, name in FIGURE_FILES.items() if key != "acqui
 
 def test_json_report_has_every_figure_as_a_real_png(json_report: ReportResult) -> None:
     assert set(json_report.figures) == set(ALWAYS_DRAWN)
-    for key, name in ALWAYS_DRAWN.items():
+    for _key, name in ALWAYS_DRAWN.items():
         check_png(json_report.out_dir / name)
 
 

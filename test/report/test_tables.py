@@ -7,6 +7,7 @@ import pytest
 
 from hga_pointing.constants import MEMO_RESIDUAL_CALIBRATION_ERROR_DEG, MEMO_WORST_CASE_S_DEG
 from hga_pointing.model.error_model import PARAMETER_NAMES
+from hga_pointing.report.figures import last_motion_sign
 from hga_pointing.report.memo_tables import MEMO_TABLE3, MEMO_TABLE4, TABLE4_COLUMNS
 from hga_pointing.report.tables import (
     fmt,
@@ -18,7 +19,6 @@ from hga_pointing.report.tables import (
     table4_markdown,
 )
 from hga_pointing.report.traces import slew_windows_from_moving
-from hga_pointing.report.figures import last_motion_sign
 
 
 def _cal(number: int, value: float) -> dict:
@@ -72,7 +72,8 @@ def test_memo_table4_items_as_transcribed_against_its_totals() -> None:
     for column in TABLE4_COLUMNS:
         x_items = sum(v[column] for k, v in MEMO_TABLE4["x"].items() if k != "total")
         assert x_items == pytest.approx(MEMO_TABLE4["x"]["total"][column], abs=0.005), column
-        s_excess = sum(v[column] for k, v in MEMO_TABLE4["s"].items() if k != "total") - MEMO_TABLE4["s"]["total"][column]
+        s_items = sum(v[column] for k, v in MEMO_TABLE4["s"].items() if k != "total")
+        s_excess = s_items - MEMO_TABLE4["s"]["total"][column]
         if column in ("a_priori", 1):
             assert s_excess == pytest.approx(0.0, abs=0.005), column
         else:

@@ -25,9 +25,9 @@ from hga_pointing.model.pattern import relative_gain_db
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import GimbalRecord, NavRecord
 from hga_pointing.sequencing.acquisition import (
+    AcquisitionResult,
     AcquisitionSearch,
     Probe,
-    AcquisitionResult,
     check_settings,
     in_main_lobe,
     main_lobe_threshold_dbm,

@@ -35,7 +35,8 @@ def execute(
 ) -> list[tuple[AxisState, AxisState, BacklashState, BacklashState]]:
     """Run the pattern's timed commands on ``aps``; state of both axes at the end of every slot."""
     commands = list(pattern.timed_commands(aps.time_s))
-    slot_ends = [start + p.dwell_s for start, p in zip(pattern.slot_start_times_s(aps.time_s), pattern.points)]
+    slot_ends = [start + p.dwell_s
+                 for start, p in zip(pattern.slot_start_times_s(aps.time_s), pattern.points, strict=False)]
     out = []
     for end in slot_ends:
         while commands and commands[0].time_s < end:
@@ -84,7 +85,7 @@ def test_initial_box_shaft_lands_on_intended_angles_through_internal_backlash() 
     pattern = initial_box_pattern(EXPECTED_BOOM, EXPECTED_DISH)
     aps = random_aps(3, null_boom=0.9 * DEG, null_dish=-1.4 * DEG)
     states = execute(pattern, aps)
-    for point, (boom, dish, _, _) in zip(pattern.points, states):
+    for point, (boom, dish, _, _) in zip(pattern.points, states, strict=False):
         if point.use == "setup" and point.label == "acquire":
             continue
         boom_cmd, dish_cmd = pattern.commanded_angles_rad(point)
@@ -96,7 +97,7 @@ def test_initial_box_leaves_structural_backlash_uncompensated() -> None:
     """After a reversal the antenna sits on the other side of the structural gap (calibrations 1-2)."""
     pattern = initial_box_pattern(EXPECTED_BOOM, EXPECTED_DISH)
     states = execute(pattern, random_aps(4))
-    for point, (_, _, boom_bl, dish_bl) in zip(pattern.points, states):
+    for point, (_, _, boom_bl, dish_bl) in zip(pattern.points, states, strict=False):
         if point.label == "acquire":
             continue
         assert boom_bl.structural_side == point.boom_side
@@ -133,7 +134,7 @@ def test_revised_pattern_keeps_pointing_data_on_one_side_of_hysteresis(seed: int
     pattern = revised_backlash_pattern(EXPECTED_BOOM, EXPECTED_DISH)
     aps = random_aps(seed, null_boom=0.4 * DEG, null_dish=-0.2 * DEG)
     states = dict()
-    for point, state in zip(pattern.points, execute(pattern, aps)):
+    for point, state in zip(pattern.points, execute(pattern, aps), strict=False):
         if point.use != "setup":
             states[point.index] = state
     for index in (1, 2, 3, 5, 7, 8, 9):

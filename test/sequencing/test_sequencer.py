@@ -18,8 +18,8 @@ import pytest
 
 from hga_pointing.config import load_mission, load_schedule
 from hga_pointing.constants import DEG, POSITION_MODE_RESOLUTION_RAD, SECONDS_PER_DAY, SLEW_RATE_HIGH_RAD_PER_S
-from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.actuator import ApsCommand
+from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.pointing import Solution, a_to_n, direction_in_n, nominal_solutions
 from hga_pointing.records import GimbalRecord, NavRecord
 from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored

@@ -61,7 +61,7 @@ def test_arbitrary_streams_never_crash_and_usable_times_never_decrease(samples: 
             usable_times.append(time_s)
         else:
             assert mon.last_problem
-    non_restart = all(b >= a for a, b in zip(usable_times, usable_times[1:])) or mon.restarts > 0
+    non_restart = all(b >= a for a, b in zip(usable_times, usable_times[1:], strict=False)) or mon.restarts > 0
     assert non_restart
     assert mon.received + mon.dropped == len(samples)
 

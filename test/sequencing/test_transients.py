@@ -15,7 +15,6 @@ from hga_pointing.errors import ConfigError, HgaError
 from hga_pointing.model.agc import AgcConfig, AgcReceiver, AgcSample
 from hga_pointing.sequencing.transients import (
     TransientConfig,
-    TransientDecision,
     TransientRejector,
     reject_agc_samples,
     reject_transients,
@@ -91,7 +90,7 @@ def _stream(times, values, windows, config=None, valid=None, reasons=None, open_
         events += [(start, "start", stop), (stop, "stop", None)] if open_windows else [(start, "add", stop)]
     events.sort(key=lambda e: (e[0], e[1] != "start"))
     decisions, delays = [], []
-    for i, (t, v) in enumerate(zip(times, values)):
+    for i, (t, v) in enumerate(zip(times, values, strict=False)):
         while events and events[0][0] < t:
             when, kind, stop = events.pop(0)
             if kind == "add":
@@ -182,7 +181,7 @@ def test_settling_keeps_rejecting_until_level_is_stable() -> None:
 
 def test_reject_agc_samples_flags_copies() -> None:
     times, values, windows = synthetic(6)
-    samples = [AgcSample(float(t), "X", float(v), 0.05) for t, v in zip(times, values)]
+    samples = [AgcSample(float(t), "X", float(v), 0.05) for t, v in zip(times, values, strict=False)]
     flagged = reject_agc_samples(samples, windows)
     batch = reject_transients(times, values, windows)
     assert [s.valid for s in flagged] == list(batch.valid)

@@ -8,9 +8,9 @@ import zlib
 import numpy as np
 import pytest
 
+from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.errors import CommandError
 from hga_pointing.sim import seeds
-from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.sim.clock import MissionClock
 
 # --- clock ------------------------------------------------------------------------------

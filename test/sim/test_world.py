@@ -11,9 +11,9 @@ import pytest
 from hga_pointing.config import Truth
 from hga_pointing.constants import DEG, SECONDS_PER_DAY
 from hga_pointing.errors import ConfigError
-from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.estimation.measurement import Observation, expected_signal_dbm
 from hga_pointing.model.attitude import null_offsets_rad
+from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.error_model import Z11
 from hga_pointing.model.pointing import Solution, direction_in_n, nominal_solutions
 from hga_pointing.sim import seeds

@@ -56,11 +56,12 @@ class NodeProcess:
             self.proc.send_signal(sig)
             try:
                 self.proc.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
+            except subprocess.TimeoutExpired as exc:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait(timeout=5)
                 self._log.close()
-                raise AssertionError(f"{self.name} did not stop within {timeout_s} s of signal {sig}:\n{self.log()}")
+                raise AssertionError(f"{self.name} did not stop within {timeout_s} s of signal {sig}:\n"
+                                     f"{self.log()}") from exc
         self._log.close()
         return self.proc.returncode
 

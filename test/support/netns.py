@@ -264,7 +264,7 @@ def segment_link(tmp_dir: Path, *, lease_s: float = 20.0, announce_s: float = 3.
     addresses = {"sc": f"{SUBNET}.1", "gnd": f"{SUBNET}.2"}
     created: list[str] = []
     try:
-        for side, name in names.items():
+        for _side, name in names.items():
             out = _ip("netns", "add", name, check=False)
             if out.returncode != 0:
                 _skip(f"'ip netns add {name}' failed: {out.stderr.strip()}")

@@ -58,7 +58,7 @@ class RtpsSniffer:
         while not self._stop.is_set():
             try:
                 frame, address = self._sock.recvfrom(65535)
-            except (TimeoutError, socket.timeout):
+            except TimeoutError:
                 continue
             except OSError:
                 return

@@ -26,8 +26,14 @@ import time
 import rclpy
 from rosgraph_msgs.msg import Clock
 
-from hga_msgs.msg import (AgcMeasurement, AttitudeTelemetry, CalibrationStatus, GimbalTelemetry, Navigation,
-                          TruthParameters)
+from hga_msgs.msg import (
+    AgcMeasurement,
+    AttitudeTelemetry,
+    CalibrationStatus,
+    GimbalTelemetry,
+    Navigation,
+    TruthParameters,
+)
 from hga_pointing import topics
 from hga_pointing.nodes.common import qos_profile, stamp_from_s
 from hga_pointing.ros_env import ensure_loopback_dds

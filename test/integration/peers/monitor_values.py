@@ -80,7 +80,7 @@ def _value(slot: Any, seed: int) -> Any:
 
 def fill(message: Any, seed: int) -> Any:
     """Give every field of ``message`` a value derived from ``seed`` and its position."""
-    for index, (name, slot) in enumerate(zip(message.get_fields_and_field_types(), message.SLOT_TYPES)):
+    for index, (name, slot) in enumerate(zip(message.get_fields_and_field_types(), message.SLOT_TYPES, strict=False)):
         setattr(message, name, _value(slot, seed * 37 + index * 5 + 1))
     return message
 
