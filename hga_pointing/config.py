@@ -164,7 +164,8 @@ def _construct_unique_mapping(loader: _UniqueKeyLoader, node: yaml.MappingNode, 
                 None, None, f"duplicated key {key!r}", key_node.start_mark
             )
         seen.add(key)
-    return loader.construct_mapping(node, deep=deep)
+    mapping: dict[Any, Any] = loader.construct_mapping(node, deep=deep)
+    return mapping
 
 
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_unique_mapping)
@@ -246,7 +247,7 @@ def _number(
 
 
 def _integer(node: Any, where: _Where, *, minimum: int | None = None) -> int:
-    if isinstance(node, bool) or not isinstance(node, int):
+    if not isinstance(node, int) or isinstance(node, bool):
         raise where.error(f"must be an integer, got {_describe(node)}")
     if minimum is not None and node < minimum:
         raise where.error(f"must be >= {minimum}, got {node!r}")

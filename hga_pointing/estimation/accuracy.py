@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -139,7 +140,7 @@ def _checked_covariance(cov_si: FloatArray) -> FloatArray:
 
 def pointing_covariance(sensitivity: FloatArray, cov_si: FloatArray) -> FloatArray:
     """2 x 2 pointing covariance J P J^T in (G x, G y), rad^2."""
-    jacobian = np.asarray(sensitivity, dtype=float)
+    jacobian = np.asarray(sensitivity, dtype=np.float64)
     covariance = jacobian @ _checked_covariance(cov_si) @ jacobian.T
     return 0.5 * (covariance + covariance.T)
 
@@ -309,7 +310,8 @@ def gimbal_compensation_matrix(
     if abs(determinant) < GIMBAL_LOCK_COS_LIMIT:
         raise HgaError(f"gimbal compensation: gimbal lock, det d(xi)/d(psi) = {determinant:.3g}")
     sensitivity = pointing_sensitivity(chain, beta_s_rad, earth_unit_a, z_si, alpha_x_rad)
-    return -np.linalg.solve(rates, sensitivity)
+    # numpy's stubs type linalg.solve as floating[Any]; of float64 arrays it is float64.
+    return -cast(FloatArray, np.linalg.solve(rates, sensitivity))
 
 
 def gimbal_compensation_covariance(

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -103,6 +104,12 @@ class JointSolution:
         return np.sqrt(np.maximum(np.diag(self.gap_cov), 0.0))
 
 
+@overload
+def side_offset_rad(side: float, gap_rad: float) -> float: ...
+@overload
+def side_offset_rad(side: FloatArray, gap_rad: float | FloatArray) -> FloatArray: ...
+@overload
+def side_offset_rad(side: float | FloatArray, gap_rad: FloatArray) -> FloatArray: ...
 def side_offset_rad(side: float | FloatArray, gap_rad: float | FloatArray) -> float | FloatArray:
     """Telemetry -> antenna correction: the antenna lags the shaft by half the gap
     behind the direction of the last motion (side +1 after clockwise motion).
@@ -132,6 +139,12 @@ class _Layout:
         return N_PARAMS + 2 + self.counts[0] + self.counts[1]
 
 
+@overload
+def _model(theta: FloatArray, base: FloatArray, layout: _Layout, mounting: HgaMounting,
+           with_jacobian: Literal[True] = True) -> tuple[FloatArray, FloatArray]: ...
+@overload
+def _model(theta: FloatArray, base: FloatArray, layout: _Layout, mounting: HgaMounting,
+           with_jacobian: Literal[False]) -> tuple[FloatArray, None]: ...
 def _model(theta: FloatArray, base: FloatArray, layout: _Layout, mounting: HgaMounting,
            with_jacobian: bool = True) -> tuple[FloatArray, FloatArray | None]:
     """Predicted signals (n,) and the joint Jacobian (n, size) at ``theta``.

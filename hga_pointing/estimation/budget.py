@@ -105,8 +105,9 @@ def limit_cycle_deviation_rad(
         raise HgaError(f"budget: deadband_rad must be >= 0, got {deadband_rad!r}")
     nominal = _boresight_a(geometry, 0.0, 0.0, 0.0, alpha_x_rad)
     return max(
-        _angle_between(nominal, _boresight_a(geometry, *(s * deadband_rad for s in signs), alpha_x_rad))
-        for signs in itertools.product((-1.0, 1.0), repeat=3)
+        _angle_between(nominal, _boresight_a(geometry, pitch * deadband_rad, yaw * deadband_rad,
+                                             roll * deadband_rad, alpha_x_rad))
+        for pitch, yaw, roll in itertools.product((-1.0, 1.0), repeat=3)
     )
 
 

@@ -179,13 +179,13 @@ def finish_reports(world: WorldConfig, truth_signal: TruthSignal, navigation: Na
 
     encounters: dict[str, Any] = {}
     for name, day in (("venus", memo.VENUS_ENCOUNTER_DAY), ("mercury", memo.MERCURY_ENCOUNTER_DAY)):
-        rep = last_before(day)
-        if rep is None:
+        source = last_before(day)
+        if source is None:
             continue
-        res = results[rep["index"]]
-        acc = accuracy_at(world, _nav_for_day(navigation, day), Solution(rep["solution"]), res.cov, res.mean)
+        res = results[source["index"]]
+        acc = accuracy_at(world, _nav_for_day(navigation, day), Solution(source["solution"]), res.cov, res.mean)
         encounters[name] = {
-            "day": day, "from_calibration": rep["number"],
+            "day": day, "from_calibration": source["number"],
             "ellipse_1sigma_semimajor_arcmin": acc.ellipse_1sigma.semi_major_arcmin,
             "ellipse_1sigma_semiminor_arcmin": acc.ellipse_1sigma.semi_minor_arcmin,
             "ellipse_3sigma_semimajor_arcmin": acc.ellipse_3sigma.semi_major_arcmin,

@@ -38,7 +38,7 @@ import enum
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
@@ -178,7 +178,7 @@ def _as_vector(values: ArrayLike, what: str) -> FloatArray:
 
 def _as_covariance(values: ArrayLike, what: str) -> FloatArray:
     """A finite, symmetric, positive semi-definite 11x11 matrix, or ConfigError."""
-    cov = np.array(values, dtype=float)
+    cov = np.array(values, dtype=np.float64)
     if cov.shape != (N_PARAMS, N_PARAMS) or not np.all(np.isfinite(cov)):
         raise ConfigError(f"{what} must be a finite {N_PARAMS}x{N_PARAMS} matrix, got shape {cov.shape}")
     scale = max(float(np.max(np.abs(cov))), 1.0e-300)
@@ -397,7 +397,8 @@ class CalibrationFilter:
         variances = self.noise_variance_db2 + np.array([obs.extra_variance_db2 for obs in observations], dtype=float)
         times = [obs.time_s for obs in observations]
         x0, p0, time0 = self._x.copy(), self._P.copy(), self.last_time_s
-        prior_info = np.linalg.pinv(p0, hermitian=True)
+        # numpy's stubs type linalg.pinv as floating[Any]; of a float64 matrix it is float64.
+        prior_info = cast(FloatArray, np.linalg.pinv(p0, hermitian=True))
         prior_sigma = np.maximum(np.sqrt(np.diag(p0)), 1.0e-300)
         reference = x0.copy() if initial_reference is None else _as_vector(initial_reference, "initial_reference")
         converged = False

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -263,7 +264,8 @@ def signal_from_geometry(z: ArrayLike, geom: MeasurementGeometry) -> FloatArray:
     """Expected signal z11 + relative gain(theta(z), z10), dBm; shape () or (n,)."""
     z_si = _check_z(z)
     theta = _cone_angle(_direction(z_si, geom))
-    return z_si[Z11] + relative_gain_db(theta, z_si[Z10])
+    signal: FloatArray = z_si[Z11] + relative_gain_db(theta, z_si[Z10])
+    return signal
 
 
 def jacobian_from_geometry(z: ArrayLike, geom: MeasurementGeometry) -> FloatArray:
@@ -347,7 +349,8 @@ def signal_map_dbm(z: ArrayLike, mounting: HgaMounting, earth_unit_a: ArrayLike,
     the gimbal plane: what the report draws an acquisition search over).
     """
     boom, dish = np.broadcast_arrays(np.asarray(boom_rad, dtype=float), np.asarray(dish_rad, dtype=float))
-    earth = tuple(float(v) for v in np.asarray(earth_unit_a, dtype=float))
+    # Observation checks that there are three components.
+    earth = cast("tuple[float, float, float]", tuple(float(v) for v in np.asarray(earth_unit_a, dtype=float)))
     observations = [Observation(0.0, 0.0, float(b), float(d), 0.0, 0.0, 0.0, earth, float(beta_s_rad))
                     for b, d in zip(boom.ravel(), dish.ravel(), strict=True)]
     flat = signal_from_geometry(z, geometry_batch(observations, mounting))

@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 from collections import Counter, deque
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -55,6 +55,7 @@ from hga_pointing.constants import (
 )
 from hga_pointing.errors import HgaError, MeasurementError
 from hga_pointing.estimation.backlash import (
+    JointSolution,
     SidedObservation,
     quantisation_covariance,
     side_offset_rad,
@@ -113,6 +114,8 @@ SEARCH_SIGMAS = np.arange(-3.0, 3.01, 0.5)
 """Coarse search grid over z7 and z9, in prior sigmas."""
 BRIGHTEST_MIN_OFFSET_RAD = math.radians(0.5)
 """The brightest sample's angles off the prior's compensated angles before a second grid is laid there."""
+_Telemetry = TypeVar("_Telemetry", AttitudeRecord, GimbalRecord, NavRecord, StatusRecord)
+"""A record kept in one of a pass's time-ordered input buffers."""
 
 
 @dataclass(frozen=True)
@@ -384,7 +387,7 @@ class CalibrationPass:
         self._agc_pending.append(rec)
         self._drain()
 
-    def _covered_past_end(self, buffer: deque) -> bool:
+    def _covered_past_end(self, buffer: deque[_Telemetry]) -> bool:
         """True once the pass has ended and ``buffer`` holds a record :data:`HISTORY_S`
         past the end: later records of that stream cannot change a decision (no AGC
         sample after the end is used), so they are not kept.  Without this, the
@@ -393,7 +396,7 @@ class CalibrationPass:
         return self.end_s is not None and bool(buffer) and buffer[-1].time_s >= self.end_s + HISTORY_S
 
     # --- processing ---------------------------------------------------------------
-    def _prune(self, buffer: deque, now_s: float, keep: float = HISTORY_S) -> None:
+    def _prune(self, buffer: deque[_Telemetry], now_s: float, keep: float = HISTORY_S) -> None:
         """Forget records no undecided AGC sample can need.
 
         The horizon follows the AGC stream, not the newest record: when the
@@ -611,8 +614,8 @@ class CalibrationPass:
             # equivalent white variance n_point x (dS/dpsi x side x sigma_g / 2)^2.
             for column, axis in ((6, "boom"), (8, "dish")):
                 extra = extra + counts * (jac[:, column] * 0.5 * self.backlash_sigma_rad[axis]) ** 2
-        for axis in range(3):
-            extra = extra + jac[:, axis] ** 2 * TELEMETRY_SIGMA_RAD[axis] ** 2
+        for k in range(3):
+            extra = extra + jac[:, k] ** 2 * TELEMETRY_SIGMA_RAD[k] ** 2
         return [replace(o, extra_variance_db2=float(v)) for o, v in zip(observations, extra, strict=True)]
 
     def solve(self, quick: bool = False) -> tuple[CalibrationFilter, bool]:
@@ -733,7 +736,7 @@ class CalibrationPass:
             return None
         return z
 
-    def _solve_joint(self, start: NDArray[np.float64]):  # -> JointSolution
+    def _solve_joint(self, start: NDArray[np.float64]) -> JointSolution:
         """The joint (z, gap) solution over every accepted sample, from ``start``."""
         reference = start
         observations = self._corrected(self.samples, reference, filter_stage=False)

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -64,9 +64,12 @@ KINDS = ("nav", "status", "attitude", "gimbal", "agc")
 _METHOD = {"nav": "on_nav", "status": "on_status", "attitude": "on_attitude", "gimbal": "on_gimbal",
            "agc": "on_agc"}
 _MONITOR = {"nav": "nav", "status": "status", "attitude": "attitude", "gimbal": "gimbal", "agc": "agc_x"}
-_RECORD = {topics.NAVIGATION.name: ("nav", nav_record), topics.STATUS.name: ("status", status_record),
-           topics.ATTITUDE_TELEMETRY.name: ("attitude", attitude_record),
-           topics.GIMBAL_TELEMETRY.name: ("gimbal", gimbal_record), topics.AGC_X.name: ("agc", agc_record)}
+# The record's type follows from its kind (the first element), which mypy cannot narrow on: Any.
+_RECORD: dict[str, tuple[str, Callable[[Any], Any]]] = {
+    topics.NAVIGATION.name: ("nav", nav_record), topics.STATUS.name: ("status", status_record),
+    topics.ATTITUDE_TELEMETRY.name: ("attitude", attitude_record),
+    topics.GIMBAL_TELEMETRY.name: ("gimbal", gimbal_record), topics.AGC_X.name: ("agc", agc_record),
+}
 
 
 def _vector(params: Any) -> NDArray[np.float64]:

@@ -11,7 +11,7 @@ from typing import Any
 from hga_pointing import constants as memo
 
 
-def _memo(table: dict, key: object) -> str:
+def _memo(table: dict[Any, float], key: object) -> str:
     value = table.get(key)
     return "   -  " if value is None else f"{value:6.2f}"
 

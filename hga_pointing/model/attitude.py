@@ -42,7 +42,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from hga_pointing.constants import (
     LIMIT_CYCLE_DEADBAND_RAD,
@@ -279,9 +279,9 @@ def _quantise(value: float, step: float) -> float:
     return math.floor(value / step + 0.5) * step
 
 
-def null_offsets_rad(z_si: ArrayLike, beta_s_rad: float) -> np.ndarray:
+def null_offsets_rad(z_si: ArrayLike, beta_s_rad: float) -> NDArray[np.float64]:
     """e1 of Eq. (7): the (pitch, yaw, roll) sensor null offsets for the true z."""
-    z = np.asarray(z_si, dtype=float)
+    z = np.asarray(z_si, dtype=np.float64)
     return error_vector_matrices(beta_s_rad)[0] @ z[:N_GEOMETRIC]
 
 

@@ -81,16 +81,18 @@ def range_margin_rad(boom_rad: ArrayLike, dish_rad: ArrayLike) -> NDArray[np.flo
     """Signed distance of (boom, dish) from the nearest range edge, rad; >= 0 is reachable."""
     boom = np.asarray(boom_rad, dtype=float)
     dish = np.asarray(dish_rad, dtype=float)
-    return np.minimum.reduce(
+    margin: NDArray[np.float64] = np.minimum.reduce(
         [boom - BOOM_MIN_RAD, BOOM_MAX_RAD - boom, dish - DISH_MIN_RAD, DISH_MAX_RAD - dish]
     )
+    return margin
 
 
 def directions_in_n(mounting: HgaMounting, earth_unit_a: ArrayLike) -> NDArray[np.float64]:
     """Vectorised :func:`~hga_pointing.model.pointing.direction_in_n` for (n, 3) vectors."""
     u = np.atleast_2d(np.asarray(earth_unit_a, dtype=float))
     n = u @ a_to_n(mounting).T
-    return n / np.linalg.norm(n, axis=1, keepdims=True)
+    units: NDArray[np.float64] = n / np.linalg.norm(n, axis=1, keepdims=True)
+    return units
 
 
 @dataclass(frozen=True)

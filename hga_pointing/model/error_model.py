@@ -87,17 +87,17 @@ Z10 = 9
 Z11 = 10
 """Index of z11 (signal level) in the parameter vector."""
 
-_TABLE_SCALE = np.array([p.si_per_table_unit for p in PARAMETERS])
+_TABLE_SCALE = np.array([p.si_per_table_unit for p in PARAMETERS], dtype=np.float64)
 
 
 def to_table_units(z_si: NDArray[np.float64]) -> NDArray[np.float64]:
     """SI parameter vector (or 1-sigma vector) -> Table 3 units."""
-    return np.asarray(z_si, dtype=float) / _TABLE_SCALE
+    return np.asarray(z_si, dtype=np.float64) / _TABLE_SCALE
 
 
 def from_table_units(z_table: NDArray[np.float64]) -> NDArray[np.float64]:
     """Table 3 units -> SI parameter vector (or 1-sigma vector)."""
-    return np.asarray(z_table, dtype=float) * _TABLE_SCALE
+    return np.asarray(z_table, dtype=np.float64) * _TABLE_SCALE
 
 
 def covariance_to_table_units(cov_si: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -153,7 +153,7 @@ def epsilon(
     chain: FrameChain, z_si: NDArray[np.float64], beta_s_rad: float, alpha_x_rad: float = ALPHA_X_RAD
 ) -> NDArray[np.float64]:
     """eps = col(eps1, eps2, eps3) of Eq. (4), radians, in frame G."""
-    return epsilon_matrix(chain, beta_s_rad, alpha_x_rad) @ np.asarray(z_si, dtype=float)[:N_GEOMETRIC]
+    return epsilon_matrix(chain, beta_s_rad, alpha_x_rad) @ np.asarray(z_si, dtype=np.float64)[:N_GEOMETRIC]
 
 
 def skew_e(eps: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -36,7 +36,7 @@ from hga_pointing.constants import ALPHA_X_RAD
 
 Matrix = NDArray[np.float64]
 
-BORESIGHT_G = np.array([0.0, 0.0, 1.0])
+BORESIGHT_G = np.array([0.0, 0.0, 1.0], dtype=np.float64)
 """HGA boresight unit vector zeta = col(0, 0, 1) in frame G (Eq. 5)."""
 
 
@@ -144,7 +144,7 @@ def frame_chain(
 
 def earth_in_hga(chain: FrameChain, earth_unit_a: NDArray[np.float64]) -> NDArray[np.float64]:
     """Return T50 nu_E: the error-free spacecraft-Earth direction in frame G."""
-    return chain.t50 @ np.asarray(earth_unit_a, dtype=float)
+    return chain.t50 @ np.asarray(earth_unit_a, dtype=np.float64)
 
 
 def cone_angle_rad(direction_g: NDArray[np.float64]) -> float:

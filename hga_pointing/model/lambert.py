@@ -144,7 +144,7 @@ def solve_lambert(
         # that a bracket [z_lo, z_hi] always contains exactly one root.
         y = y_of_z(z)
         if y <= 0.0:
-            return y - sqrt_mu_t
+            return float(y - sqrt_mu_t)
         c = float(stumpff_c(z))
         s = float(stumpff_s(z))
         return float((y / c) ** 1.5 * s + a_coef * np.sqrt(y) - sqrt_mu_t)

@@ -264,8 +264,9 @@ def search_mounting(
                                         np.floor(half_width / fine_step_deg) + 1)
     for flat in order:
         row, col = np.unravel_index(flat, coarse.shape)
-        fine_clocks = np.round(clocks[row] + offsets, DECIMALS)
-        fine_cones = np.round(np.clip(cones[col] + offsets, 0.0, 180.0), DECIMALS)
+        # ndarray.round, which is what np.round calls (numpy's stubs give np.round here a float16 result).
+        fine_clocks = (clocks[row] + offsets).round(DECIMALS)
+        fine_cones = np.clip(cones[col] + offsets, 0.0, 180.0).round(DECIMALS)
         fine = objective_grid(days, unit_a, fine_clocks, fine_cones, shortfall_weight_deg_per_day)
         i, j = np.unravel_index(int(np.argmax(fine)), fine.shape)
         if fine[i, j] > best[0]:

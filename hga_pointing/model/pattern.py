@@ -60,7 +60,7 @@ _SIN_THETA_MIN = 1.0e-12
 
 def _floor_power(floor_db: float) -> float:
     """The power ratio (sin u / u)^2 corresponding to ``floor_db``."""
-    return 10.0 ** (floor_db / 10.0)
+    return float(10.0 ** (floor_db / 10.0))
 
 
 def _sinc_amplitude(u: FloatArray) -> FloatArray:
@@ -336,4 +336,5 @@ def band_cone_angle_rad(direction_g: ArrayLike, band: BandPattern) -> FloatArray
     c0 = b[1] * d2 - b[2] * d1
     c1 = b[2] * d0 - b[0] * d2
     c2 = b[0] * d1 - b[1] * d0
-    return np.arctan2(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2), b[0] * d0 + b[1] * d1 + b[2] * d2)
+    angle: FloatArray = np.arctan2(np.sqrt(c0 * c0 + c1 * c1 + c2 * c2), b[0] * d0 + b[1] * d1 + b[2] * d2)
+    return angle

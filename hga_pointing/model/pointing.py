@@ -72,7 +72,7 @@ def a_to_n(mounting: HgaMounting, alpha_x_rad: float | None = None) -> NDArray[n
 
 def direction_in_n(mounting: HgaMounting, direction_a: NDArray[np.float64]) -> NDArray[np.float64]:
     """Components in frame N of a unit vector given in the celestial frame A."""
-    v = a_to_n(mounting) @ np.asarray(direction_a, dtype=float)
+    v = a_to_n(mounting) @ np.asarray(direction_a, dtype=np.float64)
     return v / np.linalg.norm(v)
 
 
@@ -106,4 +106,4 @@ def nominal_solutions(direction_n: NDArray[np.float64]) -> tuple[GimbalAngles, G
 
 def boresight_in_n(boom_rad: float, dish_rad: float) -> NDArray[np.float64]:
     """The error-free boresight direction in frame N for given shaft angles."""
-    return (rot(dish_rad, 2) @ rot(boom_rad, 1)).T @ np.array([0.0, 0.0, 1.0])
+    return (rot(dish_rad, 2) @ rot(boom_rad, 1)).T @ np.array([0.0, 0.0, 1.0], dtype=np.float64)

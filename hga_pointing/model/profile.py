@@ -74,7 +74,8 @@ def boresight_angle_rad(
     second = boresight_in_n_array(boom_b_rad, dish_b_rad)
     cross = np.linalg.norm(np.cross(first, second), axis=-1)
     dot = np.sum(first * second, axis=-1)
-    return np.arctan2(cross, dot)
+    angle: FloatArray = np.arctan2(cross, dot)
+    return angle
 
 
 @dataclass(frozen=True)
@@ -221,7 +222,7 @@ def stair_step_by_interval(
     _check_resolution(resolution_rad)
     interval_day = update_interval_s / SECONDS_PER_DAY
     count = int(np.ceil((end_day - start_day) / interval_day - 1.0e-9))
-    command_days = start_day + interval_day * np.arange(count)
+    command_days = start_day + interval_day * np.arange(count, dtype=np.float64)
     centre_days = np.minimum(command_days + 0.5 * interval_day, end_day)
     boom, dish = profile.evaluate(centre_days)
     return StairStepCommands(command_days, quantise(boom, resolution_rad), quantise(dish, resolution_rad))

@@ -107,7 +107,8 @@ ECLIPTIC_POLE_ICRF = np.array([0.0, -np.sin(OBLIQUITY_J2000_RAD), np.cos(OBLIQUI
 
 
 def _unit_rows(vectors: NDArray[np.float64]) -> NDArray[np.float64]:
-    return vectors / np.linalg.norm(vectors, axis=-1, keepdims=True)
+    units: NDArray[np.float64] = vectors / np.linalg.norm(vectors, axis=-1, keepdims=True)
+    return units
 
 
 class Ephemeris:
@@ -295,7 +296,8 @@ class Trajectory:
         half_step_day = 0.01
         ahead = self.ephemeris.heliocentric_m("earth", self.launch_jd + half_step_day)[0]
         behind = self.ephemeris.heliocentric_m("earth", self.launch_jd - half_step_day)[0]
-        return (ahead - behind) / (2.0 * half_step_day * SECONDS_PER_DAY)
+        velocity: NDArray[np.float64] = (ahead - behind) / (2.0 * half_step_day * SECONDS_PER_DAY)
+        return velocity
 
     @classmethod
     def default(cls) -> Trajectory:

@@ -358,11 +358,13 @@ class _PatternBuilder:
                 offset_s += (duration or 0.0) + COMMAND_MARGIN_S
         commands.sort(key=lambda c: c.offset_s)
         sides = {axis: planner.last_direction for axis, planner in self.axes.items()}
-        angles = {axis: planner.angle_rad for axis, planner in self.axes.items()}
+        boom_rad, dish_rad = self.axes["boom"].angle_rad, self.axes["dish"].angle_rad
+        # Every pattern's first point (the set-up's acquire) positions both axes.
+        assert boom_rad is not None and dish_rad is not None
         point = PatternPoint(
             index=index,
-            boom_offset_rad=float(angles["boom"]) - self.expected["boom"],
-            dish_offset_rad=float(angles["dish"]) - self.expected["dish"],
+            boom_offset_rad=float(boom_rad) - self.expected["boom"],
+            dish_offset_rad=float(dish_rad) - self.expected["dish"],
             commands=tuple(commands),
             dwell_s=self.dwell_s,
             use=use,

@@ -1083,7 +1083,7 @@ class CalibrationSequencer:
             "level": None if self._level is None else list(self._level), "judged": self._judged,
         }
 
-    def restore(self, state: dict, time_s: float) -> None:
+    def restore(self, state: dict[str, Any], time_s: float) -> None:
         """Continue from a state saved at ``time_s``.
 
         A pattern in progress resumes with the commands not yet issued at the

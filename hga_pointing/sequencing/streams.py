@@ -19,6 +19,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 
 class Verdict(enum.Enum):
@@ -110,11 +111,11 @@ class StreamMonitor:
                 "problems": list(self._history)}
 
     @classmethod
-    def from_state_dict(cls, state: dict[str, object]) -> StreamMonitor:
+    def from_state_dict(cls, state: dict[str, Any]) -> StreamMonitor:
         """The monitor :meth:`to_state_dict` saved; it goes on checking where that one stopped."""
         known = {f.name for f in fields(cls)} - {"_history"}
-        return cls(**{k: v for k, v in state.items() if k in known},  # type: ignore[arg-type]
-                   _history=[str(p) for p in state.get("problems", [])])  # type: ignore[union-attr]
+        return cls(**{k: v for k, v in state.items() if k in known},
+                   _history=[str(p) for p in state.get("problems", [])])
 
     @property
     def problems(self) -> list[str]:

@@ -74,7 +74,7 @@ class MissionClock:
         same way."""
         following = self.now_s + self.step_s
         jumped = jump_to_s is not None and math.isfinite(jump_to_s) and jump_to_s > following
-        self.now_s = min(jump_to_s if jumped else following, self.end_s)  # type: ignore[type-var]
+        self.now_s = min(jump_to_s if jump_to_s is not None and jumped else following, self.end_s)
         return jumped
 
     def jump_to_days(self, days_from_launch: float) -> float:

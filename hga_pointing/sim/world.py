@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hga_pointing import config as cfg
+from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.model.actuator import Aps, ApsAxis
 from hga_pointing.model.agc import AgcConfig, AgcReceiver
 from hga_pointing.model.attitude import AttitudeControl, LimitCycleConfig, null_offsets_rad
@@ -226,7 +227,7 @@ class TruthSignal:
 
     def sensed_attitude(self, true_attitude: tuple[float, float, float], beta_s_rad: float) -> NDArray[np.float64]:
         """What the attitude sensors sense: true attitude minus the nulls e1 (Eq. 7)."""
-        return np.asarray(true_attitude, dtype=float) - null_offsets_rad(self._z, beta_s_rad)
+        return np.asarray(true_attitude, dtype=np.float64) - null_offsets_rad(self._z, beta_s_rad)
 
     def antenna_in_pot_frame(self, boom_antenna_rad: float, dish_antenna_rad: float) -> tuple[float, float]:
         """True antenna angles minus the pot nulls z7, z9."""
@@ -264,7 +265,7 @@ class Navigation:
 
     def record(self, time_s: float) -> NavRecord:
         """Navigation at ``time_s`` (s since launch); sequence increments per call."""
-        state = self._trajectory.state(time_s / cfg.SECONDS_PER_DAY)
+        state = self._trajectory.state(time_s / SECONDS_PER_DAY)
         self._sequence += 1
         return NavRecord(
             time_s=float(time_s), sequence=self._sequence, days_from_launch=float(state.day),
