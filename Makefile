@@ -17,11 +17,12 @@ PY_SOURCES := $(shell find hga_pointing -name '*.py') setup.py setup.cfg package
 
 PYTEST_ARGS ?=
 
-.PHONY: help setup build test campaign bench clean distclean
+.PHONY: help setup build lint test campaign bench clean distclean
 
 help:
 	@echo "make campaign   set up everything, run the full MVM'73 calibration campaign through the node graph"
-	@echo "make test       set up everything, run the whole test suite"
+	@echo "make test       set up everything, run the lint and type checks and the whole test suite"
+	@echo "make lint       set up everything, run ruff (ruff.toml) and mypy (setup.cfg [mypy])"
 	@echo "make bench      set up everything, run the benchmarks (BENCH_ARGS=--quick: a few minutes); writes bench/results.json"
 	@echo "make setup      create .venv, install pinned ROS 2 Kilted wheels and dependencies, colcon-build"
 	@echo "make clean      remove build/, install/, log/ and the build stamps (keeps .venv)"
@@ -44,7 +45,12 @@ $(STAMPS)/hga_pointing.built: $(STAMPS)/hga_msgs.built $(PY_SOURCES)
 
 build: setup
 
-test: setup
+# A ruff or mypy finding fails 'make test' before any test runs.
+lint: setup
+	$(WITH_ENV) ruff check .
+	$(WITH_ENV) mypy
+
+test: setup lint
 	$(WITH_ENV) python -m pytest test $(PYTEST_ARGS)
 
 CAMPAIGN_NAME ?= campaign_seed0
