@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -103,6 +104,12 @@ class JointSolution:
         return np.sqrt(np.maximum(np.diag(self.gap_cov), 0.0))
 
 
+@overload
+def side_offset_rad(side: float, gap_rad: float) -> float: ...
+@overload
+def side_offset_rad(side: FloatArray, gap_rad: float | FloatArray) -> FloatArray: ...
+@overload
+def side_offset_rad(side: float | FloatArray, gap_rad: FloatArray) -> FloatArray: ...
 def side_offset_rad(side: float | FloatArray, gap_rad: float | FloatArray) -> float | FloatArray:
     """Telemetry -> antenna correction: the antenna lags the shaft by half the gap
     behind the direction of the last motion (side +1 after clockwise motion).
@@ -132,6 +139,12 @@ class _Layout:
         return N_PARAMS + 2 + self.counts[0] + self.counts[1]
 
 
+@overload
+def _model(theta: FloatArray, base: FloatArray, layout: _Layout, mounting: HgaMounting,
+           with_jacobian: Literal[True] = True) -> tuple[FloatArray, FloatArray]: ...
+@overload
+def _model(theta: FloatArray, base: FloatArray, layout: _Layout, mounting: HgaMounting,
+           with_jacobian: Literal[False]) -> tuple[FloatArray, None]: ...
 def _model(theta: FloatArray, base: FloatArray, layout: _Layout, mounting: HgaMounting,
            with_jacobian: bool = True) -> tuple[FloatArray, FloatArray | None]:
     """Predicted signals (n,) and the joint Jacobian (n, size) at ``theta``.
@@ -249,12 +262,14 @@ def solve_joint(
         raise MeasurementError("solve_joint: no samples")
     sigma_g = np.asarray(gap_prior_sigma_rad, dtype=float)
     if sigma_g.shape != (2,) or not np.all(sigma_g > 0.0):
-        raise MeasurementError(f"solve_joint: gap prior sigmas must be two positive numbers, got {gap_prior_sigma_rad!r}")
+        raise MeasurementError(f"solve_joint: gap prior sigmas must be two positive numbers, "
+                               f"got {gap_prior_sigma_rad!r}")
     sigma_q = np.asarray(telemetry_bias_sigma_rad, dtype=float)
     if sigma_q.shape != (2,) or not np.all(sigma_q >= 0.0):
         raise MeasurementError(f"solve_joint: telemetry bias sigmas must be two numbers >= 0, "
                                f"got {telemetry_bias_sigma_rad!r}")
-    groups = (np.array([s.boom_group for s in samples], dtype=int), np.array([s.dish_group for s in samples], dtype=int))
+    groups = (np.array([s.boom_group for s in samples], dtype=int),
+              np.array([s.dish_group for s in samples], dtype=int))
     if min(int(g.min()) for g in groups) < 0:
         raise MeasurementError("solve_joint: pot groups must be >= 0")
     counts = tuple(int(g.max()) + 1 if sigma_q[k] > 0.0 else 0 for k, g in enumerate(groups))

@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -89,7 +89,7 @@ class TrajectoryError(HgaError):
 
 def julian_date_from_iso_utc(iso_utc: str) -> float:
     """Julian Date of an ISO-8601 UTC timestamp (taken as TDB, see module docstring)."""
-    instant = datetime.fromisoformat(iso_utc).replace(tzinfo=timezone.utc)
+    instant = datetime.fromisoformat(iso_utc).replace(tzinfo=UTC)
     return JD_UNIX_EPOCH + instant.timestamp() / SECONDS_PER_DAY
 
 
@@ -107,7 +107,8 @@ ECLIPTIC_POLE_ICRF = np.array([0.0, -np.sin(OBLIQUITY_J2000_RAD), np.cos(OBLIQUI
 
 
 def _unit_rows(vectors: NDArray[np.float64]) -> NDArray[np.float64]:
-    return vectors / np.linalg.norm(vectors, axis=-1, keepdims=True)
+    units: NDArray[np.float64] = vectors / np.linalg.norm(vectors, axis=-1, keepdims=True)
+    return units
 
 
 class Ephemeris:
@@ -295,7 +296,8 @@ class Trajectory:
         half_step_day = 0.01
         ahead = self.ephemeris.heliocentric_m("earth", self.launch_jd + half_step_day)[0]
         behind = self.ephemeris.heliocentric_m("earth", self.launch_jd - half_step_day)[0]
-        return (ahead - behind) / (2.0 * half_step_day * SECONDS_PER_DAY)
+        velocity: NDArray[np.float64] = (ahead - behind) / (2.0 * half_step_day * SECONDS_PER_DAY)
+        return velocity
 
     @classmethod
     def default(cls) -> Trajectory:
