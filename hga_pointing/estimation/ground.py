@@ -17,7 +17,7 @@ per calibration with the right prior, and closes it:
   (:mod:`hga_pointing.estimation.backlash`);
 - at the flip-flop (first calibration in the other gimbal solution) the
   configured policy throws knowledge out (none | compensation_only |
-  covariance | all; the memo is ambiguous, see reading-the-memo.md).
+  covariance | all; the memo is ambiguous: README, "Flip-flop policy").
 
 Used identically by the calibration node and the offline campaign; its state
 is JSON-able so a restarted node continues where it stopped.
