@@ -1,54 +1,16 @@
 """Writing rosbag2 bags (metadata.yaml v9 + MCAP) that survive SIGKILL.
 
-Format (what ``ros2 bag info/play`` and rosbags expect)::
+:class:`BagWriter` writes one bag: ``metadata.yaml`` (rosbag2 v9, written only when the bag is closed)
+and MCAP splits ``<bag>_<n>.mcap`` (profile ros2, ros2msg schemas, offered QoS and type hash in the
+channel metadata, CDR messages as received), as ``ros2 bag info/play`` and rosbags expect.  The flush
+bound: **a SIGKILL loses at most the messages received in the last 1.25 x flush_period_s**
+(:func:`flush_loss_bound_s`; 0.625 s at the default 0.5 s; only a power loss needs ``fsync=True``), and
+a writer that opens an unclosed bag repairs its torn splits and continues.  :class:`CampaignRecorder`
+puts each message in its pass or cruise bag, keeps ``index.yaml`` current, counts drops and repeats
+the latched topics at each new bag; :func:`finish_bag` closes an unclosed bag.  Log time is sim time
+(default) or wall time.  Pure Python (no rclpy).
 
-    <bag>/metadata.yaml        rosbag2 v9: topics with type, offered QoS, type hash, counts;
-                               files; custom_data (log time base, repairs, repeated latched)
-    <bag>/<bag>_0.mcap         split 0: profile ros2, schema = ros2msg text named pkg/msg/Type,
-    <bag>/<bag>_1.mcap         channel metadata offered_qos_profiles (YAML) + topic_type_hash,
-                               CDR messages as received, a "rosbag2" metadata record
-
-Crash safety (the flush bound).  The MCAP writer (``mcap.writer.Writer``)
-holds messages in memory in the current chunk.  :meth:`BagWriter.flush`
-closes the chunk and hands it to the OS, where it survives the death of the
-process (SIGKILL; only a power loss needs ``fsync=True``).  A flush happens
-as soon as the oldest unflushed message is ``flush_period_s`` old: checked
-at every write and by the recorder's timer every ``flush_period_s / 4``.
-So **a SIGKILL loses at most the messages received in the last
-1.25 x flush_period_s** (0.625 s of wall time at the default 0.5 s), and
-what is on disk reads back with :func:`hga_pointing.bag.reader.scan_split`.
-
-``metadata.yaml`` is written only when a bag is closed, and removed while a
-bag is being recorded again: its absence is the mark of an unclosed bag.  A
-writer that opens a directory left unclosed repairs each torn split in place
-(everything up to the damage, rewritten as a closed MCAP file, replaced
-atomically) and continues into a new split.  metadata.yaml is always rebuilt
-from the splits themselves, so nothing but the torn tail is ever lost.
-
-The campaign recorder (:class:`CampaignRecorder`) puts each message in the
-segment bag :mod:`hga_pointing.bag.passes` chooses, keeps the campaign's
-``index.yaml`` current and counts drops (gaps in the ``sequence`` field and
-in the DDS publication sequence numbers, per publisher).  Each new segment
-bag starts with the last value of every latched topic (counted in the index
-and in custom_data ``hga_repeated_latched``, so that a pass bag replays on
-its own).  A restarted recorder first closes every bag the index lists as
-unclosed (:func:`finish_bag`), then continues the last segment in a new
-split; it receives the latched topics' last values again (transient local),
-so those appear once more after the split boundary.  Its time base:
-
-- ``sim`` (default): log time = the recorder's ROS clock at receipt, i.e.
-  sim time in ns since launch (use_sim_time).  Before its first ``/clock``
-  (the clock reads 0) a message is logged at the newest sim time the
-  recorder knows: its last log time, or the newest header stamp received
-  (so a restarted recorder logs the re-delivered latched values near their
-  own time); 0 if it knows none.  Bag time is mission time: replay with
-  ``publish_clock`` gives subscribers the original sim time, and the
-  clock's jumps over the cruise fall between pass bags (replay shortens
-  long gaps, see :mod:`hga_pointing.bag.replay`).
-- ``wall``: log time = system time at receipt (rosbag2's default).
-
-Publish time = the publisher's DDS source timestamp, as rosbag2 writes it.
-Pure Python (no rclpy).
+Design notes: docs/design.md, "bag/writer.py: crash-safe bags".
 """
 
 from __future__ import annotations

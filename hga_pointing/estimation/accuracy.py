@@ -1,39 +1,16 @@
 """Calibration accuracy (memo Fig. 10) and error ellipses (Fig. 11).
 
-"Calibration accuracy is the mapping, into the antenna coordinate system, of
-the effect on boresight pointing accuracy of the eleven parameters being
-estimated" (Section V).  With eps = M z[0:9] (Eq. 4,
-:func:`hga_pointing.model.error_model.epsilon_matrix`) and Eq. (6) written as
-``xi = xi0 + xi0 x eps`` (E v = v x eps), the Earth direction in frame G
-moves with z as::
+"Calibration accuracy is the mapping, into the antenna coordinate system, of the effect on boresight
+pointing accuracy of the eleven parameters being estimated" (Section V).  With eps = M z[0:9] (Eq. 4) and
+Eq. (6), :func:`pointing_sensitivity` is the 2 x 11 sensitivity J of the boresight pointing error (the
+G x and G y rows of d xi / d z) and :func:`pointing_covariance` J P J^T the 2 x 2 pointing covariance;
+:func:`error_ellipse` gives its n-sigma ellipse and :func:`calibration_accuracy` the
+:class:`CalibrationAccuracy` of an 11 x 11 parameter covariance at one geometry.  Directions: **dish
+direction = G y** (:data:`G_Y`, where a boom-angle error moves the beam), **cross-dish direction = G x**
+(:data:`G_X`, "perpendicular to the dish", where the dish actuator moves it).  With the Table 3 prior
+this reproduces the memo's a priori ellipse elongated ~3 times in dish direction at launch (conclusion 3).
 
-    d xi_raw / d z = [xi0]x M      (3 x 9; zero columns for z10, z11)
-
-and, since :func:`~hga_pointing.model.error_model.earth_direction_g`
-normalises, ``d xi / d z = (I - xi xi^T) / |xi_raw| [xi0]x M`` (exact at any
-linearisation point z).  Its G x and G y rows are the 2 x 11 sensitivity J of
-the boresight pointing error (the Earth offset from the boresight zeta =
-(0, 0, 1), whose sign does not matter for a covariance), and J P J^T is the
-2 x 2 pointing covariance.
-
-Directions (the memo defines cross-dish as "perpendicular to the dish"):
-
-* **dish direction = G y**, along the dish actuator axis: the direction in
-  which a boom-angle error moves the beam (d xi / d psi_B = xi x T54 e1 =
-  (0, cos psi_D, 0) on boresight).
-* **cross-dish direction = G x**, perpendicular to it: the direction in which
-  the dish actuator moves the beam (d xi / d psi_D = xi x e2 = (-1, 0, 0)).
-
-Check against the memo ("the a priori error ellipse was elongated in dish
-direction by almost a factor of 3"), evaluated with the Table 3 prior and the
-Earth directions of :mod:`hga_pointing.model.trajectory`: at launch / calibration 1
-(days 0.5 and 19) sigma_dish / sigma_cross_dish = 3.1 with the test mounting
-HgaMounting(30 deg, 100 deg) and 3.0 with ``config/mission.yaml``'s (13.9 deg,
-91.0 deg); z7, the 13.1 mrad boom-telemetry error, moves the beam along G y.
-So this reading reproduces the factor of ~3 at the launch geometry (it falls
-to ~1.8 at the day-73 geometry: the ratio depends on where the antenna
-points).  The a priori 3-sigma semi-major axis there is 137-141 arcmin
-against the memo's 130 (conclusion 3).
+Design notes: docs/design.md, "estimation/accuracy.py: calibration accuracy and error ellipses".
 """
 
 from __future__ import annotations

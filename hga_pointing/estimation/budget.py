@@ -1,49 +1,17 @@
 """Worst-case HGA pointing budget, X and S band (memo Table 4, Section V).
 
-"The total pointing error is the sum of all the individual error
-contributions which can reasonably be expected to occur": every item is a
-worst case, in degrees, and the total is their plain sum.
+"The total pointing error is the sum of all the individual error contributions which can reasonably be
+expected to occur": every item is a worst case, in degrees, and the total is their plain sum
+(:func:`worst_case_budget` -> :class:`WorstCaseBudget`; :class:`BandBudget` is one band's column).  The items:
+residual calibration error (an input; S band adds the S/X boresight separation), attitude limit-cycle
+motion (all three axes at their deadband edges, Table 1 chain; :func:`limit_cycle_deviation_rad`),
+backlash (:func:`backlash_half_widths_rad`; after the backlash calibration the dish is approached from
+the calibrated side of the hysteresis, Fig. 7), profile approximation / command update
+(:func:`command_update_rad`) and command resolution (:func:`command_resolution_rad`).  Per-axis gimbal
+errors are combined at their worst geometry, hypot(boom, dish), unless ``map_gimbal_terms_to_geometry``
+(:func:`gimbal_errors_to_boresight_rad`).
 
-Items and how each is computed here:
-
-1. **Residual calibration error**: an input (X band), e.g. the mean
-   boresight error after a calibration evaluated at the next one.  S band =
-   X + the S/X boresight separation (no S-band calibration was made; Table 4
-   has S - X = 0.22 deg in every column), from ``boresight`` in
-   ``config/models.yaml``.
-2. **Attitude limit-cycle motion**: all three axes at their deadband edges at
-   once.  The largest angle, over the 8 corners (+-d, +-d, +-d) in pitch, yaw
-   and roll, between the boresight in frame A with the corner attitude and
-   with zero attitude (Table 1 chain).  For a small rotation w the boresight
-   b moves by |w x b|, so the term lies between sqrt(2) d = 0.354 deg (b along
-   a body axis) and sqrt(3) d = 0.433 deg; the memo's 0.37-0.43 fit, its 0.28
-   and 0.32 (a priori to calibration 2) cannot come from this model.
-3. **Backlash**: half the total (internal + structural) backlash per axis,
-   (0.16 + 0.25)/2 = 0.205 deg boom and (0.16 + 0.10)/2 = 0.13 deg dish,
-   combined on the boresight: 0.243 deg (memo 0.27, which equals
-   hypot(0.25, 0.10) = 0.269, the full structural backlash; the memo gives no
-   derivation).  After the backlash calibration (calibration 3 on) the X-band
-   term keeps the fraction ``structural_backlash_remaining_*`` of each
-   axis' structural backlash.  Derivation of the default (boom 1, dish 0):
-   the dish moves little within a pass, so X-band commands can approach it
-   from the calibrated side of the hysteresis (Fig. 7; "judicious command
-   selection"), leaving its internal half-backlash 0.08 deg; the boom follows
-   the profile in both directions and keeps its 0.205 deg:
-   hypot(0.205, 0.08) = 0.220 deg (memo 0.22).  S band never profits.
-4. **Profile approximation / command update**: inputs from the profile
-   module; defaults from ``profile`` in ``config/models.yaml``.  X band: one
-   combined item (0.12 deg).  S band: the fit tolerance (0.96) and the
-   command update error, half the largest commanded step per axis combined:
-   hypot(0.87, 0.37)/2 = 0.473 deg (memo 0.47).
-5. **Command resolution**: half the 0.125 deg Position-mode step per axis,
-   combined: 0.0625 sqrt(2) = 0.088 deg (memo 0.09).
-
-Combining per-axis gimbal errors (items 3-5): a boom error moves the beam by
-|cos psi_D| times itself, a dish error by itself, in perpendicular
-directions.  With ``map_gimbal_terms_to_geometry`` false (default) they are
-combined at their worst geometry, hypot(boom, dish), as the memo's
-geometry-independent columns are; true maps them through the current dish
-angle (exact corner evaluation of the boresight).
+Design notes: docs/design.md, "estimation/budget.py: the worst-case pointing budget".
 """
 
 from __future__ import annotations

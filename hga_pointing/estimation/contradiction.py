@@ -1,42 +1,15 @@
 """Do a calibration's data contradict the prior it started from?
 
-The memo's own estimates lie 7-12 sigma outside its a priori (Table 3,
-calibration 11: z1, z2, z9) and z10 78 sigma out, so the ground must notice
-when the spacecraft disagrees with the prior rather than trust the prior and
-gate the data away.  Three cues, each with its chance rate under the model:
+The memo's own estimates lie 7-12 sigma outside its a priori (Table 3, calibration 11: z1, z2, z9) and
+z10 78 sigma out, so the ground must notice when the spacecraft disagrees with the prior rather than
+trust the prior and gate the data away.  :func:`assess` returns a :class:`Contradiction` from four cues:
+the **shift** of the mean over the directions the pass observed (:func:`shift_test`, chi-square), too
+many samples beyond the innovation **gate**, samples above the prior's boresight **level** z11, and
+samples below the **main lobe** (z11 - 10 dB, Section II) where the solution predicts it.  A contradicted
+pass is solved again from a wider prior (:data:`INFLATION_LADDER`, :func:`widened_prior`); the scale is
+reported, and when none resolves the contradiction the prior's solution is kept and the verdict says so.
 
-* **Shift.**  With the prior right, the move of the mean over a pass,
-  d = x_post - x_prior, is Gaussian with covariance P_prior - P_post.  In
-  prior-whitened coordinates (P_prior = L L') that covariance is
-  D = I - L^-1 P_post L^-T, whose eigenvalues are the fractions of prior
-  variance the pass removed.  Over the directions the pass observed
-  (fraction > :data:`OBSERVED_FRACTION`), T = sum (v_i' L^-1 d)^2 / lambda_i
-  is chi-square with as many degrees of freedom.  T beyond its
-  :data:`SHIFT_TAIL_PROBABILITY` tail is a contradiction.  Directions the
-  pass did not observe cannot contradict anything (z1..z3 and z10 10 sigma
-  out move nothing).
-* **Gate.**  A sample beyond the 5-sigma innovation gate has probability
-  5.7e-7 under the model; more than :data:`MAX_GATED_FRACTION` of the
-  pointing samples gated (and at least :data:`MIN_COUNT`) means the prior,
-  not the samples, is wrong.
-* **Level.**  A sample above the prior's boresight level (z11 + 3 sigma plus
-  the noise margin) needs z11 beyond 3 sigma (probability 1.3e-3); at least
-  :data:`MIN_COUNT` of them is a contradiction of z11.
-* **Main lobe.**  Samples measured below the main lobe (z11 - 10 dB, the
-  edge of the calibrated pattern, Section II) where the solution predicts at
-  least :data:`MISPLACED_MARGIN_DB` above that edge: the solution puts the
-  main lobe where the data found none (a 3-dB miss is 17 noise sigmas).  And
-  a pass with samples at its pattern points but none in the main lobe at
-  all: the antenna is not where the prior points it.
-
-When a pass is contradicted the reduction solves it again from a wider
-prior (:data:`INFLATION_LADDER`, :func:`widened_prior`: the variance along the
-whitened direction the data moved the mean scaled by s, the rest by sqrt(s);
-the smallest s whose solution fires no cue and has an unremarkable shift,
-p >= :data:`RESOLVED_P_VALUE`, is kept), so the good data are used and the
-estimate converges.  The scale
-is reported; when no scale resolves the contradiction the prior's solution
-is kept and the verdict says so.
+Design notes: docs/design.md, "estimation/contradiction.py: data against the prior".
 """
 
 from __future__ import annotations

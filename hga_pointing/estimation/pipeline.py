@@ -1,39 +1,16 @@
 """The ground's reduction of a calibration pass: AGC + telemetry -> estimate.
 
-One :class:`CalibrationPass` per calibration.  It is fed records (live from
-topics, from a bag, or from the offline loop) and decides deterministically
-from their *contents*, never from their arrival order: an AGC sample is
-processed only once telemetry and status stamped at or after it have
-arrived, so the live node, ``hga-reduce`` on the recorded bag and the
-offline campaign accept the same samples and get the same estimate.
+One :class:`CalibrationPass` per calibration (settings :class:`PassSettings`, outcome :class:`PassResult`).
+It is fed records (live from topics, from a bag, or from the offline loop) and decides deterministically
+from their *contents*, never from their arrival order, so the live node, ``hga-reduce`` on the recorded
+bag and the offline campaign accept the same samples and get the same estimate.  Each X-band AGC sample
+(Section IV) is checked, screened for transients and for level (above the boresight level, or below the
+main lobe, Section II), paired with the telemetry of its 5-s window and assigned by its point: pointing
+points (memo: 1, 2, 3, 5, 7, 8, 9) to the Eq. 13 Kalman filter, backlash points (4, 5, 6, 7) to the
+external-backlash solution, solved jointly with z1..z11 at the end of the pass; a pass whose data
+contradict the prior is solved again from a wider prior.
 
-Per AGC sample (X band, Section IV):
-
-1. sequence/time checks (:class:`~hga_pointing.sequencing.streams.StreamMonitor`);
-2. validity: non-finite -> invalid, never fed to the filter (kept in the bag);
-3. transient rejection from the data and the slew windows seen in the gimbal
-   telemetry (:mod:`hga_pointing.sequencing.transients`); then the level
-   screens at the prior's z11: above the boresight level by more than the
-   noise allows, or below the main lobe (Section II) -> not used, but kept
-   for a pass whose data contradict the prior;
-4. pairing with the telemetry averaged over the same 5-s window (attitude,
-   gimbal; a window with missing telemetry or a moving gimbal is rejected as
-   stale), and the navigation product;
-5. the point it belongs to (from the sequencer status) decides its use:
-   pointing points (memo: 1, 2, 3, 5, 7, 8, 9) go to the filter, backlash
-   points (4, 5, 6, 7) to the external-backlash solution.
-
-At the end of the pass the Eq. 13 Kalman filter is run to convergence over
-the pointing samples with the gap at the ground's prior value
-(:meth:`~hga_pointing.estimation.filter.CalibrationFilter.process_global`),
-and from that solution the external backlash is estimated jointly with
-z1..z11 over every accepted sample, pointing and backlash points alike
-(:func:`~hga_pointing.estimation.backlash.solve_joint`), so that z's
-covariance carries the gap's uncertainty and the gap carries z's.  The
-solution is then checked against its prior
-(:mod:`hga_pointing.estimation.contradiction`); a pass whose data contradict
-the prior is solved again from a wider prior, with every pattern sample
-screened again at the level that solution finds.
+Design notes: docs/design.md, "estimation/pipeline.py: the reduction of a pass".
 """
 
 from __future__ import annotations

@@ -1,58 +1,16 @@
 """APS actuator emulation: boom and dish drive chains with backlash (memo Sections II, IV, V).
 
-Each axis is a chain (Section II "APS", Fig. 2; Section V "Backlash")::
+Each axis (:class:`ApsAxis`; both in :class:`Aps`) is a chain (Section II "APS", Fig. 2; Section V
+"Backlash"): motor --[internal backlash 0.16 deg]--> output shaft --[structural backlash: boom 0.25 deg,
+dish 0.10 deg]--> antenna, each stage a play operator (:func:`play_output`), with coarse and fine
+potentiometers on the shaft (:func:`combine_pots`).  ``"cw"`` **increases** the shaft angle
+(:data:`DIRECTION_SIGN`, as in ``hga_msgs/Slew.action``); Position Mode targets are shaft angles as the
+pots see them (telemetry frame), on the 0.125 deg grid; Incremental Mode is open loop, so a reversal
+loses the internal gap (the memo's extra steps, Fig. 5).  A refused command raises
+:class:`~hga_pointing.errors.CommandError` ("<axis>: <reason>", e.g. ``"busy"``) and changes **no** state.
+Time moves only by :meth:`ApsAxis.advance` / :meth:`ApsAxis.advance_to` (sim time).
 
-    motor --[actuator-internal backlash 0.16 deg]--> output shaft
-          --[structural backlash: boom 0.25 deg, dish 0.10 deg]--> antenna
-
-* The **motor** position is in output-shaft units; it is what a command moves.
-* Both backlash stages are **play operators** (:func:`play_output`): the output
-  follows the input only once the gap is taken up, so in steady motion it lags
-  half the gap behind the direction of motion.  Two in series give a hysteresis
-  loop of antenna-vs-motor width ``internal + structural`` (0.41 deg boom,
-  0.26 deg dish).
-* The **potentiometers** are geared to the output shaft.  Their readings carry
-  the pot null offset (z7 boom, z9 dish: ``pot = shaft - null``), then are
-  quantised: coarse 2.0 deg, fine 0.04 deg wrapping over
-  :data:`FINE_POT_SPAN_COUNTS` x 0.04 deg = 10 deg (span chosen here; the memo
-  gives none).  The combined angle uses the coarse reading to resolve the fine
-  pot's wrap.
-
-Conventions
------------
-* ``"cw"`` (clockwise) **increases** the shaft angle, ``"ccw"`` decreases it
-  (sign +1 / -1, :data:`DIRECTION_SIGN`; same as ``hga_msgs/Slew.action``).
-  The memo's "CWI 18" is 18 clockwise Incremental steps = +0.72 deg.
-* Position Mode targets are **shaft angles as the pots see them** (telemetry
-  frame).  The target is rounded to the 0.125 deg grid and the servo closes the
-  loop on the (unquantised) pot, so the shaft stops where the pot reads the
-  target, whichever side the internal backlash was on (it is taken up
-  automatically: the motor travels the extra gap).
-* Incremental Mode is open loop: the motor moves ``steps`` x 0.04 deg.  After a
-  reversal the first 0.16 deg of motor travel only takes up the internal gap, so
-  the shaft moves 4 steps less; this is why the memo adds
-  :data:`~hga_pointing.constants.REVERSAL_EXTRA_STEPS` at each reversal (Fig. 5).
-* The motor moves continuously at the commanded slew rate (0.125 or 1.0 deg/s)
-  and lands exactly on its end point; no step-by-step motor ripple is modelled.
-* Range limits (boom 0..255 deg, dish -4.5..184.5 deg) are judged on the shaft
-  angle *as the APS senses it* (the pot reading before quantisation), the only
-  angle the electronics know: a Position target must lie in range after
-  rounding to the 0.125 deg grid, and an Incremental command is refused if the
-  shaft it would reach is out of range.
-
-Command policy
---------------
-A refused command raises :class:`~hga_pointing.errors.CommandError` whose
-message begins ``"<axis>: <reason>"`` and changes **no** state.  Refused:
-unknown axis/mode/rate/direction, NaN/inf targets, steps outside 1..1023 or not
-an integer, a target or end point out of range, and any command to an axis
-whose slew is still running (reason ``"busy"``: no queueing, no pre-emption).
-The two axes are independent: the dish may be commanded while the boom slews.
-
-Time: every object keeps its own clock, moved only by :meth:`ApsAxis.advance`
-/ :meth:`ApsAxis.advance_to` (sim time, never the wall clock).  Motion inside a
-slew is evaluated analytically from the slew start, so the result does not
-depend on how the time is chopped.
+Design notes: docs/design.md, "model/actuator.py: drive chains and command policy".
 """
 
 from __future__ import annotations

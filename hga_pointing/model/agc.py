@@ -1,48 +1,16 @@
 """DSS-14 AGC receiver emulation (memo Sections II, III, IV; Fig. 8 text).
 
-Input: the **true instantaneous received carrier level** in dBm, supplied by the
-caller (geometry and pattern are computed elsewhere) at a fine internal step
-(:attr:`AgcConfig.step_s`, default 0.5 s) and held constant over each step.
-Chain, per band::
+:class:`AgcReceiver` (and :func:`simulate_agc`) turns the **true instantaneous received carrier level**
+in dBm, supplied by the caller at the internal step :attr:`AgcConfig.step_s` (default 0.5 s), into
+:class:`AgcSample`: pure delay -> second-order underdamped filter (the lag and overshoot of Section IV)
+-> 5-s average of the AGC voltage -> white noise (0.172 dB) -> voltage-to-dB scale factor (Section II)
+-> quantiser; a sample below :attr:`AgcConfig.threshold_dbm` is invalid, reason ``"out of lock"``.
+:func:`transient_metrics` measures the lag and overshoot of a configuration.  Sample k averages
+``(t0 + 5k, t0 + 5(k+1)]`` and is stamped at the end of its window, in station receive time (a caller
+with spacecraft event times adds the one-way light time).  Randomness: one ``rng.standard_normal()``
+per emitted sample, in time order.
 
-    true level --[pure delay]--> --[2nd-order underdamped filter, dB domain]-->
-      --[5-s average of the AGC voltage]--> + white noise
-      --[voltage -> dB scale factor]--> --[quantiser]--> AgcSample
-
-* **Lag and overshoot** (Section IV: "a time delay before, and an overshoot
-  after, a transient ... each lasting for five to ten seconds", the former from
-  AGC signal lag plus the 5-s averaging, the latter from the underdamped AGC
-  electronics).  Defaults: a pure delay of 2.0 s and a second-order filter with
-  damping 0.5 whose first overshoot lobe lasts ``pi / w_d`` = 7.0 s.  The lag,
-  measured as the time from an input step to the 50 % point of the averaged
-  response (electronics 50 % time + half the 5-s window), is then 7.0 s; the
-  overshoot (16 % of the step) lasts 7.0 s, and the electronics settle to 1 %
-  of the step 18.9 s after it.  :func:`transient_metrics`
-  computes both for any configuration.
-* **Noise**: white, Gaussian, one draw per 5-s sample, 1-sigma
-  ``hypot(ANTENNA_NOISE_DB, PATTERN_MODEL_RESIDUAL_DB)`` = 0.172 dB (antenna
-  noise 0.14 dB for 35 K, plus the pattern model residual 0.1 dB, which the
-  memo treats as measurement noise).  It is the noise *of the averaged
-  sample*, added after averaging.
-* **Scale factor** (Section II: "multiplied by appropriate scale factors for
-  conversion into dB, then quantized"): the AGC voltage is linear in dB about
-  a reference level; the ground's dB value is
-  ``reference + ratio * (level - reference)``.  ``ratio`` (default 1.0) is the
-  scale-factor error; the reference (default -150 dBm) is our choice.
-* **Quantisation**: to :attr:`AgcConfig.quantisation_step_db`, default 0.05 dB.
-  The memo gives no value: this is an assumption (0 disables it).
-* **Lock**: a sample whose noise-free averaged level is below
-  :attr:`AgcConfig.threshold_dbm` (default -175 dBm, an assumption) is flagged
-  invalid, reason ``"out of lock"``.  An input of -inf dBm (a pattern null) is
-  clamped to 30 dB below the threshold before filtering.
-
-Sample timing: with the receiver started at ``t0`` the k-th sample averages the
-filter output at the ends of the internal steps inside
-``(t0 + 5k, t0 + 5(k+1)]`` and is stamped ``time_s = t0 + 5(k+1)``, the end of
-its window.  Times are station receive times: a caller that knows spacecraft
-event times adds the one-way light time.
-
-Randomness: one ``rng.standard_normal()`` per emitted sample, in time order.
+Design notes: docs/design.md, "model/agc.py: the AGC receiver".
 """
 
 from __future__ import annotations

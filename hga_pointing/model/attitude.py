@@ -1,38 +1,17 @@
 """Attitude-control limit cycle and celestial-sensor telemetry (memo Sections II, V; Table 1, Table 4).
 
-Each axis (pitch, yaw, roll) of the cold-gas attitude control drifts inside a
-+-0.25 deg deadband (:data:`~hga_pointing.constants.LIMIT_CYCLE_DEADBAND_RAD`)
-under a small constant disturbance (solar pressure, gas leaks), expressed as an
-angular acceleration ``a``.  When the angle reaches a deadband edge while moving
-outward, a minimum-impulse jet firing sets the rate to ``-+ w_f`` (inward).
-Between firings the motion is an exact parabola::
+:class:`LimitCycle` moves one axis (pitch, yaw or roll) inside the +-0.25 deg deadband
+(:data:`~hga_pointing.constants.LIMIT_CYCLE_DEADBAND_RAD`) under a constant disturbance ``a``, exactly
+(parabolas between minimum-impulse firings that set the rate to ``-+ w_f``; ``|phi|`` exceeds the deadband
+by at most :data:`OVERSHOOT_BOUND_RAD`).  :func:`limit_cycle_period_s`, with D the deadband half-width:
+``a = 0``: ``T = 4 D / w_f``; two-sided (``w_f^2 > 4 |a| D``):
+``T = (w_f - sqrt(w_f^2 - 4|a|D)) / |a| + (sqrt(w_f^2 + 4|a|D) - w_f) / |a|``; one-sided
+(``w_f^2 <= 4 |a| D``): ``T = 2 w_f / |a|``.  :class:`AttitudeControl` holds the three and the sensor telemetry
+(Section II, Eq. 7): true angle minus the null offsets (:func:`null_offsets_rad`, with Eq. (7)'s Canopus
+coupling for roll), quantised; the limit cycle runs about the sensor null.  Initial phases are drawn
+from the caller's Generator (order: pitch, yaw, roll).
 
-    phi(t) = phi_0 + w_0 (t - t_0) + a/2 (t - t_0)^2
-
-so :meth:`LimitCycle.advance_to` jumps from firing to firing analytically (no
-integration drift), and the firing happens exactly on the edge: ``|phi|`` never
-exceeds the deadband by more than :data:`OVERSHOOT_BOUND_RAD` (1e-12 rad,
-rounding only).
-
-Period (:func:`limit_cycle_period_s`), with D the deadband half-width:
-
-* ``a = 0``: triangle wave, ``T = 4 D / w_f``;
-* two-sided (``w_f^2 > 4 |a| D``):
-  ``T = (w_f - sqrt(w_f^2 - 4|a|D)) / |a| + (sqrt(w_f^2 + 4|a|D) - w_f) / |a|``;
-* one-sided (``w_f^2 <= 4 |a| D``, the disturbance wins): the angle bounces off
-  one edge, ``T = 2 w_f / |a|``.
-
-Defaults (ours, the memo gives none): ``a = 2e-9 rad/s^2`` on every axis and
-``w_f = 10 microrad/s``, a two-sided cycle with a period of **1773 s
-(29.6 min)**.  The initial phase of each axis is drawn uniformly over one
-period from the caller's Generator (order: pitch, yaw, roll).
-
-Telemetry (Section II, Eq. 7): the sensors report the true angle minus the
-null offsets ``e1 = error_vector_matrices(beta_s)[0] @ z[:9]`` (for roll this
-includes Eq. (7)'s Canopus coupling), quantised to 0.02 deg (pitch, yaw) and
-0.03 deg (roll).  The control loop regulates the *sensed* angle, so the limit
-cycle runs about the sensor null: true = limit cycle + e1.  True geometry (the
-Table 1 chain) uses the true angles.
+Design notes: docs/design.md, "model/attitude.py: the limit cycle and sensor telemetry".
 """
 
 from __future__ import annotations

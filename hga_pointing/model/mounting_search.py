@@ -1,38 +1,16 @@
 """Choose the HGA clock alpha and cone beta (Table 1) from the memo's Fig. 3 story.
 
-The memo never prints alpha and beta, only what they implied (Section II,
-Table A1):
+The memo never prints alpha and beta, only what they implied (Section II, Table A1): which of the
+primary and secondary (boom, dish) solutions was usable when, and which was in use at each calibration.
+:func:`score_mounting` scores one mounting against those statements (:class:`PatternScore`) and
+:func:`search_mounting` searches for the best (:class:`SearchResult`): a coarse grid over all clock
+(0..360) and cone (0..180) angles, then a fine grid around the best coarse cells; a candidate must
+satisfy every statement on a 0.25-day grid (days 0..150), and among those the search maximises
+``objective_deg = margin_deg - SHORTFALL_WEIGHT_DEG_PER_DAY * shortfall_days``.
+Run ``python -m hga_pointing.cli.mounting`` to print the result, and add ``--write`` to store it in
+``config/mission.yaml`` (``hga:`` section).
 
-* only the primary solution usable for the first 75 days (the secondary out
-  of range), both usable around the flip-flop on day 111 (calibrations 7
-  and 8 were flown on day 111 on either side of it), only the secondary
-  usable after day 135 (here: from 135 to at least day 150);
-* the primary in use, so reachable, at calibrations 1, 2, 4, 5, 7 (days 19,
-  35, 62, 73, 111) and the secondary at 8, 9, 10, 11 and Mercury (111, 119,
-  129, 137, 147).
-
-Because both pairs share the dish constraint (dish_s = pi - dish_p), the
-pattern is set by the primary boom angle: primary only for boom in
-(75, 180) deg, both for [0, 75] or [180, 255], secondary only for (255, 360).
-
-Search: a coarse grid over all clock (0..360) and cone (0..180) angles, then
-a fine grid around the best coarse cells.  A candidate must satisfy every
-statement above on a 0.25-day grid (days 0..150).  Among those it maximises::
-
-    objective_deg = margin_deg - SHORTFALL_WEIGHT_DEG_PER_DAY * shortfall_days
-
-* ``margin``: the smallest distance to a range edge of (a) the dish angle on
-  every day 0..150 (the dish edge -4.5 deg binds both pairs) and (b) the pair
-  in use at each calibration day (boom and dish).
-* ``shortfall``: how much of the memo's both-usable window (75, 135) is lost,
-  (first day the secondary is reachable - 75) + (135 - last day the primary
-  is reachable).  The memo's wording reads as if both were usable from day 75
-  to day 135; with this trajectory no mounting achieves the full 60 days
-  (the best is about 55), so the window is a soft goal traded at 1 deg of
-  margin per day.
-
-Run ``python -m hga_pointing.cli.mounting`` to print the result, and
-add ``--write`` to store it in ``config/mission.yaml`` (``hga:`` section).
+Design notes: docs/design.md, "model/mounting_search.py: choosing the HGA mounting".
 """
 
 from __future__ import annotations

@@ -1,42 +1,15 @@
 """The stair-step HGA pointing profile and its errors (memo Section V, Table 4, Fig. 12).
 
-"The actuator command profile is a 'stairstep' approximation of a piecewise
-linear fit to the true Earth pointing direction as a function of time in
-boom and dish coordinates" (Section V).  Two errors follow (Fig. 12):
+"The actuator command profile is a 'stairstep' approximation of a piecewise linear fit to the true Earth
+pointing direction as a function of time in boom and dish coordinates" (Section V).  The two errors of
+Fig. 12: the **profile approximation error** (true track vs the fit, :func:`fit_piecewise_linear`,
+:func:`profile_approximation_error`) and the **command update error** (fit vs the stair step commanded,
+:func:`stair_step_by_interval`, :func:`stair_step_by_step_size`, :func:`command_update_error`), both as
+boresight angles (``pointing.boresight_in_n``; for small offsets sqrt((d_boom cos dish)^2 + d_dish^2)).
+The memo's two strategies (Table 4, lines 4-5) are :data:`CRUISE_S_BAND` and
+:data:`X_BAND_STATION_RISE` (:func:`cruise_profile`, :func:`station_pass_error`, :func:`strategy_report`).
 
-* **profile approximation error**: true Earth track vs the piecewise-linear
-  fit; it shrinks as the number of line segments grows;
-* **command update error**: the fit vs the stair step actually commanded; it
-  shrinks with more frequent updates, down to the Position-mode step 0.125 deg.
-
-Both are reported as boresight angles: the angle between the boresight for
-the two (boom, dish) pairs, ``pointing.boresight_in_n``.  For small offsets
-that is sqrt((d_boom cos dish)^2 + d_dish^2).
-
-Stair steps.  With :func:`stair_step_by_interval` a command is issued every
-``update_interval_s``; each takes the fit's value at the middle of its hold
-interval (so a ramp is followed with the error centred, +-step/2), quantised
-to the Position-mode resolution (``resolution_rad``; 0 turns quantisation
-off).  With :func:`stair_step_by_step_size` each axis steps whenever the fit
-has moved by a fixed step, i.e. the fit rounded to a grid of that step.
-
-The memo's two strategies (Table 4, lines 4-5) are :data:`CRUISE_S_BAND`
-(few segments, large updates) and :data:`X_BAND_STATION_RISE` (re-optimised
-at DSN station rise, updated twice per pass).  Both command in Position mode
-(quantised to 0.125 deg).  Table 4 books the command resolution error
-(0.09 deg, half of 0.125 deg per axis) on a line of its own, so a measured
-error with quantisation compares with lines 4 + 5 of Table 4, one without
-(``resolution_rad=0``) with line 4 alone.  On the project's trajectory and
-mounting (``config/mission.yaml``, 1/96-day samples, days 0..150) the
-defaults give:
-
-* cruise approximation error 0.93 deg (primary, 5 segments, a knot at the
-  Venus flyby) and 0.70 deg (secondary, 3 segments): memo 0.90-0.96;
-* cruise largest steps 0.875 / 0.375 deg boom / dish (secondary), so the memo's
-  half-step accounting gives 0.476 deg (memo: 0.87 / 0.37 deg, 0.47 deg); the
-  measured update error is 0.48 deg (0.44 deg without quantisation);
-* X-band combined error 0.12 deg without quantisation (memo 0.12), 0.19 deg
-  with it (memo 0.12 + 0.09).
+Design notes: docs/design.md, "model/profile.py: the stair-step profile".
 """
 
 from __future__ import annotations

@@ -1,46 +1,16 @@
 """Mariner 10's cruise and the spacecraft-Earth unit vector in frame A.
 
-The memo gives no trajectory: it needs only nu_E, the spacecraft-Earth unit
-vector in the spacecraft-centred celestial frame A (Eq. 6, Fig. 4), and
-beta_s, the cone angle of Canopus (Eq. 7), "from results of spacecraft orbit
-determination".  This module rebuilds both from real ephemerides and the
-real dates of Table A1:
+The memo gives no trajectory, only nu_E in frame A (Eq. 6, Fig. 4) and beta_s, the cone angle of Canopus
+(Eq. 7), "from results of spacecraft orbit determination".  :class:`Trajectory` rebuilds both from JPL
+DE421 (:class:`Ephemeris`) and the real dates of Table A1: a patched-conic path of two Lambert arcs
+(:class:`Arc`), Earth -> Venus -> Mercury, starting one mean Earth-Moon distance out along the departure
+asymptote (:data:`LAUNCH_OFFSET_M`, a modelling choice).  TDB is taken equal to UTC.  Frame A
+(:func:`celestial_basis`): c = unit(spacecraft -> Sun), b = c x C / |c x C| (C = Canopus), a = b x c;
+cone = angle from +c, clock = atan2(u.b, u.a) in [0, 2 pi) (:func:`clock_cone_rad`).  Positions are
+heliocentric, ICRF axes, m; days from launch are real elapsed days from
+:data:`~hga_pointing.constants.LAUNCH_UTC`.
 
-* Sun, Earth, Venus and Mercury from JPL DE421 (``jplephem`` + the ``de421``
-  package; ICRF axes, barycentric, km converted to m).
-* A patched-conic heliocentric spacecraft path: two Lambert arcs about the
-  Sun (:mod:`hga_pointing.model.lambert`), Earth -> Venus from launch
-  (1973-11-03) to the Venus flyby (1974-02-05) and Venus -> Mercury to the
-  first Mercury flyby (1974-03-29).  At each flyby epoch the spacecraft is at
-  the planet's centre (a zero-radius patch: the position is continuous, the
-  velocity jumps by the gravity assist).  Past the Mercury flyby the second
-  arc is simply propagated on: the Mercury gravity assist is ignored, an
-  extrapolation that by day 150 is off by roughly half a degree in frame A
-  (the memo needs the track only a few days past the flyby).
-* Launch: the spacecraft starts one mean Earth-Moon distance from the Earth's
-  centre along the departure asymptote (the direction of the first arc's
-  hyperbolic excess velocity), so the Earth direction is defined from day 0
-  on, and points back along the asymptote as it did for the real spacecraft.
-  The first arc is re-solved from that point (two passes).
-
-Time scale: TDB is taken equal to UTC (the ~44 s difference in 1974 moves
-nothing at the memo's precision).  Days from launch are real elapsed days
-from :data:`~hga_pointing.constants.LAUNCH_UTC`; Table A1 counts by calendar
-day, so its "day 94" Venus flyby is day 94.47 here and "day 147" Mercury is
-day 146.63.
-
-Frame A (Fig. 4), for each instant::
-
-    c = unit(spacecraft -> Sun)          (roll axis, Sun-pointed)
-    b = c x C / |c x C|                  (C = Canopus direction)
-    a = b x c                            (points at Canopus' projection)
-
-Cone angle of an object: angle from +c to the object.  Clock angle: measured
-clockwise looking along +c from the c/Canopus half-plane, i.e. a right-handed
-rotation about +c starting at +a: clock = atan2(u.b, u.a) in [0, 2 pi).
-Canopus has clock 0 and cone beta_s.
-
-Spacecraft positions are heliocentric, ICRF (equatorial J2000) axes, m.
+Design notes: docs/design.md, "model/trajectory.py: the cruise and frame A".
 """
 
 from __future__ import annotations

@@ -1,58 +1,16 @@
 """foxglove_bridge: the running graph (or a recorded bag) for the Foxglove app.
 
-A foxglove-sdk WebSocket server that advertises the graph's topics as
-``cdr`` channels with their ``ros2msg`` schemas and relays the serialized
-messages as they arrive, so the Foxglove app plots hga_msgs fields live with
-no ROS install on the viewer's side (open a "Foxglove WebSocket"
-connection to ``ws://127.0.0.1:8765``).
+A foxglove-sdk WebSocket server (:class:`FoxgloveBridge`) that advertises the graph's topics as ``cdr``
+channels with their ``ros2msg`` schemas and relays the serialized messages as they arrive, so the Foxglove
+app plots hga_msgs fields live with no ROS install on the viewer's side (open a "Foxglove WebSocket"
+connection to ``ws://127.0.0.1:8765``).  Live mode relays the live topics; bag mode (``bag`` set) serves
+a recorded bag with playback controls (readable bags: :mod:`hga_pointing.monitoring.playback`).
+Parameters: host (127.0.0.1; a non-loopback address is refused unless allow_non_loopback: the server
+has no authentication), allow_non_loopback, port (8765; 0 picks a free one), port_file, allow, deny,
+sim_time, bag, rate, loop, autoplay, discovery_period_s, depth.  Clients can only watch: no publishing,
+services or parameters are offered.  The pure logic lives in :mod:`hga_pointing.monitoring`.
 
-Live mode (default): every ``discovery_period_s`` the bridge lists the
-graph's topics, keeps those the ``allow``/``deny`` patterns admit, and
-subscribes raw (CDR bytes, never decoded) with the strongest QoS that
-matches every publisher: reliable and transient-local only when all
-publishers offer them, so best-effort publishers are not shut out and
-latched topics reach it.  The latest message of a transient-local topic is
-logged again on its channel whenever a client subscribes to it, so a late
-client gets it as a late-joining ROS subscriber would (clients already
-subscribed see it once more).  Log time is the newest /clock time
-(``sim_time``), and /clock is the server time.
-
-Bag mode (``bag`` set: a campaign directory, one pass bag, or an MCAP
-file): the bag's topics (filtered the same way) are served instead, with
-their recorded log times, at ``rate`` times recorded speed from the first
-client subscription on (``loop`` to repeat).  The server broadcasts the
-playback time and honours the app's playback controls (Foxglove "time" and
-"playbackControl" capabilities, with the recording's time range): play,
-pause, seek and speed, answered with the playback state.  Readable bags:
-:mod:`hga_pointing.monitoring.playback`.
-
-Parameters:
-    host: address to serve on (default 127.0.0.1).  Anything that is not a
-        loopback address is refused unless ``allow_non_loopback`` is true:
-        the server has no authentication.
-    allow_non_loopback: permit a non-loopback ``host`` (default false).
-    port: TCP port (default 8765; 0 picks a free one, logged and written to
-        ``port_file``).
-    port_file: when set, the bound port is written there once serving.
-    allow, deny: topic patterns, globs or ``re:<regex>`` over the whole name;
-        deny wins (defaults: everything but hidden ``/_...`` topics and the
-        ground truth ``/truth/*``; ``deny:=['']`` denies nothing;
-        :mod:`hga_pointing.monitoring.channels`).
-    sim_time: live mode stamps each relayed message with the newest /clock
-        time (0 before the first) and serves /clock as the server time (the
-        Foxglove ``time`` capability), as the stock bridge does with
-        ``use_sim_time``; false stamps wall time and serves no time.
-    bag: a recorded bag to serve instead of live topics ('' = live).
-    rate: bag playback speed, recorded seconds per wall second (the app's
-        speed control overrides it; a runtime set applies at once).
-    loop: bag playback starts again at the end.
-    autoplay: bag playback starts with the first client subscription
-        (false: paused until the app's play).
-    discovery_period_s: wall seconds between graph discovery rounds.
-    depth: keep-last depth of the relay subscriptions.
-
-Clients can only watch: no publishing, services or parameters are offered.
-The pure logic lives in :mod:`hga_pointing.monitoring`.
+Design notes: docs/design.md, "nodes/foxglove_bridge.py: the Foxglove bridge".
 """
 
 from __future__ import annotations

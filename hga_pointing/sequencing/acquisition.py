@@ -1,54 +1,16 @@
 """Earth acquisition: find the main lobe before the pattern is flown (memo Sections II and IV).
 
-The memo's patterns are boxes of +-0.72 deg (Fig. 5) and +-0.75 deg (Figs.
-6-7) around the expected Earth direction, and the calibration uses only the
-main lobe, 0 to -10 dB (Section II).  When the ground's expected direction is
-more than about 1.4 deg from the real one, no point of the box is in the main
-lobe and the pass measures nothing.  Flight was harder than the prior (the
-memo's own late estimates lie 7-12 sigma outside it), so the ground checks
-first, from the signal alone, and searches when it has to.
+The memo's patterns are boxes of +-0.72 deg (Fig. 5) and +-0.75 deg (Figs. 6-7) around the expected Earth
+direction, and the calibration uses only the main lobe, 0 to -10 dB (Section II); an expected direction
+more than about 1.4 deg off measures nothing.  :func:`in_main_lobe` judges the set-up point from the AGC
+samples of the pattern's *acquire* slot against the pass's prior boresight level z11 (Table 3);
+:class:`AcquisitionSearch` otherwise probes a square lattice around it within the actuator ranges
+(Section II, Fig. 3), climbs at the half step at the first main-lobe probe and re-centres the pattern on
+a parabola vertex, guarding against the first side lobe of Eq. (1) (:data:`SIDE_LOBE_MARGIN_DB`).  Fewer
+than :data:`MIN_SAMPLES` samples is no judgement; if no probe is in the main lobe the pattern is flown at
+the expected direction, and the ground says so.
 
-**The judgement** (:func:`in_main_lobe`).  A level is in the main lobe when it
-is above the predicted boresight level (the pass's prior z11: the link
-prediction of Section II plus its Table 3 deviation) less the -10 dB edge and
-``level_sigmas`` standard deviations of z11.  The set-up point is judged from
-the AGC samples of the pattern's first slot (the *acquire* slot, where the
-antenna sits at the expected direction and whose data the reduction never
-uses): samples stamped ``settle_s`` after the slot starts (one 5-s average
-plus the 10-s worst transient, Section IV) up to the next slot.  Fewer than
-:data:`MIN_SAMPLES` finite samples (a link outage) is no judgement: the
-pattern goes on.
-
-**The search** (:class:`AcquisitionSearch`).  Probes on a square lattice of
-``step`` (a multiple of 0.25 deg, so the refinement's half step stays on the
-0.125 deg Position Mode grid) around the set-up point, in rings of growing
-Chebyshev radius out to ``extent`` on each axis, nearest first within a ring;
-probes outside the actuator ranges (Section II, Fig. 3) are left out.  A
-shaft rotation never moves the boresight further than the rotation itself, so
-every direction within the searched square lies within ``step``/sqrt(2)
-(0.71 deg for 1 deg) of a probe in boresight angle: -4.6 dB at worst on
-Eq. (1)'s pattern, well inside the main lobe.  Each probe is flown in
-Position Mode at the high rate, both axes, and judged on the mean of its AGC
-samples stamped from ``settle_s`` to ``dwell_s`` after the antenna stopped.
-
-**Re-centring.**  At the first probe in the main lobe the search climbs at
-half the step: it probes the four neighbours of the best probe so far and
-moves to the best of them, until the best is the centre of its four (at most
-:data:`MAX_CLIMBS` moves).  Then a parabola in dB through the three levels
-along each axis (the main lobe of Eq. (1) is close to a paraboloid in dB near
-its peak) puts the vertex, clamped to the half step and rounded to the
-Position grid, at the new centre of the pattern.  A first side lobe (Eq. (1):
--13.3 dB at 2.8 deg) can pass the main-lobe test when z11 is high; a true
-main lobe puts the best of the five probes within 1.3 dB of the boresight
-level, a side lobe never above -13 dB, so the best must also be within
-``confirm_db`` (+ ``level_sigmas`` sigma) of the predicted level, or the
-search goes on past it.  The rest of the lattice then needs
-:data:`SIDE_LOBE_MARGIN_DB` more than that side lobe's best to be climbed (the
-lattice probe nearest a main lobe is at least 8.7 dB above any side lobe), so
-the same side-lobe ring is not climbed again from each of its probes.
-
-If no probe is in the main lobe, the pattern is flown at the expected
-direction as before, and the ground says so.
+Design notes: docs/design.md, "sequencing/acquisition.py: Earth acquisition".
 """
 
 from __future__ import annotations

@@ -1,76 +1,16 @@
 """HGA calibration patterns as data (memo Section IV, Figs. 5-7).
 
-A pattern is a sequence of *points*, one per slot of
-:data:`~hga_pointing.constants.SLEW_CENTRE_SPACING_S` (3 min, "slews were on
-three-minute centers").  Each point lists the APS commands issued at given
-offsets from the start of its slot, the commanded offsets of the shaft angles
-from the expected Earth direction, how long the antenna dwells there, what
-the data are for (``use``), and from which side each axis was approached
-(the side of the backlash hysteresis, Fig. 7).
+A pattern is a sequence of *points*, one per slot of :data:`~hga_pointing.constants.SLEW_CENTRE_SPACING_S`
+(3 min, "slews were on three-minute centers"), each listing the APS commands issued at given offsets from
+the start of its slot, the commanded offsets of the shaft angles from the expected Earth direction, the
+dwell, what the data are for (``use``) and from which side each axis was approached (the side of the
+backlash hysteresis, Fig. 7).  :func:`initial_box_pattern` is the initial box (Fig. 5, calibrations 1-2,
+13 slots), :func:`revised_backlash_pattern` the revised pattern that also measures the structural
+backlash of Section V (Figs. 6-7, calibrations 3-11, 11 slots); :func:`shortened` makes a few-point,
+short-dwell variant for tests.  Offsets and angles are in the **pot (telemetry) frame**, the frame
+commands use; Position targets are on the 0.125 deg grid.
 
-The figures are lost in the scan.  What the text fixes, and what is ours:
-
-Initial box pattern (Fig. 5, calibrations 1-2) -- :func:`initial_box_pattern`
-    Memo: set-up slews "to take out backlash and point in the expected Earth
-    direction", then ten slews in Incremental Mode visiting a box around the
-    Earth direction; "CWI 18" = clockwise (increasing shaft angle) 18 steps =
-    0.72 deg; four extra steps (0.16 deg, the expected actuator-internal
-    backlash) at each reversal of direction.
-    Ours: the set-up is three Position Mode slots -- *acquire* (both axes to
-    the expected Earth direction at the high rate, unknown backlash side),
-    *preload* (both to 0.5 deg below it) and the *centre* (both back up to
-    it, so both backlash stages are engaged clockwise).  The box is the 3x3
-    grid of half-size 18 steps; the ten slews, one axis at a time, go (boom,
-    dish in units of the half-size)::
-
-        (0,0) -> (1,0) -> (1,1) -> (0,1) -> (-1,1) -> (-1,0) -> (-1,-1)
-              -> (0,-1) -> (1,-1) -> (1,0) -> (0,0)
-
-    i.e. CWI 18 boom, CWI 18 dish, CCWI 22 boom, CCWI 18 boom, CCWI 22 dish,
-    CCWI 18 dish, CWI 22 boom, CWI 18 boom, CWI 22 dish, CCWI 22 boom.  The
-    extra steps compensate the internal backlash only; the structural
-    backlash found later (Section V) makes the antenna lag differently after
-    each reversal, which is what spoiled calibrations 1 and 2.  All eleven
-    measurement points (centre = index 1, slews = 2..11) are marked for
-    pointing, as the memo's analysts used them.
-
-Revised pattern (Figs. 6-7, calibrations 3-11) -- :func:`revised_backlash_pattern`
-    Memo: positions 1..9; data at 1, 2, 3, 5, 7, 8, 9 taken "consistently on
-    one side of the backlash hysteresis curves" and used for pointing; 4, 5,
-    6, 7 used to determine the external backlash.
-    Ours: Position Mode throughout (closed loop on the pot, so the shaft lands
-    on the commanded angle whatever the internal backlash; Section V: "Use of
-    Position Mode control minimized the effect of actuator backlash").  Every
-    pointing point is approached clockwise on both axes; where an axis has to
-    go back, it first overshoots below by the preload (0.5 deg, at the high
-    rate) and then comes up (at the low rate) within the same slot.  The
-    backlash pairs are the *same commanded shaft angles reached from both
-    sides of one axis*, at a point where the signal is steep in that axis::
-
-        1 (-1,-1)  2 (0,-1)  3 (1,-1)                         cw, cw
-        4 (1,0)   boom approached ccw  (from h + preload)     backlash boom
-        5 (1,0)   boom approached cw   (from h - preload)     pointing + backlash boom
-        6 (0,1)   dish approached ccw                         backlash dish
-        7 (0,1)   dish approached cw                          pointing + backlash dish
-        8 (-1,1)  9 (0,0)                                     cw, cw
-
-    With the antenna at ``shaft - side * g/2`` (side +1 after cw motion), the
-    level difference S4 - S5 is (dS/d boom) x g_boom and S6 - S7 is
-    (dS/d dish) x g_dish, so the estimator solves for the two structural
-    backlash magnitudes from the pairs, with everything else common.  The
-    pattern ends on the Earth direction.  Half-size 0.75 deg (a multiple of the
-    0.125 deg Position resolution); set-up as for the box, except that the
-    preload goes 0.5 deg below point 1 (both axes at -h - 0.5 deg).
-
-Durations: initial box 13 slots = 39 min, revised 11 slots = 33 min ("about
-forty minutes").  :func:`shortened` makes a few-point, short-dwell variant for
-tests.
-
-Offsets and angles are in the **pot (telemetry) frame**, the frame commands
-use; the expected Earth direction is the ground's predicted boom/dish angle
-pair.  Position targets are on the 0.125 deg grid: the pattern centre is the
-expected direction rounded to it, and offsets are reported from the
-unrounded expected direction.
+Design notes: docs/design.md, "sequencing/patterns.py: the calibration patterns".
 """
 
 from __future__ import annotations

@@ -1,77 +1,16 @@
 """The calibration sequencer: what the ground commands, and when (Section IV).
 
-A state machine driven by sim time and the gimbal telemetry, pure Python:
-the calibration node feeds it from topics and sends its commands through the
-Slew action; the offline campaign feeds it from the emulators directly.
+:class:`CalibrationSequencer` is a pure-Python state machine driven by sim time and the gimbal telemetry:
+the calibration node feeds it from topics and sends its commands through the Slew action; the offline
+campaign feeds it from the emulators directly.  Per calibration of the schedule (Table A1) it goes
+WAITING -> SETUP (slews to the predicted Earth direction, compensated with the current estimate, Fig. 9)
+-> PATTERN (the initial box, Fig. 5, or the revised pattern, Figs. 6-7, on 3-minute centres) -> REDUCING.
+A refused command degrades its point and the sequence goes on.  Link loss, APS restarts, an unavailable
+APS, lost goal results (:data:`GOAL_RESULT_GRACE_S`) and a restart of the calibration node
+(:meth:`CalibrationSequencer.restore`) cost points, never shift the pattern (README, "Reliability: bad
+input and faults").
 
-Per calibration of the schedule (Table A1):
-
-1. WAITING until the calibration window opens (asks the clock to jump over
-   the cruise when it is far ahead);
-2. SETUP: the ground predicts the Earth direction in boom/dish for the
-   calibration's solution (primary before the flip-flop, secondary after),
-   compensated with the current estimate (Fig. 9) unless the flip-flop
-   policy threw the compensation out, and slews both axes there in Position
-   Mode at the high rate (this is the flip-flop itself for calibration 8);
-3. PATTERN: the commands of the pattern (initial box, Fig. 5, or revised,
-   Figs. 6-7) at their times on 3-minute centres; a command waits while its
-   axis is still slewing;
-4. REDUCING: the pattern is over; the estimator finishes the calibration.
-
-A refused command (range, busy, ...) marks its point degraded and the
-sequence goes on.
-
-Faults (README, "Reliability: bad input and faults").  The pattern's slots stay on their fixed time grid
-whatever happens; a fault costs points, never shifts the pattern.
-
-- **Link loss** (:mod:`hga_pointing.sequencing.link`): in SETUP, PATTERN,
-  or WAITING once a sample ever arrived, when neither the APS telemetry nor
-  the X-band AGC has arrived for more than ``link_timeout_s`` the sequencer
-  goes to PAUSED: no commands, the status message starts with "link lost"
-  and names the silent streams and since when, and every pattern point whose
-  slot overlaps the outage is degraded.  When a sample arrives again it goes
-  back to the phase it left.
-- **APS restart**: the gimbal telemetry's sequence going back while its
-  stamps go forward means the APS rebooted: goals in flight are abandoned
-  (they will never finish), the point being flown is degraded, and a
-  recovery follows.  In SETUP the set-up slews are simply issued again.
-- **APS unavailable**: a command falling due while the Slew action server
-  is not available starts a recovery instead of being refused.
-- **Lost goal results**: a goal with no result by its slew's upper-bound
-  duration plus :data:`GOAL_RESULT_GRACE_S`, while the telemetry stamped
-  after that shows its axis still, is released (the slew ended; its result
-  was lost with the link).
-- **Calibration node restart** (:meth:`CalibrationSequencer.restore`): the
-  pattern resumes with the commands not yet issued at the save; goals in
-  flight at the save are released by the first telemetry after the save that
-  shows their axis still (their results went to the dead process).
-
-Recovery policy (after a link outage, an APS restart, an unavailable APS or
-a restart of the calibration node):
-
-1. commands whose time passed meanwhile are *skipped*, never issued late in a
-   burst (counted in ``skipped_commands``);
-2. if nothing was skipped and no command can have gone astray (none in
-   flight at the loss, none issued after the link went silent, no APS
-   restart), the antenna is where the pattern left it: the pattern simply
-   continues (the points overlapping the outage stay degraded, their samples
-   outside it are good data);
-3. otherwise the backlash state is unknown.  When the APS is available, no
-   goal is in flight and telemetry from after the disruption shows both axes
-   still, the sequencer picks the first slot k that the set-up slews can
-   reach in time and re-establishes the state the pattern has at the end of
-   slot k-1: each axis goes in Position Mode at the high rate to that point's
-   commanded angle (on the 0.125 deg Position grid) minus its approach side
-   x the 0.5 deg preload, then at the low rate up (or down) to it -- the
-   pattern's own set-up/approach legs (sequencing/patterns.py).  The pattern
-   then resumes at slot k's own commands and times.  Slots from the
-   disruption to k-1 are degraded; the status reports phase SETUP and point
-   0 meanwhile, so the reduction uses none of their samples.  If no slot can
-   be reached in time, the rest of the pattern is skipped (degraded) and the
-   calibration ends at the pattern's end.  For the initial box (Incremental
-   Mode) the recovered position is the Position-grid point nearest the
-   pattern's, within 0.0625 deg; the later box points keep that offset, with
-   the right approach sides; the reduction uses the telemetered angles.
+Design notes: docs/design.md, "sequencing/sequencer.py: phases, faults and recovery".
 """
 
 from __future__ import annotations

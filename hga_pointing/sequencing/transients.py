@@ -1,59 +1,16 @@
 """Transient rejection in the AGC sample stream (memo Section IV, Fig. 8 text).
 
-"A time delay before, and an overshoot after, a transient response in signal
-strength measurements, each lasting for five to ten seconds, were observed ...
-signal strength data immediately before and after a transient was removed from
-further processing, resulting in about 2.5 minutes of valid data at each
-measurement point."
+"A time delay before, and an overshoot after, a transient response in signal strength measurements, each
+lasting for five to ten seconds, were observed ... signal strength data immediately before and after a
+transient was removed from further processing, resulting in about 2.5 minutes of valid data at each
+measurement point."  A sample is rejected by a slew window (reason ``"slew"``; slew times on the station
+receive time scale) or by the data-driven jump test (``"transient"``, then ``"settling"``); samples
+already invalid keep their reason.  :func:`reject_transients` takes whole arrays; :class:`TransientRejector`
+is fed one sample at a time, returns decisions delayed by at most ``pre_samples`` samples (plus what
+:meth:`TransientRejector.flush` releases at the end), gives the same decisions when slew starts and stops
+are reported before later samples, and is saved and rebuilt with ``to_state_dict`` / ``from_state_dict``.
 
-Two mechanisms, either of which rejects a sample:
-
-1. **Slew windows** (from the command/telemetry times, when known).  A sample
-   stamped ``t`` averages ``(t - 5 s, t]``; it is rejected (reason ``"slew"``)
-   when that interval overlaps ``[start - pre_margin_s, stop + post_margin_s]``.
-   The default post margin is 2 x :data:`~hga_pointing.constants.AGC_TRANSIENT_MAX_S`
-   = 20 s: the worst lag plus the worst overshoot after the antenna stops.
-   The default pre margin is 0: the lag *before* the visible transient lies
-   after the command, inside the window; a pre margin only absorbs time-scale
-   uncertainty.  Slew times must be on the station receive time scale
-   (spacecraft time + one-way light time).
-2. **Data-driven** (so a slew that nobody reported, or a longer transient than
-   expected, is caught).  With sigma the noise of one sample, a difference of
-   two consecutive usable samples above ``jump_sigmas * sqrt(2) * sigma`` is a
-   *jump*: the sample that shows it, the ``pre_samples`` (default 2) before it
-   and the ``post_samples`` (default 4) after it are rejected (``"transient"``).
-   Two before, because the lagged, averaged response of a slew spreads a step
-   over two or three samples and only the largest difference may cross the
-   threshold.  After that the
-   level must be *stable* before data are accepted again: the first sample
-   whose difference from its predecessor is within
-   ``settle_sigmas * sqrt(2) * sigma`` ends the settling; until then samples
-   are rejected (``"settling"``).
-
-Samples that arrive already invalid (e.g. ``"out of lock"``) or non-finite
-(``"not finite"``) keep their reason and are skipped by the difference test
-(the next usable sample is compared with the last usable one).  Reason
-priority: input reason / "not finite", then "slew", then "transient" /
-"settling".
-
-Defaults leave 145-150 s of valid data per 3-minute point with slews of a few
-seconds (the slew window rejects the six samples ending 5..30 s after the slew
-start; a jump detected late can cost one more), close to
-:data:`~hga_pointing.constants.VALID_DATA_PER_POINT_S`.
-
-Streaming and batch
--------------------
-:class:`TransientRejector` is fed one sample at a time (the live node) and
-returns final decisions **delayed by at most** ``pre_samples`` samples (default
-2 = 10 s), plus whatever :meth:`TransientRejector.flush` releases at the end.
-:func:`reject_transients` takes whole arrays.  They give identical decisions
-provided the streaming caller reports each slew start before feeding any sample
-stamped after the start, and each slew stop before feeding any sample stamped
-after the stop (true for a node that forwards command events as they happen),
-and ``pre_margin_s <= pre_samples * averaging_s`` (checked).
-
-A restarted node rebuilds the rejector from :meth:`TransientRejector.to_state_dict`
-(:meth:`TransientRejector.from_state_dict`) and goes on deciding as if never stopped.
+Design notes: docs/design.md, "sequencing/transients.py: transient rejection".
 """
 
 from __future__ import annotations
