@@ -614,8 +614,17 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
                 return 0
             print(f"[{name}] refused to start: {exc}", file=sys.stderr, flush=True)
             return 2
-        executor = make_executor(known.executor)
-        executor.add_node(node)
+        # A stop signal that came while the node was being built has shut the context down
+        # (rclpy's handler): nothing ran yet, and an executor cannot be made on that context.
+        if not rclpy.ok():
+            return 0
+        try:
+            executor = make_executor(known.executor)
+            executor.add_node(node)
+        except RuntimeError:
+            if rclpy.ok():
+                raise
+            return 0  # the same, a moment later
         try:
             executor.spin()
         except (KeyboardInterrupt, ExternalShutdownException):
