@@ -144,24 +144,36 @@ def test_sigint_stops_a_node_started_with_sigint_ignored(when: str, tmp_path: Pa
         assert code == 0 and "Traceback" not in log.read_text(), log.read_text()
 
 
+def _start_navigation(log: Path) -> subprocess.Popen:
+    with log.open("w") as out:
+        return subprocess.Popen([str(EXE_DIR / "navigation")], stdout=out, stderr=subprocess.STDOUT,
+                                env=dict(os.environ), start_new_session=True)
+
+
+def _wait_until_it_waits(proc: subprocess.Popen, log: Path) -> None:
+    """Until the node logs that it waits for its first input (it is built and about to spin)."""
+    deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+    while "waiting for /" not in log.read_text() and time.monotonic() < deadline:
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.02)
+    assert "waiting for /" in log.read_text()
+
+
 def test_a_sigint_at_any_moment_of_start_up_stops_the_node_cleanly(tmp_path: Path) -> None:
     """The launcher stops the other nodes while they start when one refuses to: a SIGINT that came
     after the node was built but before its executor was made left rclpy unable to make one
     (the context was shut down), and the node died with a traceback.  SIGINTs spread over the
     start-up, from inside the imports to just after "waiting for", each stop the node cleanly."""
     log = tmp_path / "navigation-probe.log"
-    probe = subprocess.Popen([str(EXE_DIR / "navigation")], stdout=log.open("w"), stderr=subprocess.STDOUT,
-                             env=dict(os.environ), start_new_session=True)
     t0 = time.monotonic()
-    while "waiting for /" not in log.read_text() and time.monotonic() - t0 < DISCOVERY_TIMEOUT_S:
-        time.sleep(0.02)
+    probe = _start_navigation(log)
+    _wait_until_it_waits(probe, log)
     start_up_s = time.monotonic() - t0
     probe.send_signal(signal.SIGINT)
     assert probe.wait(timeout=STOP_TIMEOUT_S) == 0, log.read_text()
     for k, fraction in enumerate(np.linspace(0.6, 1.2, 7)):
         log = tmp_path / f"navigation-{k}.log"
-        proc = subprocess.Popen([str(EXE_DIR / "navigation")], stdout=log.open("w"), stderr=subprocess.STDOUT,
-                                env=dict(os.environ), start_new_session=True)
+        proc = _start_navigation(log)
         try:
             time.sleep(fraction * start_up_s)
             proc.send_signal(signal.SIGINT)
@@ -181,15 +193,9 @@ def test_a_node_that_crashes_leaves_every_thread_s_stack_in_its_log(tmp_path: Pa
     """A native crash (here a SIGSEGV sent to a running node) must not end a node without a word:
     faulthandler writes the Python stack of every thread to the node's log before it dies."""
     log = tmp_path / "navigation.log"
-    with log.open("w") as out:
-        proc = subprocess.Popen([str(EXE_DIR / "navigation")], stdout=out, stderr=subprocess.STDOUT,
-                                env=dict(os.environ), start_new_session=True)
+    proc = _start_navigation(log)
     try:
-        deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-        while "waiting for /" not in log.read_text() and time.monotonic() < deadline:
-            assert proc.poll() is None, log.read_text()
-            time.sleep(0.1)
-        assert "waiting for /" in log.read_text()
+        _wait_until_it_waits(proc, log)
         proc.send_signal(signal.SIGSEGV)
         code = proc.wait(timeout=STOP_TIMEOUT_S)
     finally:
