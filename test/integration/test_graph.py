@@ -111,6 +111,36 @@ def test_executable_starts_alone_publishes_and_stops_cleanly(name: str, ros, tmp
     assert "Traceback" not in proc.log()
 
 
+def _start_navigation(log: Path) -> subprocess.Popen:
+    with log.open("w") as out:
+        return subprocess.Popen([str(EXE_DIR / "navigation")], stdout=out, stderr=subprocess.STDOUT,
+                                env=dict(os.environ), start_new_session=True)
+
+
+def _wait_until_it_waits(proc: subprocess.Popen, log: Path) -> None:
+    """Until the node logs that it waits for its first input (it is built and about to spin)."""
+    deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
+    while "waiting for /" not in log.read_text() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    if "waiting for /" not in log.read_text():
+        if proc.poll() is None:  # never left running behind a failed test
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        raise AssertionError(f"the node never said it waits (exit {proc.poll()}):\n{log.read_text()}")
+
+
+def _signal_and_wait(proc: subprocess.Popen, sig: int) -> int:
+    """Send ``sig`` and return the exit status; a node still running after STOP_TIMEOUT_S is killed
+    (its group) and the wait's TimeoutExpired fails the test."""
+    try:
+        proc.send_signal(sig)
+        return proc.wait(timeout=STOP_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
 def _started_with_sigint_ignored(name: str, log: Path) -> subprocess.Popen:
     """A node as a background job of a non-interactive shell starts it (CI runners, ``cmd &``)."""
     return subprocess.Popen([str(EXE_DIR / name)], stdout=log.open("w"), stderr=subprocess.STDOUT,
@@ -124,39 +154,14 @@ def test_sigint_stops_a_node_started_with_sigint_ignored(when: str, tmp_path: Pa
     rclpy.init (a node imports for seconds) was lost and the node ran on until SIGKILL."""
     log = tmp_path / "attitude_control.log"
     proc = _started_with_sigint_ignored("attitude_control", log)
-    try:
-        if when == "importing":
-            time.sleep(0.3)  # well inside the imports (rclpy, numpy, the ephemeris take seconds)
-        else:
-            deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-            while "waiting for /" not in log.read_text() and time.monotonic() < deadline:
-                assert proc.poll() is None, log.read_text()
-                time.sleep(0.1)
-            assert "waiting for /" in log.read_text()  # /lockstep/step (the default) or /clock
-        proc.send_signal(signal.SIGINT)
-        code = proc.wait(timeout=STOP_TIMEOUT_S)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    if when == "importing":
+        time.sleep(0.3)  # well inside the imports (rclpy, numpy, the ephemeris take seconds)
+    else:
+        _wait_until_it_waits(proc, log)  # /lockstep/step (the default) or /clock
+    code = _signal_and_wait(proc, signal.SIGINT)
     assert code in (0, -signal.SIGINT), (code, log.read_text())
     if when == "running":
         assert code == 0 and "Traceback" not in log.read_text(), log.read_text()
-
-
-def _start_navigation(log: Path) -> subprocess.Popen:
-    with log.open("w") as out:
-        return subprocess.Popen([str(EXE_DIR / "navigation")], stdout=out, stderr=subprocess.STDOUT,
-                                env=dict(os.environ), start_new_session=True)
-
-
-def _wait_until_it_waits(proc: subprocess.Popen, log: Path) -> None:
-    """Until the node logs that it waits for its first input (it is built and about to spin)."""
-    deadline = time.monotonic() + DISCOVERY_TIMEOUT_S
-    while "waiting for /" not in log.read_text() and time.monotonic() < deadline:
-        assert proc.poll() is None, log.read_text()
-        time.sleep(0.02)
-    assert "waiting for /" in log.read_text()
 
 
 def test_a_sigint_at_any_moment_of_start_up_stops_the_node_cleanly(tmp_path: Path) -> None:
@@ -174,14 +179,8 @@ def test_a_sigint_at_any_moment_of_start_up_stops_the_node_cleanly(tmp_path: Pat
     for k, fraction in enumerate(np.linspace(0.6, 1.2, 7)):
         log = tmp_path / f"navigation-{k}.log"
         proc = _start_navigation(log)
-        try:
-            time.sleep(fraction * start_up_s)
-            proc.send_signal(signal.SIGINT)
-            code = proc.wait(timeout=STOP_TIMEOUT_S)
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+        time.sleep(fraction * start_up_s)
+        code = _signal_and_wait(proc, signal.SIGINT)
         text = log.read_text()
         # Stopped by the signal (0, or the SIGINT status), never a crash: the only traceback allowed
         # is Python's KeyboardInterrupt inside the imports, before rclpy runs.
@@ -194,14 +193,8 @@ def test_a_node_that_crashes_leaves_every_thread_s_stack_in_its_log(tmp_path: Pa
     faulthandler writes the Python stack of every thread to the node's log before it dies."""
     log = tmp_path / "navigation.log"
     proc = _start_navigation(log)
-    try:
-        _wait_until_it_waits(proc, log)
-        proc.send_signal(signal.SIGSEGV)
-        code = proc.wait(timeout=STOP_TIMEOUT_S)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    _wait_until_it_waits(proc, log)
+    code = _signal_and_wait(proc, signal.SIGSEGV)
     text = log.read_text()
     assert code == -signal.SIGSEGV, text
     assert "Fatal Python error: Segmentation fault" in text and "most recent call first" in text, text
