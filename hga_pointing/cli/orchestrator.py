@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -38,6 +39,7 @@ from hga_pointing.estimation.campaign import calibration_report, finish_reports
 from hga_pointing.estimation.contradiction import verdict_from
 from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
+from hga_pointing.records import stamp_s
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
 from hga_pointing.sim.clock import ElapsedSimTime, campaign_end_days, campaign_start_days
@@ -336,7 +338,7 @@ class GraphWatcher:
             self.spin(0.1)
 
     def _on_status(self, msg: Any) -> None:
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = stamp_s(msg.header)
         self._elapsed.observe(stamp)  # the jumps over the cruise do not count
         self.status = msg
         key = (msg.calibration_number, msg.phase, msg.point_index)
@@ -351,7 +353,7 @@ class GraphWatcher:
                               f"{phase}{point}{accepted}  [{self._clock_text()}]")
 
     def _on_estimate(self, msg: Any) -> None:
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamp = stamp_s(msg.header)
         if msg.samples_used == 0 and not msg.final:
             self.starts.setdefault(msg.calibration_number, stamp)
         if msg.final:
@@ -583,7 +585,7 @@ def run_graph_campaign(args: Any) -> int:
         print("hga-campaign: interrupted, stopping every node", file=sys.stderr)
     finally:
         wall = time.perf_counter() - wall0
-        codes = _stop_all(procs)
+        codes = _stop_all(procs, stacks_dir=out_dir)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         for log in logs:
@@ -642,12 +644,31 @@ def run_graph_campaign(args: Any) -> int:
     return EXIT_NOT_MEASURED if problems else 0
 
 
-def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0) -> dict[str, int]:
+def native_stacks(pid: int, timeout_s: float = 60.0) -> str:
+    """Every thread's native (C/C++) stack of process ``pid``, from gdb; "" without gdb.
+
+    A hang below Python (in rcl, the rmw or Fast DDS) shows in the Python stack
+    only as the call into the extension; this says where it waits."""
+    gdb = shutil.which("gdb")
+    if gdb is None:
+        return ""
+    try:
+        done = subprocess.run([gdb, "-p", str(pid), "-batch", "-nx", "-ex", "set pagination off",
+                               "-ex", "thread apply all bt"], capture_output=True, text=True, timeout=timeout_s)
+    except (OSError, subprocess.SubprocessError) as exc:
+        return f"gdb failed: {exc}"
+    return done.stdout + done.stderr
+
+
+def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0,
+              stacks_dir: Path | None = None) -> dict[str, int]:
     """SIGINT every process (calibration first, recorder last) and wait.
 
     A node still running after ``timeout_s`` is asked for its threads' stacks
-    (:data:`~hga_pointing.nodes.common.STACKS_SIGNAL`, written to its log) and
-    then SIGKILLed; its exit code is then -9."""
+    (:data:`~hga_pointing.nodes.common.STACKS_SIGNAL`, written to its log, and
+    the native ones from gdb when there is one, written to
+    ``<stacks_dir>/<node>.native-stacks.txt``) and then SIGKILLed; its exit
+    code is then -9."""
     order = [n for n in ("calibration", "dss14_agc", "aps_emulator", "attitude_control", "navigation",
                          "mission_clock", "foxglove_bridge", "recorder") if n in procs]
     for name in order:
@@ -664,6 +685,11 @@ def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0) -> di
                   "go to its log, then it is killed", file=sys.stderr, flush=True)
             os.kill(proc.pid, signal.SIGUSR1)  # nodes.common.STACKS_SIGNAL, without importing rclpy here
             time.sleep(1.0)
+            native = native_stacks(proc.pid) if stacks_dir is not None else ""
+            if native and stacks_dir is not None:
+                path = stacks_dir / f"{name}.native-stacks.txt"
+                path.write_text(native)
+                print(f"hga-campaign: {name}'s native stacks: {path}", file=sys.stderr, flush=True)
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(timeout=5)
         codes[name] = proc.returncode
