@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hga_pointing import topics
-from hga_pointing.errors import BagError
+from hga_pointing.errors import BagError, HgaError
 from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings
 from hga_pointing.records import agc_record, attitude_record, gimbal_record, nav_record, status_record
 from hga_pointing.sequencing.sequencer import CalibrationPlan, Phase
@@ -61,8 +61,6 @@ CALIBRATION_NODE = "calibration"
 
 KINDS = ("nav", "status", "attitude", "gimbal", "agc")
 """Input streams of a pass, in the order a backlog is fed to a new pass."""
-_METHOD = {"nav": "on_nav", "status": "on_status", "attitude": "on_attitude", "gimbal": "on_gimbal",
-           "agc": "on_agc"}
 _MONITOR = {"nav": "nav", "status": "status", "attitude": "attitude", "gimbal": "gimbal", "agc": "agc_x"}
 # The record's type follows from its kind (the first element), which mypy cannot narrow on: Any.
 _RECORD: dict[str, tuple[str, Callable[[Any], Any]]] = {
@@ -112,7 +110,7 @@ class PassInputs:
         if calibration is not self._primed:
             self.prime(calibration)
             return
-        getattr(calibration, _METHOD[kind])(record)
+        _deliver(calibration, kind, record)
 
     def newest_s(self, kinds: Iterable[str] = ("nav", "attitude", "gimbal", "agc")) -> float:
         """The newest stamp every one of ``kinds`` has reached (-inf until each has a record):
@@ -128,7 +126,23 @@ class PassInputs:
                 if kind != "nav" and monitor.last_time_s is not None and record.time_s <= monitor.last_time_s:
                     continue  # seen already (the tick's status)
                 # (Navigation older than the product the pass opened with fills its history.)
-                getattr(calibration, _METHOD[kind])(record)
+                _deliver(calibration, kind, record)
+
+
+def _deliver(calibration: CalibrationPass, kind: str, record: Any) -> None:
+    """Hand one record of stream ``kind`` to the pass's input for that stream."""
+    if kind == "nav":
+        calibration.on_nav(record)
+    elif kind == "status":
+        calibration.on_status(record)
+    elif kind == "attitude":
+        calibration.on_attitude(record)
+    elif kind == "gimbal":
+        calibration.on_gimbal(record)
+    elif kind == "agc":
+        calibration.on_agc(record)
+    else:
+        raise HgaError(f"no pass input for records of kind {kind!r}; expected one of {KINDS}")
 
 
 @dataclass
