@@ -1,7 +1,7 @@
 """DSS-14 AGC receiver emulation (memo Sections II, III, IV; Fig. 8 text).
 
 :class:`AgcReceiver` (and :func:`simulate_agc`) turns the **true instantaneous received carrier level**
-in dBm, supplied by the caller at the internal step :attr:`AgcConfig.step_s` (default 0.5 s), into
+in dBm, supplied by the caller at the internal step :attr:`AgcConfig.step_s` (1 s in config/models.yaml), into
 :class:`AgcSample`: pure delay -> second-order underdamped filter (the lag and overshoot of Section IV)
 -> 5-s average of the AGC voltage -> white noise (0.172 dB) -> voltage-to-dB scale factor (Section II)
 -> quantiser; a sample below :attr:`AgcConfig.threshold_dbm` is invalid, reason ``"out of lock"``.
@@ -24,11 +24,6 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-from hga_pointing.constants import (
-    AGC_AVERAGING_S,
-    ANTENNA_NOISE_DB,
-    PATTERN_MODEL_RESIDUAL_DB,
-)
 from hga_pointing.errors import ConfigError, HgaError, MeasurementError
 
 BANDS: tuple[str, ...] = ("X", "S")
@@ -43,7 +38,10 @@ _GRID_TOL = 1.0e-9
 
 @dataclass(frozen=True)
 class AgcConfig:
-    """Parameters of the AGC receiver model (all configurable; defaults documented above).
+    """Parameters of the AGC receiver model.  No defaults: their one source is
+    config/models.yaml (sections ``agc`` and ``measurement_noise``), read by
+    :func:`hga_pointing.config.load_models`; :attr:`WorldConfig.agc_config
+    <hga_pointing.sim.world.WorldConfig.agc_config>` builds this from it.
 
     Attributes:
         step_s: internal step at which the true level is sampled.
@@ -59,17 +57,17 @@ class AgcConfig:
         threshold_dbm: receiver lock threshold.
     """
 
-    step_s: float = 0.5
-    averaging_s: float = AGC_AVERAGING_S
-    delay_s: float = 2.0
-    damping_ratio: float = 0.5
-    overshoot_duration_s: float = 7.0
-    antenna_noise_db: float = ANTENNA_NOISE_DB
-    pattern_residual_db: float = PATTERN_MODEL_RESIDUAL_DB
-    scale_factor_ratio: float = 1.0
-    scale_reference_dbm: float = -150.0
-    quantisation_step_db: float = 0.05
-    threshold_dbm: float = -175.0
+    step_s: float
+    averaging_s: float
+    delay_s: float
+    damping_ratio: float
+    overshoot_duration_s: float
+    antenna_noise_db: float
+    pattern_residual_db: float
+    scale_factor_ratio: float
+    scale_reference_dbm: float
+    quantisation_step_db: float
+    threshold_dbm: float
 
     def __post_init__(self) -> None:
         for name in self.__dataclass_fields__:
@@ -219,7 +217,7 @@ class AgcReceiver:
         self,
         band: str,
         rng: np.random.Generator,
-        config: AgcConfig | None = None,
+        config: AgcConfig,
         start_time_s: float = 0.0,
         record_trace: bool = False,
     ) -> None:
@@ -229,7 +227,7 @@ class AgcReceiver:
             raise ConfigError(f"AgcReceiver: start_time_s must be finite, got {start_time_s!r}")
         self._band = band
         self._rng = rng
-        self._config = config if config is not None else AgcConfig()
+        self._config = config
         self._phi, self._gamma = _discretise(self._config)
         self._start_time_s = float(start_time_s)
         self._steps_done = 0
@@ -368,7 +366,7 @@ def simulate_agc(
     levels_dbm: ArrayLike,
     band: str,
     rng: np.random.Generator,
-    config: AgcConfig | None = None,
+    config: AgcConfig,
     start_time_s: float = 0.0,
 ) -> list[AgcSample]:
     """Batch form: run a fresh receiver over an array of true levels (one per internal step)."""
@@ -378,7 +376,7 @@ def simulate_agc(
 def validate_sample(
     sample: AgcSample,
     expected_boresight_dbm: float,
-    noise_sigma_db: float | None = None,
+    noise_sigma_db: float,
     k_sigma: float = 5.0,
 ) -> AgcSample:
     """Ground-side check of an incoming sample; returns it, flagged if unusable.
@@ -393,13 +391,13 @@ def validate_sample(
         sample: the incoming sample.
         expected_boresight_dbm: predicted level with the boresight on Earth
             (``math.inf``: no level check, only finiteness).
-        noise_sigma_db: 1-sigma noise of one sample (default: AgcConfig's, 0.172 dB).
+        noise_sigma_db: 1-sigma noise of one sample (:attr:`AgcConfig.noise_sigma_db`).
         k_sigma: how many sigmas above the boresight level are tolerated.
 
     Raises:
         MeasurementError: the expected level or the tolerance is not usable.
     """
-    sigma = AgcConfig().noise_sigma_db if noise_sigma_db is None else noise_sigma_db
+    sigma = noise_sigma_db
     level_ok = math.isfinite(expected_boresight_dbm) or expected_boresight_dbm == math.inf
     if not (level_ok and math.isfinite(sigma) and sigma >= 0.0 and k_sigma >= 0.0):
         raise MeasurementError(

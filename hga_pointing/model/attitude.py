@@ -24,7 +24,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hga_pointing.constants import (
-    LIMIT_CYCLE_DEADBAND_RAD,
     PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
     ROLL_TELEMETRY_RESOLUTION_RAD,
 )
@@ -41,10 +40,6 @@ TELEMETRY_RESOLUTION_RAD: dict[str, float] = {
 }
 """Celestial-sensor telemetry quantum per axis (Section II)."""
 
-DEFAULT_DISTURBANCE_ACCEL_RAD_PER_S2 = 2.0e-9
-"""Default constant disturbance, rad/s^2 (our choice: small, solar-pressure-like)."""
-DEFAULT_RATE_AFTER_FIRING_RAD_PER_S = 10.0e-6
-"""Default rate after a minimum-impulse firing, rad/s (our choice)."""
 OVERSHOOT_BOUND_RAD = 1.0e-12
 """|phi| <= deadband + this, always (floating-point rounding only)."""
 
@@ -54,7 +49,9 @@ _MAX_FIRINGS_PER_ADVANCE = 10_000_000
 
 @dataclass(frozen=True)
 class LimitCycleConfig:
-    """Parameters of one axis's limit cycle.
+    """Parameters of one axis's limit cycle.  No defaults: their one source is
+    config/models.yaml (``limit_cycle``); :attr:`WorldConfig.limit_cycle_configs
+    <hga_pointing.sim.world.WorldConfig.limit_cycle_configs>` builds these from it.
 
     Attributes:
         deadband_rad: deadband half-width D (memo: 0.25 deg).
@@ -62,9 +59,9 @@ class LimitCycleConfig:
         rate_after_firing_rad_per_s: rate magnitude w_f set by a firing (> 0).
     """
 
-    deadband_rad: float = LIMIT_CYCLE_DEADBAND_RAD
-    disturbance_accel_rad_per_s2: float = DEFAULT_DISTURBANCE_ACCEL_RAD_PER_S2
-    rate_after_firing_rad_per_s: float = DEFAULT_RATE_AFTER_FIRING_RAD_PER_S
+    deadband_rad: float
+    disturbance_accel_rad_per_s2: float
+    rate_after_firing_rad_per_s: float
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.deadband_rad) and self.deadband_rad > 0.0):
@@ -270,7 +267,7 @@ class AttitudeControl:
     Args:
         rng: draws each axis's initial phase, in the order pitch, yaw, roll.
         z_si: the true error parameters (SI; z1..z3 are the sensor nulls).
-        configs: per-axis :class:`LimitCycleConfig` (missing axes get defaults).
+        configs: one :class:`LimitCycleConfig` per axis of :data:`ATTITUDE_AXES`.
         start_time_s: initial sim time.
 
     Raises:
@@ -282,19 +279,19 @@ class AttitudeControl:
         self,
         rng: np.random.Generator,
         z_si: ArrayLike,
-        configs: Mapping[str, LimitCycleConfig] | None = None,
+        configs: Mapping[str, LimitCycleConfig],
         start_time_s: float = 0.0,
     ) -> None:
         z = np.asarray(z_si, dtype=float)
         if z.ndim != 1 or z.size < N_GEOMETRIC or not np.all(np.isfinite(z[:N_GEOMETRIC])):
             raise ConfigError(f"AttitudeControl: z_si must be a finite vector of >= {N_GEOMETRIC} values, got {z!r}")
-        configs = dict(configs or {})
-        unknown = set(configs) - set(ATTITUDE_AXES)
-        if unknown:
-            raise ConfigError(f"AttitudeControl: unknown axes in configs: {sorted(unknown)}")
+        configs = dict(configs)
+        if set(configs) != set(ATTITUDE_AXES):
+            raise ConfigError(f"AttitudeControl: configs must name exactly the axes {ATTITUDE_AXES}, "
+                              f"got {sorted(configs)}")
         self._z = z.copy()
         self._axes = {
-            name: LimitCycle(configs.get(name, LimitCycleConfig()), rng, start_time_s) for name in ATTITUDE_AXES
+            name: LimitCycle(configs[name], rng, start_time_s) for name in ATTITUDE_AXES
         }
 
     @property
@@ -366,8 +363,6 @@ __all__ = [
     "ATTITUDE_AXES",
     "AttitudeAngles",
     "AttitudeControl",
-    "DEFAULT_DISTURBANCE_ACCEL_RAD_PER_S2",
-    "DEFAULT_RATE_AFTER_FIRING_RAD_PER_S",
     "LimitCycle",
     "LimitCycleConfig",
     "OVERSHOOT_BOUND_RAD",

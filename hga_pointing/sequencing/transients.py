@@ -24,12 +24,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hga_pointing.constants import (
-    AGC_AVERAGING_S,
-    AGC_TRANSIENT_MAX_S,
-    ANTENNA_NOISE_DB,
-    PATTERN_MODEL_RESIDUAL_DB,
-)
 from hga_pointing.errors import ConfigError, HgaError
 from hga_pointing.model.agc import AgcSample
 
@@ -39,7 +33,10 @@ SlewWindow = tuple[float, float]
 
 @dataclass(frozen=True)
 class TransientConfig:
-    """Parameters of the transient rejection (defaults in the module docstring).
+    """Parameters of the transient rejection.  No defaults: their one source is
+    config/models.yaml (``transient_rejection``, with ``agc.averaging_s`` and
+    ``measurement_noise``); :func:`hga_pointing.sim.world.transient_config`
+    builds this from it.
 
     Attributes:
         averaging_s: AGC averaging window (5 s).
@@ -52,14 +49,14 @@ class TransientConfig:
         post_samples: samples after a jump rejected before settling is tested.
     """
 
-    averaging_s: float = AGC_AVERAGING_S
-    pre_margin_s: float = 0.0
-    post_margin_s: float = 2.0 * AGC_TRANSIENT_MAX_S
-    noise_sigma_db: float = math.hypot(ANTENNA_NOISE_DB, PATTERN_MODEL_RESIDUAL_DB)
-    jump_sigmas: float = 5.0
-    settle_sigmas: float = 3.0
-    pre_samples: int = 2
-    post_samples: int = 4
+    averaging_s: float
+    pre_margin_s: float
+    post_margin_s: float
+    noise_sigma_db: float
+    jump_sigmas: float
+    settle_sigmas: float
+    pre_samples: int
+    post_samples: int
 
     def __post_init__(self) -> None:
         for name in ("averaging_s", "noise_sigma_db", "jump_sigmas", "settle_sigmas"):
@@ -132,8 +129,8 @@ class TransientRejector:
         config: thresholds and margins.
     """
 
-    def __init__(self, config: TransientConfig | None = None) -> None:
-        self._config = config if config is not None else TransientConfig()
+    def __init__(self, config: TransientConfig) -> None:
+        self._config = config
         self._windows: list[SlewWindow] = []
         self._open_starts: deque[float] = deque()
         self._pending: deque[_Pending] = deque()
@@ -243,7 +240,7 @@ class TransientRejector:
         }
 
     @classmethod
-    def from_state_dict(cls, state: dict[str, Any], config: TransientConfig | None = None) -> TransientRejector:
+    def from_state_dict(cls, state: dict[str, Any], config: TransientConfig) -> TransientRejector:
         """The rejector :meth:`to_state_dict` saved, with ``config`` (thresholds are not saved).
 
         Raises:
@@ -298,8 +295,8 @@ class TransientResult:
 def reject_transients(
     times_s: ArrayLike,
     signal_dbm: ArrayLike,
-    slew_windows: Iterable[SlewWindow] = (),
-    config: TransientConfig | None = None,
+    slew_windows: Iterable[SlewWindow],
+    config: TransientConfig,
     input_valid: ArrayLike | None = None,
     input_reasons: Sequence[str] | None = None,
 ) -> TransientResult:
@@ -316,7 +313,7 @@ def reject_transients(
     Raises:
         HgaError: arrays of different lengths, or a malformed window.
     """
-    cfg = config if config is not None else TransientConfig()
+    cfg = config
     times = np.asarray(times_s, dtype=float).ravel()
     values = np.asarray(signal_dbm, dtype=float).ravel()
     n = times.size
@@ -376,8 +373,8 @@ def _data_reasons(values: NDArray[np.float64], usable: list[bool], cfg: Transien
 
 def reject_agc_samples(
     samples: Sequence[AgcSample],
-    slew_windows: Iterable[SlewWindow] = (),
-    config: TransientConfig | None = None,
+    slew_windows: Iterable[SlewWindow],
+    config: TransientConfig,
 ) -> list[AgcSample]:
     """Batch rejection on :class:`~hga_pointing.model.agc.AgcSample` objects; returns flagged copies."""
     result = reject_transients(
@@ -399,7 +396,7 @@ def valid_seconds_per_slot(
     valid: ArrayLike,
     slot_starts_s: ArrayLike,
     slot_length_s: float,
-    averaging_s: float = AGC_AVERAGING_S,
+    averaging_s: float,
 ) -> NDArray[np.float64]:
     """Seconds of valid data in each slot: valid samples whose window lies in the slot, x averaging_s."""
     times = np.asarray(times_s, dtype=float)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -24,13 +25,18 @@ from hga_pointing.model.agc import (
     transient_metrics,
     validate_sample,
 )
+from hga_pointing.sim.world import WorldConfig
 
-NOISELESS = AgcConfig(antenna_noise_db=0.0, pattern_residual_db=0.0, quantisation_step_db=0.0)
+SHIPPED = WorldConfig.load(seed=0).agc_config
+"""The receiver of config/models.yaml (its only source of settings)."""
+FINE = replace(SHIPPED, step_s=0.5)
+"""A finer internal step than the shipped one, to resolve the lag and the overshoot lobe."""
+NOISELESS = replace(FINE, antenna_noise_db=0.0, pattern_residual_db=0.0, quantisation_step_db=0.0)
 
 
 def test_noise_of_averaged_samples_matches_stated_sigma() -> None:
     """1-sigma = hypot(0.14, 0.1) = 0.172 dB, within 10 %, over 2000 seeded samples."""
-    receiver = AgcReceiver("X", np.random.default_rng(2024))
+    receiver = AgcReceiver("X", np.random.default_rng(2024), SHIPPED)
     samples = receiver.advance_to(2000 * AGC_AVERAGING_S, -150.0)
     values = np.array([s.signal_dbm for s in samples])
     assert len(values) == 2000
@@ -85,7 +91,7 @@ def test_fine_trace_matches_analytic_step_response() -> None:
 
 def test_quantisation_default_and_custom_steps() -> None:
     for step in (0.05, 0.2):
-        config = AgcConfig(quantisation_step_db=step)
+        config = replace(SHIPPED, quantisation_step_db=step)
         samples = AgcReceiver("S", np.random.default_rng(1), config).advance_to(500.0, -151.234)
         counts = np.array([s.signal_dbm for s in samples]) / step
         np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
@@ -97,10 +103,10 @@ def test_quantisation_default_and_custom_steps() -> None:
 
 def test_determinism_and_chopping_invariance() -> None:
     levels = -150.0 - 3.0 * np.sin(np.arange(4000) * 0.01)
-    first = simulate_agc(levels, "X", np.random.default_rng(42))
-    second = simulate_agc(levels, "X", np.random.default_rng(42))
+    first = simulate_agc(levels, "X", np.random.default_rng(42), FINE)
+    second = simulate_agc(levels, "X", np.random.default_rng(42), FINE)
     assert first == second
-    receiver = AgcReceiver("X", np.random.default_rng(42))
+    receiver = AgcReceiver("X", np.random.default_rng(42), FINE)
     chopped: list[AgcSample] = []
     t = 0.0
     for dt in np.random.default_rng(7).uniform(0.0, 12.0, size=400):
@@ -112,16 +118,13 @@ def test_determinism_and_chopping_invariance() -> None:
 
 
 def test_scale_factor_error() -> None:
-    config = AgcConfig(
-        antenna_noise_db=0.0, pattern_residual_db=0.0, quantisation_step_db=0.0,
-        scale_factor_ratio=1.1, scale_reference_dbm=-150.0,
-    )
+    config = replace(NOISELESS, scale_factor_ratio=1.1, scale_reference_dbm=-150.0)
     samples = AgcReceiver("X", np.random.default_rng(0), config).advance_to(20.0, -140.0)
     assert samples[-1].signal_dbm == pytest.approx(-150.0 + 1.1 * 10.0, abs=1e-9)
 
 
 def test_out_of_lock_and_bad_inputs() -> None:
-    receiver = AgcReceiver("X", np.random.default_rng(0), AgcConfig(threshold_dbm=-170.0))
+    receiver = AgcReceiver("X", np.random.default_rng(0), replace(SHIPPED, threshold_dbm=-170.0))
     samples = receiver.advance_to(10.0, -180.0)
     assert [(s.valid, s.reason) for s in samples] == [(False, "out of lock")] * 2
     samples = receiver.advance_to(20.0, -math.inf)  # pattern null: clamped, still out of lock
@@ -134,28 +137,29 @@ def test_out_of_lock_and_bad_inputs() -> None:
 
 def test_validate_sample() -> None:
     ok = AgcSample(time_s=5.0, band="X", signal_dbm=-150.0, quantisation_step_db=0.05)
-    assert validate_sample(ok, expected_boresight_dbm=-150.0) is ok
+    sigma = SHIPPED.noise_sigma_db
+    assert validate_sample(ok, expected_boresight_dbm=-150.0, noise_sigma_db=sigma) is ok
     nan = AgcSample(time_s=5.0, band="X", signal_dbm=float("nan"), quantisation_step_db=0.05)
-    assert (validate_sample(nan, -150.0).valid, validate_sample(nan, -150.0).reason) == (False, "not finite")
+    assert (validate_sample(nan, -150.0, sigma).valid, validate_sample(nan, -150.0, sigma).reason) == (
+        False, "not finite")
     inf = AgcSample(time_s=5.0, band="X", signal_dbm=float("inf"), quantisation_step_db=0.05)
-    assert validate_sample(inf, -150.0).reason == "not finite"
-    sigma = AgcConfig().noise_sigma_db
+    assert validate_sample(inf, -150.0, sigma).reason == "not finite"
     high = AgcSample(time_s=5.0, band="X", signal_dbm=-150.0 + 5.0 * sigma + 0.1, quantisation_step_db=0.05)
-    checked = validate_sample(high, -150.0)
+    checked = validate_sample(high, -150.0, sigma)
     assert (checked.valid, checked.reason) == (False, "above boresight level")
-    assert validate_sample(high, -150.0, k_sigma=10.0).valid
+    assert validate_sample(high, -150.0, sigma, k_sigma=10.0).valid
     locked_out = AgcSample(5.0, "X", -200.0, 0.05, valid=False, reason="out of lock")
-    assert validate_sample(locked_out, -150.0).reason == "out of lock"
+    assert validate_sample(locked_out, -150.0, sigma).reason == "out of lock"
     with pytest.raises(MeasurementError, match="expected_boresight_dbm"):
-        validate_sample(ok, float("nan"))
+        validate_sample(ok, float("nan"), sigma)
 
 
 def test_config_errors() -> None:
     with pytest.raises(ConfigError, match="delay_s"):
-        AgcConfig(delay_s=0.3)
+        replace(FINE, delay_s=0.3)
     with pytest.raises(ConfigError, match="damping_ratio"):
-        AgcConfig(damping_ratio=1.0)
+        replace(SHIPPED, damping_ratio=1.0)
     with pytest.raises(ConfigError, match="averaging_s"):
-        AgcConfig(averaging_s=5.2)
+        replace(FINE, averaging_s=5.2)
     with pytest.raises(ConfigError, match="band"):
-        AgcReceiver("K", np.random.default_rng(0))
+        AgcReceiver("K", np.random.default_rng(0), SHIPPED)

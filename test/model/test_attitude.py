@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -26,13 +27,18 @@ from hga_pointing.model.attitude import (
     limit_cycle_period_s,
     null_offsets_rad,
 )
+from hga_pointing.sim.world import WorldConfig
+
+SHIPPED = WorldConfig.load(seed=0).limit_cycle_configs
+"""The limit cycles of config/models.yaml (their only source of settings), one per axis."""
+PITCH = SHIPPED["pitch"]
 
 CONFIGS = [
-    LimitCycleConfig(),
-    LimitCycleConfig(disturbance_accel_rad_per_s2=-5.0e-9, rate_after_firing_rad_per_s=20.0e-6),
-    LimitCycleConfig(disturbance_accel_rad_per_s2=0.0, rate_after_firing_rad_per_s=5.0e-6),
-    LimitCycleConfig(disturbance_accel_rad_per_s2=2.0e-8, rate_after_firing_rad_per_s=5.0e-6),  # one-sided
-    LimitCycleConfig(disturbance_accel_rad_per_s2=-2.0e-8, rate_after_firing_rad_per_s=5.0e-6),  # one-sided, other edge
+    PITCH,
+    replace(PITCH, disturbance_accel_rad_per_s2=-5.0e-9, rate_after_firing_rad_per_s=20.0e-6),
+    replace(PITCH, disturbance_accel_rad_per_s2=0.0, rate_after_firing_rad_per_s=5.0e-6),
+    replace(PITCH, disturbance_accel_rad_per_s2=2.0e-8, rate_after_firing_rad_per_s=5.0e-6),  # one-sided
+    replace(PITCH, disturbance_accel_rad_per_s2=-2.0e-8, rate_after_firing_rad_per_s=5.0e-6),  # one-sided, other edge
 ]
 
 
@@ -53,7 +59,7 @@ def test_angle_never_leaves_the_deadband(seed: int, dt_s: float, which: int) -> 
 
 
 def test_default_period_is_about_half_an_hour() -> None:
-    period = limit_cycle_period_s(LimitCycleConfig())
+    period = limit_cycle_period_s(PITCH)
     assert period == pytest.approx(1773.44, abs=0.05)
     assert 60.0 < period < 3600.0
 
@@ -96,8 +102,8 @@ def test_period_formula_against_independent_time_stepping(config: LimitCycleConf
 
 
 def test_propagation_is_exact_whatever_the_time_chopping() -> None:
-    one = LimitCycle(LimitCycleConfig(), np.random.default_rng(5))
-    many = LimitCycle(LimitCycleConfig(), np.random.default_rng(5))
+    one = LimitCycle(PITCH, np.random.default_rng(5))
+    many = LimitCycle(PITCH, np.random.default_rng(5))
     rng = np.random.default_rng(99)
     for dt in rng.uniform(0.0, 50.0, size=500):
         many.advance(float(dt))
@@ -108,7 +114,7 @@ def test_propagation_is_exact_whatever_the_time_chopping() -> None:
 
 
 def test_rate_after_firing_and_reversal_at_edge() -> None:
-    config = LimitCycleConfig()
+    config = PITCH
     cycle = LimitCycle(config, np.random.default_rng(2))
     cycle.advance_to(cycle.next_firing_time_s)
     assert abs(cycle.angle_rad) == config.deadband_rad
@@ -120,7 +126,7 @@ def test_determinism_with_seed() -> None:
     z = np.zeros(11)
 
     def trajectory(seed: int) -> list[tuple[float, float, float]]:
-        control = AttitudeControl(np.random.default_rng(seed), z)
+        control = AttitudeControl(np.random.default_rng(seed), z, SHIPPED)
         out = []
         for _ in range(50):
             control.advance(37.0)
@@ -143,7 +149,7 @@ def _z_with_nulls() -> np.ndarray:
 @given(st.floats(min_value=0.0, max_value=5000.0), st.floats(min_value=20.0, max_value=160.0))
 def test_telemetry_is_true_minus_null_offsets_quantised(t_s: float, beta_s_deg: float) -> None:
     z = _z_with_nulls()
-    control = AttitudeControl(np.random.default_rng(3), z)
+    control = AttitudeControl(np.random.default_rng(3), z, SHIPPED)
     control.advance_to(t_s)
     beta_s = beta_s_deg * DEG
     tele = control.attitude_telemetry(beta_s).as_array()
@@ -160,7 +166,7 @@ def test_telemetry_is_true_minus_null_offsets_quantised(t_s: float, beta_s_deg: 
 
 
 def test_telemetry_steps_are_exactly_one_quantum() -> None:
-    control = AttitudeControl(np.random.default_rng(4), _z_with_nulls())
+    control = AttitudeControl(np.random.default_rng(4), _z_with_nulls(), SHIPPED)
     pitch_values = set()
     for _ in range(400):
         control.advance(5.0)
@@ -174,14 +180,16 @@ def test_telemetry_steps_are_exactly_one_quantum() -> None:
 
 def test_errors() -> None:
     with pytest.raises(ConfigError, match="rate_after_firing_rad_per_s"):
-        LimitCycleConfig(rate_after_firing_rad_per_s=0.0)
+        replace(PITCH, rate_after_firing_rad_per_s=0.0)
     with pytest.raises(ConfigError, match="deadband_rad"):
-        LimitCycleConfig(deadband_rad=float("nan"))
+        replace(PITCH, deadband_rad=float("nan"))
     with pytest.raises(ConfigError, match="z_si"):
-        AttitudeControl(np.random.default_rng(0), np.zeros(5))
-    with pytest.raises(ConfigError, match="unknown axes"):
-        AttitudeControl(np.random.default_rng(0), np.zeros(11), {"spin": LimitCycleConfig()})
-    cycle = LimitCycle(LimitCycleConfig(), np.random.default_rng(0), start_time_s=100.0)
+        AttitudeControl(np.random.default_rng(0), np.zeros(5), SHIPPED)
+    with pytest.raises(ConfigError, match="exactly the axes"):
+        AttitudeControl(np.random.default_rng(0), np.zeros(11), {"spin": PITCH})
+    with pytest.raises(ConfigError, match="exactly the axes"):
+        AttitudeControl(np.random.default_rng(0), np.zeros(11), {"pitch": PITCH, "yaw": PITCH})
+    cycle = LimitCycle(PITCH, np.random.default_rng(0), start_time_s=100.0)
     assert cycle.time_s == 100.0
     with pytest.raises(HgaError, match="cannot advance"):
         cycle.advance_to(50.0)
