@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import ctypes
 import os
+import shutil
 import signal
+import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 from hga_pointing.errors import ConfigError
@@ -111,3 +114,24 @@ def exit_with_parent(environ: dict[str, str] | None = None) -> bool:
             raise OSError(err, f"prctl(PR_SET_PDEATHSIG): {os.strerror(err)}")
     # Armed only now: a parent that died before this has already reparented us.
     return os.getppid() == parent
+
+
+def native_stacks(pid: int, timeout_s: float = 60.0) -> str:
+    """Every thread's native (C/C++) stack of process ``pid``, from gdb; "" without gdb.
+
+    A hang below Python (in rcl, the rmw or Fast DDS) shows in the Python stack
+    only as the call into the extension; this says where it waits."""
+    gdb = shutil.which("gdb")
+    if gdb is None:
+        return ""
+    # Into a file, not a pipe: gdb stops every thread of the process it attaches to, which
+    # may be the one that would read the pipe (a node dumping its own stacks).
+    with tempfile.TemporaryFile(mode="w+", encoding="utf-8", errors="replace") as out:
+        try:
+            subprocess.run([gdb, "-p", str(pid), "-batch", "-nx", "-ex", "set pagination off",
+                            "-ex", "thread apply all bt"], stdin=subprocess.DEVNULL, stdout=out,
+                           stderr=subprocess.STDOUT, timeout=timeout_s, check=False)
+        except (OSError, subprocess.SubprocessError) as exc:
+            out.write(f"\ngdb failed: {exc}\n")
+        out.seek(0)
+        return out.read()

@@ -21,7 +21,6 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -40,7 +39,7 @@ from hga_pointing.estimation.contradiction import verdict_from
 from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.records import stamp_s
-from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds
+from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, native_stacks
 from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
 from hga_pointing.sim.clock import ElapsedSimTime, campaign_end_days, campaign_start_days
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
@@ -642,22 +641,6 @@ def run_graph_campaign(args: Any) -> int:
                 print(f"  {line}", file=sys.stderr)
         return 1
     return EXIT_NOT_MEASURED if problems else 0
-
-
-def native_stacks(pid: int, timeout_s: float = 60.0) -> str:
-    """Every thread's native (C/C++) stack of process ``pid``, from gdb; "" without gdb.
-
-    A hang below Python (in rcl, the rmw or Fast DDS) shows in the Python stack
-    only as the call into the extension; this says where it waits."""
-    gdb = shutil.which("gdb")
-    if gdb is None:
-        return ""
-    try:
-        done = subprocess.run([gdb, "-p", str(pid), "-batch", "-nx", "-ex", "set pagination off",
-                               "-ex", "thread apply all bt"], capture_output=True, text=True, timeout=timeout_s)
-    except (OSError, subprocess.SubprocessError) as exc:
-        return f"gdb failed: {exc}"
-    return done.stdout + done.stderr
 
 
 def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0,

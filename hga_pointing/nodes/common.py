@@ -30,6 +30,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -48,7 +49,13 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from hga_pointing import topics
 from hga_pointing.monitoring.health import SampleRate, stream_values
 from hga_pointing.records import seconds_of, stamp_ns, stamp_parts
-from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, exit_with_parent, stop_on_sigint
+from hga_pointing.ros_env import (
+    PARENT_PID_VAR,
+    ensure_loopback_dds,
+    exit_with_parent,
+    native_stacks,
+    stop_on_sigint,
+)
 from hga_pointing.sequencing.streams import StreamMonitor
 from hga_pointing.sim.lockstep import Step, StepGate, channel_counted
 
@@ -551,6 +558,47 @@ STACKS_SIGNAL = signal.SIGUSR1
 sends it to a node that does not stop in time, before it kills it, so the log says where it hung."""
 
 
+TEARDOWN_TIMEOUT_S = 8.0
+"""Wall time the middleware's share of a stop (``destroy_node``, the context's shutdown) may
+take once the node has closed everything it owns.  Past it the node says so in its log, with
+its Python and native stacks, and exits without waiting longer: nothing of its own is open."""
+
+TEARDOWN_GDB_TIMEOUT_S = 8.0
+"""The most the native-stack dump of a hung teardown may take (gdb attaching to the node)."""
+
+
+class _TeardownWatchdog:
+    """Bounds the middleware's teardown of a node that has already closed its own work.
+
+    The teardown below rclpy (rcl, the rmw, Fast DDS) has been seen to block for ever, rarely,
+    when every node of the graph stops at once: the Python stack then ends in
+    ``destroy_node``'s call into rcl.  A stop must not hang on it: the node's files and
+    state were closed before, and the stacks in the log say where it waited."""
+
+    def __init__(self, name: str, timeout_s: float = TEARDOWN_TIMEOUT_S) -> None:
+        self._name = name
+        self._timeout_s = timeout_s
+        self._timer = threading.Timer(timeout_s, self._expired)
+        self._timer.daemon = True
+
+    def __enter__(self) -> _TeardownWatchdog:
+        self._timer.start()
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self._timer.cancel()
+
+    def _expired(self) -> None:
+        print(f"[{self._name}] the middleware's teardown (destroy_node, rcl shutdown) has not returned "
+              f"within {self._timeout_s:g} s of the node closing its own work; its stacks follow, "
+              "then it exits without waiting longer (nothing it wrote is left open)", file=sys.stderr, flush=True)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        native = native_stacks(os.getpid(), timeout_s=TEARDOWN_GDB_TIMEOUT_S)
+        if native:
+            print(f"[{self._name}] native stacks:\n{native}", file=sys.stderr, flush=True)
+        os._exit(0)
+
+
 def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     """``main`` of every executable: init, spin, and stop cleanly on SIGINT/SIGTERM.
 
@@ -655,8 +703,10 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
             close = getattr(node, "close", None)
             if callable(close):
                 close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with _TeardownWatchdog(name):
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
 
 
 def wait_until(predicate: Callable[[], bool], node: Node, timeout_s: float) -> bool:

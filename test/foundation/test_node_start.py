@@ -7,6 +7,8 @@ out as that module's ImportError, caused by the KeyboardInterrupt; it is a stop 
 from __future__ import annotations
 
 import os
+import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -43,3 +45,34 @@ def test_any_other_import_error_keeps_its_traceback() -> None:
     proc = _run('raise ImportError("no such module")')
     assert proc.returncode == 1
     assert "Traceback" in proc.stderr and "no such module" in proc.stderr
+
+
+def test_a_teardown_that_hangs_is_bounded_and_leaves_its_stacks_in_the_log() -> None:
+    """The teardown below rclpy has been seen to block for ever in ``destroy_node``: the watchdog
+    around it writes the node's Python stacks (and the native ones, with gdb) and ends the process
+    cleanly once its time is up, instead of waiting for the launcher's SIGKILL."""
+    proc = _run("""
+    import time
+    from hga_pointing.nodes.common import _TeardownWatchdog
+    with _TeardownWatchdog("probe", timeout_s=0.5):
+        time.sleep(120.0)  # a destroy_node that never returns
+    print("returned")
+    """)
+    assert proc.returncode == 0, proc.stderr
+    assert "returned" not in proc.stdout
+    assert "[probe] the middleware's teardown (destroy_node, rcl shutdown) has not returned within 0.5 s" in proc.stderr
+    assert "most recent call first" in proc.stderr, proc.stderr
+    assert re.search(r'File "<string>", line \d+ in <module>', proc.stderr), proc.stderr
+    if shutil.which("gdb"):
+        assert "[probe] native stacks:" in proc.stderr and "Thread 1" in proc.stderr, proc.stderr
+
+
+def test_a_teardown_that_returns_in_time_is_left_alone() -> None:
+    proc = _run("""
+    from hga_pointing.nodes.common import _TeardownWatchdog
+    with _TeardownWatchdog("probe", timeout_s=30.0):
+        pass
+    print("returned")
+    """)
+    assert proc.returncode == 0 and proc.stdout.strip() == "returned", proc.stderr
+    assert "teardown" not in proc.stderr
