@@ -82,7 +82,7 @@ def refusal(path: Path, key: str, detail: str) -> str:
 
 
 def test_default_config_dir_is_the_source_tree_config() -> None:
-    assert CONFIG_DIR == Path(config.__file__).resolve().parent.parent / "config"
+    assert CONFIG_DIR == Path(config.__file__).resolve().parents[2] / "config"
     assert (CONFIG_DIR / "prior.yaml").is_file()
 
 
