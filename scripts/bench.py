@@ -612,7 +612,7 @@ LIVE_TOPICS = ("/clock", "/rosout", "/parameter_events", "/diagnostics")
 
 
 def largest_segment(campaign_dir: Path) -> Path:
-    from hga_pointing.bag.reader import split_files
+    from hga_pointing.bag.format import split_files
 
     segments = [d for d in campaign_dir.iterdir() if d.is_dir() and split_files(d)]
     if not segments:
@@ -626,8 +626,8 @@ def raw_read(bag_dir: Path, repeats: int, how: str) -> tuple[dict[str, Any], int
     ``indexed`` = :func:`hga_pointing.bag.indexed.indexed_messages` (what the bag tools read with)."""
     from mcap.reader import make_reader
 
+    from hga_pointing.bag.format import split_files
     from hga_pointing.bag.indexed import indexed_messages
-    from hga_pointing.bag.reader import split_files
 
     rates, seconds, count = [], [], 0
     for _ in range(repeats):
@@ -648,7 +648,7 @@ def raw_read(bag_dir: Path, repeats: int, how: str) -> tuple[dict[str, Any], int
 
 def campaign_raw_read(campaign_dir: Path, repeats: int, how: str) -> tuple[dict[str, Any], int]:
     """(seconds spread, messages) of a raw read of every segment of a campaign (see :func:`raw_read`)."""
-    from hga_pointing.bag.reader import split_files
+    from hga_pointing.bag.format import split_files
 
     segments = [d for d in sorted(campaign_dir.iterdir()) if d.is_dir() and split_files(d)]
     totals, count = [0.0] * repeats, 0

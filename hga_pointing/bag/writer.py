@@ -28,8 +28,8 @@ import yaml
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
-from hga_pointing.bag import cdr, passes
-from hga_pointing.bag import reader as fmt
+from hga_pointing.bag import cdr, passes, reader
+from hga_pointing.bag import format as fmt
 from hga_pointing.bag.typestore import graph_typestore, rihs01_hash, ros2msg_schema
 from hga_pointing.errors import BagError
 from hga_pointing.files import write_text_atomic
@@ -213,7 +213,7 @@ class SplitFacts:
         Raises:
             BagError: if the split is not closed (repair it first).
         """
-        summary = fmt.split_summary(path)
+        summary = reader.split_summary(path)
         if summary is None:
             raise BagError(f"{path}: split is not closed: cannot write metadata.yaml before repairing it")
         info, channels = summary
@@ -298,7 +298,7 @@ def write_metadata(directory: Path, custom_data: Mapping[str, str]) -> Path:
 
 # -- repair and recovery --------------------------------------------------------------------------------
 
-def rewrite_split(scan: fmt.SplitScan, destination: Path, custom_data: Mapping[str, str],
+def rewrite_split(scan: reader.SplitScan, destination: Path, custom_data: Mapping[str, str],
                   name: str | None = None, compression: str = "none") -> int:
     """Write the readable part of a scanned split as a closed MCAP file; return its message count.
 
@@ -329,9 +329,9 @@ def repair_split(path: Path) -> str:
     nothing: the torn file stays until the repaired one is complete.
     """
     path = Path(path)
-    if fmt.split_summary(path) is not None:
+    if reader.split_summary(path) is not None:
         return ""
-    scan = fmt.scan_split(path)
+    scan = reader.scan_split(path)
     if scan.closed:
         return ""
     tmp = path.with_name(f"{path.name}.recovering")
@@ -351,7 +351,7 @@ def finish_bag(directory: Path | str) -> list[str]:
     notes = [note for note in (repair_split(p) for p in fmt.split_files(directory)) if note]
     metadata_path = directory / fmt.METADATA_FILE
     if notes or not metadata_path.is_file():
-        custom = fmt.load_metadata(directory).custom_data if metadata_path.is_file() else {}
+        custom = reader.load_metadata(directory).custom_data if metadata_path.is_file() else {}
         if notes:
             custom[CUSTOM_REPAIRED] = "; ".join(filter(None, [custom.get(CUSTOM_REPAIRED, ""), *notes]))
         write_metadata(directory, custom)
@@ -376,7 +376,7 @@ def recover_bag(source: Path | str, destination: Path | str) -> RecoveryReport:
     source, destination = Path(source), Path(destination)
     if destination.exists():
         raise BagError(f"{destination}: exists already; recover writes a new bag directory")
-    bag = fmt.BagReader(source, allow_unclosed=True)
+    bag = reader.BagReader(source, allow_unclosed=True)
     destination.mkdir(parents=True)
     notes: list[str] = []
     total = 0
@@ -386,7 +386,7 @@ def recover_bag(source: Path | str, destination: Path | str) -> RecoveryReport:
             shutil.copyfile(split.path, target)
             total += split.message_count
             continue
-        scan = fmt.scan_split(split.path)
+        scan = reader.scan_split(split.path)
         count = rewrite_split(scan, target, {CUSTOM_RECOVERED_FROM: f"{split.path}: {scan.damage}"})
         total += count
         notes.append(f"{count} messages kept; {scan.damage}")
@@ -458,7 +458,7 @@ class BagWriter:
                 self.repairs.append(note)
         metadata_path = self.path / fmt.METADATA_FILE
         if metadata_path.is_file():
-            previous = fmt.load_metadata(self.path).custom_data
+            previous = reader.load_metadata(self.path).custom_data
             self.custom_data = {**previous, **self.custom_data}
             metadata_path.unlink()
         for split_path in fmt.split_files(self.path):
@@ -472,7 +472,7 @@ class BagWriter:
         return self
 
     def _note_earlier_split(self, split_path: Path) -> None:
-        summary = fmt.split_summary(split_path)
+        summary = reader.split_summary(split_path)
         if summary is None:
             raise BagError(f"{split_path}: could not be repaired")
         info, channels = summary
@@ -716,7 +716,7 @@ class CampaignRecorder:
             if entry.closed or not fmt.split_files(directory):
                 continue
             notes += [f"{entry.name}: {note}" for note in finish_bag(directory)]
-            entry.topics = fmt.BagReader(directory).info.counts()
+            entry.topics = reader.BagReader(directory).info.counts()
             entry.message_count = sum(entry.topics.values())
             entry.closed = True
         if notes:

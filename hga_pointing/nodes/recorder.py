@@ -31,7 +31,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from hga_pointing.bag.reader import INFINITE_NS, OfferedQos
+from hga_pointing.bag.format import INFINITE_NS, OfferedQos
 from hga_pointing.bag.replay import parse_topic_list
 from hga_pointing.bag.writer import (
     COMPRESSIONS,

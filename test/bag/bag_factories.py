@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from hga_pointing import topics
-from hga_pointing.bag.reader import OfferedQos
+from hga_pointing.bag.format import OfferedQos
 from hga_pointing.bag.typestore import graph_typestore
 
 NS = 1_000_000_000

@@ -18,15 +18,12 @@ from mcap.writer import Writer as McapWriter
 
 from hga_pointing import topics
 from hga_pointing.bag import passes
+from hga_pointing.bag.format import OfferedQos, parse_qos, qos_yaml, split_files
 from hga_pointing.bag.reader import (
     BagReader,
-    OfferedQos,
     list_passes,
-    parse_qos,
-    qos_yaml,
     read_all,
     scan_split,
-    split_files,
     store_for_schema,
     types_from_schema,
 )

@@ -14,7 +14,8 @@ from rosbags.rosbag2 import Reader as RosbagsReader
 
 from hga_pointing import topics
 from hga_pointing.bag import passes
-from hga_pointing.bag.reader import BagReader, split_files
+from hga_pointing.bag.format import split_files
+from hga_pointing.bag.reader import BagReader
 from hga_pointing.bag.typestore import graph_typestore, rihs01_hash
 from hga_pointing.bag.writer import (
     CUSTOM_REPAIRED,

@@ -443,8 +443,8 @@ def test_a_prior_the_data_contradict_is_said_on_diagnostics_and_solved_as_offlin
     estimate message) and solves the pass from a wider prior, exactly as offline."""
     from mcap_ros2.reader import read_ros2_messages
 
+    from hga_pointing.bag.format import split_files
     from hga_pointing.bag.passes import load_index
-    from hga_pointing.bag.reader import split_files
     from hga_pointing.estimation.campaign import run_offline
     from hga_pointing.sequencing.sequencer import SequencerConfig
     from hga_pointing.sim.world import WorldConfig
@@ -481,8 +481,8 @@ def test_an_earth_off_the_main_lobe_is_searched_for_on_the_graph_as_offline(tmp_
     and flies the pattern there, and its answer is the offline campaign's to the last bit."""
     from mcap_ros2.reader import read_ros2_messages
 
+    from hga_pointing.bag.format import split_files
     from hga_pointing.bag.passes import load_index
-    from hga_pointing.bag.reader import split_files
     from hga_pointing.estimation.campaign import run_offline
     from hga_pointing.sequencing.sequencer import Phase, SequencerConfig
     from hga_pointing.sim.world import WorldConfig

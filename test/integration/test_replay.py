@@ -21,7 +21,7 @@ import pytest
 pytest.importorskip("rclpy", reason="needs the colcon-built environment (make test)")
 
 from hga_pointing import topics  # noqa: E402
-from hga_pointing.bag.reader import OfferedQos  # noqa: E402
+from hga_pointing.bag.format import OfferedQos  # noqa: E402
 from hga_pointing.bag.replay import compressed_delta_ns  # noqa: E402
 from hga_pointing.bag.typestore import graph_typestore  # noqa: E402
 from hga_pointing.bag.writer import BagWriter, TopicSpec  # noqa: E402
