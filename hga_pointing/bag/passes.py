@@ -192,7 +192,7 @@ class SegmentEntry:
 
     Times: ``*_days_from_launch`` are sim time (memo Table A1 days);
     ``*_log_time_ns`` are the bag's log times (see
-    :mod:`hga_pointing.bag.writer` for the time base).
+    :mod:`hga_pointing.bag.recorder` for the time base).
     """
 
     name: str

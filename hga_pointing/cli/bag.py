@@ -17,8 +17,9 @@ import sys
 from pathlib import Path
 
 from hga_pointing.bag import passes
+from hga_pointing.bag.metadata import CUSTOM_LOG_TIME_BASE
 from hga_pointing.bag.reader import BagInfo, BagReader, is_campaign_dir, list_passes, segment_dir
-from hga_pointing.bag.writer import CUSTOM_LOG_TIME_BASE, recover_bag
+from hga_pointing.bag.recovery import recover_bag
 from hga_pointing.errors import BagError
 
 EXIT_OK = 0

@@ -7,7 +7,7 @@ reliability and durability (so latched topics are received) with a large
 keep-last depth (DDS does not report the publishers' depth).  The offered
 profiles and the live type hash go into the bag.
 
-Everything else is pure: :class:`hga_pointing.bag.writer.CampaignRecorder`
+Everything else is pure: :class:`hga_pointing.bag.recorder.CampaignRecorder`
 (segments, bags, index, drop counting; time base and the SIGKILL flush bound
 are documented there) and :mod:`hga_pointing.bag.passes` (split policy,
 directory names, index).  Output: ``<output_dir>/<campaign>/<segment>/``
@@ -32,15 +32,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hga_pointing.bag.format import INFINITE_NS, OfferedQos
+from hga_pointing.bag.recorder import LOG_TIME_BASES, CampaignRecorder, RecorderOptions
 from hga_pointing.bag.replay import parse_topic_list
-from hga_pointing.bag.writer import (
-    COMPRESSIONS,
-    LOG_TIME_BASES,
-    CampaignRecorder,
-    RecorderOptions,
-    TopicSpec,
-    flush_loss_bound_s,
-)
+from hga_pointing.bag.split_file import COMPRESSIONS, TopicSpec
+from hga_pointing.bag.writer import flush_loss_bound_s
 from hga_pointing.errors import BagError, ConfigError
 from hga_pointing.nodes.common import HgaNode, ParamSpec, run_node
 

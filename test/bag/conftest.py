@@ -6,7 +6,7 @@ import pytest
 from bag_factories import CLOCK_QOS, LATCHED_QOS, TELEMETRY_QOS, FakeClock
 
 from hga_pointing import topics
-from hga_pointing.bag.writer import TopicSpec
+from hga_pointing.bag.split_file import TopicSpec
 
 
 @pytest.fixture

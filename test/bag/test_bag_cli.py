@@ -8,7 +8,9 @@ import pytest
 from bag_factories import DAY_NS, NS, agc_cdr, status_cdr
 
 from hga_pointing import topics
-from hga_pointing.bag.writer import BagWriter, CampaignRecorder, TopicSpec
+from hga_pointing.bag.recorder import CampaignRecorder
+from hga_pointing.bag.split_file import TopicSpec
+from hga_pointing.bag.writer import BagWriter
 from hga_pointing.cli.bag import EXIT_ERROR, EXIT_OK, EXIT_PROBLEMS, format_time, main
 
 START_NS = 19 * DAY_NS

@@ -27,8 +27,9 @@ from hga_pointing.bag.reader import (
     store_for_schema,
     types_from_schema,
 )
+from hga_pointing.bag.split_file import TopicSpec
 from hga_pointing.bag.typestore import rihs01_hash, ros2msg_schema
-from hga_pointing.bag.writer import BagWriter, TopicSpec
+from hga_pointing.bag.writer import BagWriter
 from hga_pointing.errors import BagError
 
 START_NS = 19 * DAY_NS

@@ -15,17 +15,13 @@ from rosbags.rosbag2 import Reader as RosbagsReader
 from hga_pointing import topics
 from hga_pointing.bag import passes
 from hga_pointing.bag.format import split_files
+from hga_pointing.bag.metadata import CUSTOM_REPAIRED
 from hga_pointing.bag.reader import BagReader
+from hga_pointing.bag.recorder import CampaignRecorder, RecorderOptions
+from hga_pointing.bag.recovery import recover_bag
+from hga_pointing.bag.split_file import TopicSpec
 from hga_pointing.bag.typestore import graph_typestore, rihs01_hash
-from hga_pointing.bag.writer import (
-    CUSTOM_REPAIRED,
-    BagWriter,
-    CampaignRecorder,
-    RecorderOptions,
-    TopicSpec,
-    flush_loss_bound_s,
-    recover_bag,
-)
+from hga_pointing.bag.writer import BagWriter, flush_loss_bound_s
 from hga_pointing.errors import BagError
 
 START_NS = 19 * DAY_NS

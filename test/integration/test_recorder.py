@@ -32,8 +32,9 @@ from rosbags.rosbag2 import Reader as RosbagsReader  # noqa: E402
 from hga_pointing import topics  # noqa: E402
 from hga_pointing.bag import passes  # noqa: E402
 from hga_pointing.bag.format import split_files  # noqa: E402
+from hga_pointing.bag.metadata import CUSTOM_REPAIRED  # noqa: E402
 from hga_pointing.bag.reader import BagReader  # noqa: E402
-from hga_pointing.bag.writer import CUSTOM_REPAIRED, flush_loss_bound_s  # noqa: E402
+from hga_pointing.bag.writer import flush_loss_bound_s  # noqa: E402
 from hga_pointing.errors import BagError  # noqa: E402
 
 PEERS = Path(__file__).with_name("peers")

@@ -23,8 +23,9 @@ pytest.importorskip("rclpy", reason="needs the colcon-built environment (make te
 from hga_pointing import topics  # noqa: E402
 from hga_pointing.bag.format import OfferedQos  # noqa: E402
 from hga_pointing.bag.replay import compressed_delta_ns  # noqa: E402
+from hga_pointing.bag.split_file import TopicSpec  # noqa: E402
 from hga_pointing.bag.typestore import graph_typestore  # noqa: E402
-from hga_pointing.bag.writer import BagWriter, TopicSpec  # noqa: E402
+from hga_pointing.bag.writer import BagWriter  # noqa: E402
 
 PEERS = Path(__file__).with_name("peers")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))

@@ -17,8 +17,9 @@ import numpy as np
 import pytest
 
 from hga_pointing import topics
+from hga_pointing.bag.split_file import TopicSpec
 from hga_pointing.bag.typestore import graph_typestore
-from hga_pointing.bag.writer import BagWriter, TopicSpec
+from hga_pointing.bag.writer import BagWriter
 from hga_pointing.model.error_model import PARAMETER_NAMES, to_table_units
 from hga_pointing.report.build import calibration_from_pass_bag, load_source
 from hga_pointing.report.traces import PassTrace, simulate_pass, trace_from_bag
