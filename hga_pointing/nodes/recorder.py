@@ -8,10 +8,11 @@ keep-last depth (DDS does not report the publishers' depth).  The offered
 profiles and the live type hash go into the bag.
 
 Everything else is pure: :class:`hga_pointing.bag.recorder.CampaignRecorder`
-(segments, bags, index, drop counting; time base and the SIGKILL flush bound
-are documented there) and :mod:`hga_pointing.bag.passes` (split policy,
-directory names, index).  Output: ``<output_dir>/<campaign>/<segment>/``
-plus ``<output_dir>/<campaign>/index.yaml``.
+(segments, bags, index, drop counting; the time base is documented there),
+:mod:`hga_pointing.bag.writer` (the SIGKILL flush bound) and
+:mod:`hga_pointing.bag.passes` (split policy, directory names, index).
+Output: ``<output_dir>/<campaign>/<segment>/`` plus
+``<output_dir>/<campaign>/index.yaml``.
 
 Stop it with SIGINT or SIGTERM: the open bag is closed (metadata.yaml).  A
 SIGKILL leaves it unclosed; a restarted recorder repairs it and continues
