@@ -33,6 +33,7 @@ import pytest
 pytest.importorskip("rclpy", reason="needs the colcon-built environment (make test)")
 
 from hga_pointing.bag import passes  # noqa: E402
+from hga_pointing.cli.orchestrator import STARTUP_TIMEOUT_S  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))
 from graph import EXE_DIR  # noqa: E402
@@ -44,6 +45,9 @@ MID_PASS_TIMEOUT_S = 240.0
 NODES = {"recorder", "mission_clock", "navigation", "attitude_control", "aps_emulator", "dss14_agc", "calibration"}
 STOP_TIMEOUT_S = 30.0
 """Every node gone this long after the orchestrator (the nodes' own clean stop takes a few s)."""
+NODES_STARTED_TIMEOUT_S = STARTUP_TIMEOUT_S + 30.0
+"""Every node running by then: the clock starts last, once the others have matched, which the
+orchestrator allows STARTUP_TIMEOUT_S for (on a loaded machine the start-up takes over a minute)."""
 
 
 def _children(pid: int) -> dict[str, int]:
@@ -124,12 +128,12 @@ def test_the_nodes_stop_cleanly_when_the_orchestrator_is_killed_or_terminated(tm
     reader = threading.Thread(target=read_progress, daemon=True)
     reader.start()
     try:
-        deadline = time.monotonic() + 90.0
+        deadline = time.monotonic() + NODES_STARTED_TIMEOUT_S
         while time.monotonic() < deadline and not NODES <= set(nodes):
             assert campaign.poll() is None, "".join(lines)
             nodes = _children(campaign.pid)
             time.sleep(0.2)
-        assert NODES <= set(nodes), f"not every node started within 90 s: {sorted(nodes)}"
+        assert NODES <= set(nodes), f"not every node started within {NODES_STARTED_TIMEOUT_S:.0f} s: {sorted(nodes)}"
         assert mid_pass.wait(MID_PASS_TIMEOUT_S), "no pattern point accepted a sample:\n" + "".join(lines)
         campaign.send_signal(sig)
         campaign.wait(timeout=60.0)
