@@ -558,6 +558,9 @@ STACKS_SIGNAL = signal.SIGUSR1
 sends it to a node that does not stop in time, before it kills it, so the log says where it hung."""
 
 
+SPIN_WAKE_S = 0.5
+"""The longest an idle node waits before it looks again whether it was asked to stop."""
+
 TEARDOWN_TIMEOUT_S = 8.0
 """Wall time the middleware's share of a stop (``destroy_node``, the context's shutdown) may
 take once the node has closed everything it owns.  Past it the node says so in its log, with
@@ -674,7 +677,15 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
                 raise
             return 0  # the same, a moment later
         try:
-            executor.spin()
+            # Not executor.spin(), which leaves its wait only when something wakes it: on a
+            # signal, rclpy's signal thread triggers a guard condition and shuts the context
+            # down, two steps.  A wait woken between them finds the context still up and waits
+            # again, and a node with no wall-time timer (its sim-time timers stop with the
+            # clock) then never stops: dss14_agc was seen running 30 s after its SIGTERM, its
+            # log silent.  A bounded wait and the handlers' own record of the signal end the
+            # spin whatever the order.
+            while rclpy.ok() and not terms and not interrupts:
+                executor.spin_once(timeout_sec=SPIN_WAKE_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except RuntimeError:
