@@ -36,7 +36,7 @@ from hga_pointing import topics
 from hga_pointing.errors import ConfigError, HgaError
 from hga_pointing.estimation.campaign import calibration_report, finish_reports
 from hga_pointing.estimation.contradiction import verdict_from
-from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
+from hga_pointing.estimation.pass_types import BacklashEstimate, PassResult
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.records import stamp_s
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds, native_stacks

@@ -31,7 +31,7 @@ from hga_pointing.errors import CommandError
 from hga_pointing.estimation.ground import GroundSegment
 from hga_pointing.estimation.ground_loop import TELEMETRY_PERIOD_S, GroundKnowledge, GroundLoop, PassClosed, PassOpened
 from hga_pointing.estimation.information import pass_information
-from hga_pointing.estimation.pipeline import PassResult, PassSettings
+from hga_pointing.estimation.pass_types import PassResult, PassSettings
 from hga_pointing.estimation.scoring import accuracy_at, boresight_error, budget_at, nees, truth_vector
 from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, covariance_to_table_units, to_table_units

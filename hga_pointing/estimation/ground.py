@@ -33,7 +33,8 @@ from numpy.typing import NDArray
 
 from hga_pointing.config import FlipFlopReset, ResetPolicy
 from hga_pointing.estimation.filter import CalibrationFilter, flip_flop_reset
-from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings
+from hga_pointing.estimation.pass_types import PassResult, PassSettings
+from hga_pointing.estimation.pipeline import CalibrationPass
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import NavRecord
 from hga_pointing.sequencing.sequencer import CalibrationPlan

@@ -35,7 +35,8 @@ from hga_pointing.estimation.accuracy import calibration_accuracy, earth_pointed
 from hga_pointing.estimation.budget import BudgetGeometry, worst_case_budget
 from hga_pointing.estimation.contradiction import Contradiction
 from hga_pointing.estimation.ground import GroundSegment, compensation_reset
-from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings
+from hga_pointing.estimation.pass_types import PassResult, PassSettings
+from hga_pointing.estimation.pipeline import CalibrationPass
 from hga_pointing.estimation.reduction import PassInputs
 from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.model.frames import HgaMounting

@@ -44,7 +44,8 @@ from numpy.typing import NDArray
 
 from hga_pointing import topics
 from hga_pointing.errors import BagError, HgaError
-from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings
+from hga_pointing.estimation.pass_types import PassResult, PassSettings
+from hga_pointing.estimation.pipeline import CalibrationPass
 from hga_pointing.records import agc_record, attitude_record, gimbal_record, nav_record, status_record
 from hga_pointing.sequencing.sequencer import CalibrationPlan, Phase
 from hga_pointing.sim.world import WorldConfig

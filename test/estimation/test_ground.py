@@ -59,7 +59,7 @@ def ground_with(world: WorldConfig, policy: ResetPolicy, parameters: tuple[str, 
 
 
 def test_pot_resolution_constant_matches_the_memo(world: WorldConfig) -> None:
-    from hga_pointing.estimation.pipeline import POT_SIGMA_RAD
+    from hga_pointing.estimation.pass_types import POT_SIGMA_RAD
 
     assert POT_SIGMA_RAD**2 == pytest.approx(POT_VARIANCE_RAD2, rel=1e-12)
     assert math.degrees(math.sqrt(POT_VARIANCE_RAD2)) == pytest.approx(0.011547, abs=1e-6)

@@ -22,7 +22,8 @@ import pytest
 from hga_pointing.constants import DEG, MAIN_LOBE_CALIBRATION_DB
 from hga_pointing.estimation.campaign import pass_settings
 from hga_pointing.estimation.measurement import Observation, expected_signal_dbm_batch
-from hga_pointing.estimation.pipeline import CalibrationPass, PassSettings
+from hga_pointing.estimation.pass_types import PassSettings
+from hga_pointing.estimation.pipeline import CalibrationPass
 from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.error_model import Z11
 from hga_pointing.model.pointing import Solution

@@ -44,7 +44,8 @@ from hga_pointing.cli.reduce import (  # noqa: E402
     reduce_source,
 )
 from hga_pointing.estimation.campaign import pass_settings  # noqa: E402
-from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings  # noqa: E402
+from hga_pointing.estimation.pass_types import PassResult, PassSettings  # noqa: E402
+from hga_pointing.estimation.pipeline import CalibrationPass  # noqa: E402
 from hga_pointing.estimation.reduction import (  # noqa: E402
     BACKLOG_S,
     CALIBRATION_NODE,
