@@ -10,7 +10,7 @@ per calibration with the right prior, and closes it:
 - the fine-pot resolution error, which the data see as part of z7 and z9,
   changes with the commanded positions, i.e. from calibration to
   calibration; each pass models it as its own error beside the constant
-  nulls (:meth:`~hga_pointing.estimation.pipeline.CalibrationPass._pot_groups`),
+  nulls (:meth:`~hga_pointing.estimation.pass_solver.PassSolver._pot_groups`),
   so no process noise is added to z7 and z9 here;
 - the external backlash gap (boom, dish) is carried with its sigma: the
   joint (z, gap) posterior of one pass is the gap prior of the next

@@ -8,8 +8,9 @@ bag and the offline campaign accept the same samples and get the same estimate. 
 (Section IV) is checked, screened for transients and for level (above the boresight level, or below the
 main lobe, Section II), paired with the telemetry of its 5-s window and assigned by its point: pointing
 points (memo: 1, 2, 3, 5, 7, 8, 9) to the Eq. 13 Kalman filter, backlash points (4, 5, 6, 7) to the
-external-backlash solution, solved jointly with z1..z11 at the end of the pass; a pass whose data
-contradict the prior is solved again from a wider prior.
+external-backlash solution, solved jointly with z1..z11 at the end of the pass
+(:mod:`hga_pointing.estimation.pass_solver`); a pass whose data contradict the prior is solved again
+from a wider prior.
 
 Design notes: docs/design.md, "estimation/pipeline.py: the reduction of a pass".
 """
@@ -18,25 +19,15 @@ from __future__ import annotations
 
 import math
 from collections import Counter, deque
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from hga_pointing.constants import (
-    FINE_POT_RESOLUTION_RAD,
-    MAIN_LOBE_CALIBRATION_DB,
-    POSITION_MODE_RESOLUTION_RAD,
-)
-from hga_pointing.errors import HgaError, MeasurementError
-from hga_pointing.estimation.backlash import (
-    JointSolution,
-    SidedObservation,
-    quantisation_covariance,
-    side_offset_rad,
-    solve_joint,
-)
+from hga_pointing.constants import MAIN_LOBE_CALIBRATION_DB
+from hga_pointing.errors import MeasurementError
+from hga_pointing.estimation.backlash import side_offset_rad
 from hga_pointing.estimation.contradiction import (
     INFLATION_LADDER,
     MIN_COUNT,
@@ -46,16 +37,9 @@ from hga_pointing.estimation.contradiction import (
     widened_prior,
 )
 from hga_pointing.estimation.filter import CalibrationFilter
-from hga_pointing.estimation.measurement import (
-    Observation,
-    geometry_batch,
-    jacobian_batch,
-    signal_from_geometry,
-)
+from hga_pointing.estimation.measurement import Observation, geometry_batch, signal_from_geometry
+from hga_pointing.estimation.pass_solver import PassSolution, PassSolver
 from hga_pointing.estimation.pass_types import (
-    POT_SIGMA_RAD,
-    TELEMETRY_SIGMA_RAD,
-    BacklashEstimate,
     PassResult,
     PassSettings,
     PointSample,
@@ -63,7 +47,6 @@ from hga_pointing.estimation.pass_types import (
     gap_prior,
 )
 from hga_pointing.model.agc import AgcSample, validate_sample
-from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.error_model import Z11
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord, flat_dict
 from hga_pointing.sequencing.patterns import PatternPoint
@@ -73,40 +56,12 @@ from hga_pointing.sequencing.transients import TransientRejector
 
 HISTORY_S = 120.0
 """Telemetry kept for pairing, s."""
-MIN_BACKLASH_SAMPLES = 6
-"""Samples needed at each of the two points of a backlash pair for the pass
-to report a measured gap (the joint solution always updates the ground's
-knowledge of the gap, however little the pass told about it)."""
-MIN_JOINT_POINTS = 3
-"""Pointing points with accepted samples needed before the gap is estimated."""
 RESCREENS = 3
 """Level re-screenings of a contradicted pass's solution (until its samples stay the same)."""
 REASON_ABOVE_LEVEL = "above boresight level"
 REASON_BELOW_MAIN_LOBE = "below the main lobe"
-SEARCH_SIGMAS = np.arange(-3.0, 3.01, 0.5)
-"""Coarse search grid over z7 and z9, in prior sigmas."""
-BRIGHTEST_MIN_OFFSET_RAD = math.radians(0.5)
-"""The brightest sample's angles off the prior's compensated angles before a second grid is laid there."""
 _Telemetry = TypeVar("_Telemetry", AttitudeRecord, GimbalRecord, NavRecord, StatusRecord)
 """A record kept in one of a pass's time-ordered input buffers."""
-
-
-@dataclass(frozen=True)
-class _Solution:
-    """One solve of a pass (:meth:`CalibrationPass._estimate`)."""
-
-    filter: CalibrationFilter
-    mean: NDArray[np.float64]
-    cov: NDArray[np.float64]
-    used: int
-    gated: int
-    considered: int
-    """Samples the solve could use (pointing samples; every sample when ``joint``)."""
-    converged: bool
-    joint: bool
-    gap_rad: tuple[float, float]
-    gap_sigma_rad: tuple[float, float]
-    backlash: dict[str, BacklashEstimate]
 
 
 def _point_sample(state: dict[str, Any]) -> PointSample:
@@ -434,270 +389,21 @@ class CalibrationPass:
         return best or self._nav
 
     # --- estimates -------------------------------------------------------------------
-    def _filter(self) -> CalibrationFilter:
-        return CalibrationFilter(self.settings.mounting, self.prior_mean, self._filter_prior_cov(),
-                                 noise_sigma_db=self.settings.noise_sigma_db, gate_sigma=self.settings.gate_sigma)
-
-    def _pointing(self) -> list[PointSample]:
-        return [s for s in self.samples if self.points[s.point_index].for_pointing]
-
-    def _corrected(self, samples: list[PointSample], reference: NDArray[np.float64],
-                   filter_stage: bool = True) -> list[Observation]:
-        """Pointing observations with the backlash correction and the telemetry
-        resolution noise mapped into the signal (Section III).
-
-        The fine-pot quantisation error of a commanded position is common to
-        every sample taken there, and the pattern's positions differ by whole
-        steps (box) or a fixed grid (revised), so most of it is common to the
-        calibration: it is absorbed by z7/z9 ("telemetry data resolution
-        error", Section III) and re-drawn at every calibration, which
-        :meth:`~hga_pointing.estimation.ground.GroundSegment.pass_prior` models
-        as process noise on z7 and z9.  The revised pattern's Position-mode
-        targets sit at different phases of the fine-pot grid, which adds a
-        per-point error (an equivalent white variance n_point x
-        (dS/dpsi)^2 sigma_q^2, the same information on the point as the
-        correlated error).  What varies from sample to sample is
-        the attitude telemetry resolution (the attitude drifts through several
-        quanta during a point), mapped per sample through dS/dz1..z3 at
-        ``reference``.
-        """
-        observations = [replace(s.observation,
-                                backlash_offset_boom_rad=side_offset_rad(s.boom_side, self.backlash_rad["boom"]),
-                                backlash_offset_dish_rad=side_offset_rad(s.dish_side, self.backlash_rad["dish"]))
-                        for s in samples]
-        if not observations:
-            return observations
-        jac = jacobian_batch(reference, observations, self.settings.mounting)
-        extra = np.zeros(len(observations))
-        per_point = Counter(s.point_index for s in samples)
-        counts = np.array([per_point[s.point_index] for s in samples], dtype=float)
-        if filter_stage and self.plan.pattern == "revised_backlash":
-            # Position-mode targets on the 0.125 deg grid fall on different
-            # phases of the 0.04 deg fine-pot grid: a resolution error of its
-            # own at every point, common to the point's samples.
-            extra = extra + counts * (jac[:, 6] ** 2 + jac[:, 8] ** 2) * POT_SIGMA_RAD**2
-        if filter_stage:
-            # The gap error is the same for every sample of a point: an
-            # equivalent white variance n_point x (dS/dpsi x side x sigma_g / 2)^2.
-            for column, axis in ((6, "boom"), (8, "dish")):
-                extra = extra + counts * (jac[:, column] * 0.5 * self.backlash_sigma_rad[axis]) ** 2
-        for k in range(3):
-            extra = extra + jac[:, k] ** 2 * TELEMETRY_SIGMA_RAD[k] ** 2
-        return [replace(o, extra_variance_db2=float(v)) for o, v in zip(observations, extra, strict=True)]
+    def _solver(self) -> PassSolver:
+        """The solver of the pass's accepted samples and prior as they stand."""
+        return PassSolver(self.plan, self.points, self.samples, self.prior_mean, self.prior_cov, self.settings,
+                          backlash_rad=self.backlash_rad, backlash_sigma_rad=self.backlash_sigma_rad,
+                          gap_prior_rad=self.gap_prior_rad, gap_prior_sigma_rad=self.gap_prior_sigma_rad)
 
     def solve(self, quick: bool = False) -> tuple[CalibrationFilter, bool]:
-        """The pass's estimate from the pointing samples so far (prior if none).
+        """The pass's estimate from the pointing samples so far (:meth:`PassSolver.solve`)."""
+        return self._solver().solve(quick)
 
-        Two rounds: the telemetry-noise variances are evaluated at the prior
-        mean, then again at the first solution.  ``quick`` (the live estimate
-        after each point, for monitors) runs one round from the prior mean.
-        The first round starts from each of the coarse starts
-        (:meth:`_coarse_starts`) and keeps the solution of the lowest MAP cost,
-        each sample's term capped at the innovation gate (the filter's gating).
-        """
-        flt = self._filter()
-        pointing = self._pointing()
-        if not pointing:
-            return flt, True
-        reference = self.prior_mean
-        converged = False
-        for round_ in range(1 if quick else 2):
-            observations = self._corrected(pointing, reference)
-            starts = [reference] if quick or round_ > 0 else self._coarse_starts(observations)
-            best_cost = math.inf
-            for start in starts:
-                trial = self._filter()
-                trial_converged = trial.process_global(observations, initial_reference=start).converged
-                cost = self._gated_cost(trial.x, observations) if len(starts) > 1 else 0.0
-                if cost < best_cost:
-                    flt, converged, best_cost = trial, trial_converged, cost
-            reference = flt.x
-        return flt, converged
-
-    def _gated_cost(self, z: NDArray[np.float64], observations: list[Observation]) -> float:
-        """The MAP cost at ``z`` of the pass's prior and ``observations``, each sample's
-        normalised squared residual capped at the gate (a gated sample costs the gate)."""
-        batch = geometry_batch(observations, self.settings.mounting)
-        signals = np.array([o.signal_dbm for o in observations])
-        variances = self.settings.noise_sigma_db**2 + np.array([o.extra_variance_db2 for o in observations])
-        normalised = (signals - signal_from_geometry(z, batch)) ** 2 / variances
-        deviation = z - self.prior_mean
-        info = np.linalg.pinv(self.prior_cov, hermitian=True)
-        return float(np.sum(np.minimum(normalised, self.settings.gate_sigma**2)) + deviation @ info @ deviation)
-
-    def _coarse_starts(self, observations: list[Observation]) -> list[NDArray[np.float64]]:
-        """Where to start the relinearisation: the best point of a coarse grid, or of each of two.
-
-        With the a priori pointing error comparable to the 0.9 deg
-        half-beamwidth (calibration 1: 1.6 deg), Gauss-Newton from the prior
-        mean can settle in a wrong basin.  The MAP cost is evaluated on a grid
-        of z7 (boom) and z9 (dish) offsets of -3..+3 prior sigmas, with z11
-        profiled out in closed form (the signal is linear in it), and the
-        best grid point starts the iteration.  The prior is unchanged.
-
-        A pattern re-centred by an Earth acquisition search
-        (:mod:`hga_pointing.sequencing.acquisition`) can lie far outside
-        that grid, so the same grid is also laid around the z7/z9 that put the
-        boresight on the brightest sample's telemetered angles (Fig. 9's
-        compensation solved for z7, z9), and its best point is a second start:
-        the data, not the search's record, say where the main lobe was, so a
-        replay of the bag finds the same starts.
-        """
-        x0 = self.prior_mean
-        sigma = np.sqrt(np.diag(self.prior_cov))
-        info = np.linalg.pinv(self.prior_cov, hermitian=True)
-        batch = geometry_batch(observations, self.settings.mounting)
-        signals = np.array([o.signal_dbm for o in observations])
-        weights = 1.0 / (self.settings.noise_sigma_db**2 + np.array([o.extra_variance_db2 for o in observations]))
-        centres = [x0]
-        through = self._through_brightest(observations)
-        if through is not None:
-            centres.append(through)
-        return [self._grid_best(centre, x0, sigma, info, batch, signals, weights) for centre in centres]
-
-    def _grid_best(self, centre: NDArray[np.float64], x0: NDArray[np.float64], sigma: NDArray[np.float64],
-                   info: NDArray[np.float64], batch: Any, signals: NDArray[np.float64],
-                   weights: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The best point of the z7 x z9 grid about ``centre`` (z11 profiled out)."""
-        best, best_cost = centre.copy(), math.inf
-        for a, b in ((a, b) for a in SEARCH_SIGMAS for b in SEARCH_SIGMAS):
-            z = centre.copy()
-            z[6] += a * sigma[6]
-            z[8] += b * sigma[8]
-            residual = signals - signal_from_geometry(z, batch)
-            shift = float(np.sum(weights * residual)) / (float(np.sum(weights)) + 1.0 / sigma[Z11] ** 2)
-            z[Z11] += shift
-            residual = residual - shift
-            deviation = z - x0
-            cost = float(np.sum(weights * residual**2) + deviation @ info @ deviation)
-            if cost < best_cost:
-                best, best_cost = z, cost
-        return best
-
-    def _through_brightest(self, observations: list[Observation]) -> NDArray[np.float64] | None:
-        """The prior mean with z7, z9 moved so that Fig. 9's compensated angles are the
-        brightest sample's telemetered angles (None when they already nearly are, or no solve)."""
-        bright = max(observations, key=lambda o: o.signal_dbm)
-        target = np.array([bright.boom_rad, bright.dish_rad])
-        z = np.array(self.prior_mean, dtype=float)
-        step = 1.0e-3
-
-        def angles(zz: NDArray[np.float64]) -> NDArray[np.float64]:
-            a = compensated_angles(zz, self.settings.mounting, np.asarray(bright.earth_unit_a), bright.beta_s_rad,
-                                   self.plan.solution)
-            return np.array([a.boom_rad, a.dish_rad])
-
-        try:
-            at = angles(z)
-            if float(np.max(np.abs(target - at))) < BRIGHTEST_MIN_OFFSET_RAD:
-                return None
-            for _ in range(3):
-                jac = np.empty((2, 2))
-                for column, k in enumerate((6, 8)):
-                    dz = z.copy()
-                    dz[k] += step
-                    jac[:, column] = (angles(dz) - at) / step
-                z[[6, 8]] += np.linalg.solve(jac, target - at)
-                at = angles(z)
-        except (HgaError, np.linalg.LinAlgError):
-            return None
-        return z
-
-    def _solve_joint(self, start: NDArray[np.float64]) -> JointSolution:
-        """The joint (z, gap) solution over every accepted sample, from ``start``."""
-        reference = start
-        observations = self._corrected(self.samples, reference, filter_stage=False)
-        (boom_groups, dish_groups), bias_cov = self._pot_groups(observations)
-        sided = [SidedObservation(o, s.boom_side, s.dish_side, gb, gd)
-                 for o, s, gb, gd in zip(observations, self.samples, boom_groups, dish_groups, strict=True)]
-        variances = [self.settings.noise_sigma_db**2 + o.extra_variance_db2 for o in observations]
-        return solve_joint(sided, variances, self.prior_mean, self.prior_cov, self.gap_prior_rad,
-                           self.gap_prior_sigma_rad, self.settings.mounting, start_mean=reference,
-                           gate_sigma=self.settings.gate_sigma,
-                           telemetry_bias_sigma_rad=(POT_SIGMA_RAD, POT_SIGMA_RAD), telemetry_bias_cov=bias_cov)
-
-    def _pot_groups(self, observations: list[Observation]
-                    ) -> tuple[tuple[list[int], list[int]], tuple[NDArray[np.float64], NDArray[np.float64]]]:
-        """Which samples share one fine-pot resolution error (Section III,
-        "telemetry data resolution"), per axis, and the errors' covariance.
-
-        A Position-mode target is reached where the unquantised pot reads it,
-        so the telemetry error at a target is the 0.04 deg rounding error of
-        the target in the pot frame: a sawtooth of one grid phase that is
-        unknown (it depends on the null) but common to the pass.  Samples
-        read at one pot value share one error; errors at targets a fraction
-        f of a quantum apart have the sawtooth's covariance
-        (:func:`~hga_pointing.estimation.backlash.quantisation_covariance`).
-        The initial box (Fig. 5) moves in whole 0.04 deg Incremental steps
-        from one Position-mode centre: every point at the same phase, one
-        error per axis.  The revised pattern's targets lie on the 0.125 deg
-        Position-mode grid, so the target spacing between two groups is the
-        multiple of 0.125 deg nearest their reading difference.  Between
-        calibrations the targets move, so the errors are drawn anew while
-        the nulls z7, z9 stay constant.
-        """
-        if self.plan.pattern != "revised_backlash":
-            one = np.full((1, 1), POT_SIGMA_RAD**2)
-            return ([0] * len(observations), [0] * len(observations)), (one, one.copy())
-        groups: list[list[int]] = []
-        covariances: list[NDArray[np.float64]] = []
-        for attribute in ("boom_rad", "dish_rad"):
-            keys: dict[int, int] = {}
-            groups.append([keys.setdefault(int(round(getattr(o, attribute) / FINE_POT_RESOLUTION_RAD)), len(keys))
-                           for o in observations])
-            readings = np.array(sorted(keys, key=keys.__getitem__), dtype=float) * FINE_POT_RESOLUTION_RAD
-            targets = readings[0] + np.round((readings - readings[0]) / POSITION_MODE_RESOLUTION_RAD) \
-                * POSITION_MODE_RESOLUTION_RAD
-            covariances.append(quantisation_covariance(targets, FINE_POT_RESOLUTION_RAD))
-        return (groups[0], groups[1]), (covariances[0], covariances[1])
-
-    def _filter_prior_cov(self) -> NDArray[np.float64]:
-        """The prior of the filter stage, which sees z7 and z9 with the pass's
-        pot-resolution error in them (box; the revised pattern's per-point
-        errors are in the sample variances instead, :meth:`_corrected`)."""
-        cov = self.prior_cov.copy()
-        if self.plan.pattern != "revised_backlash":
-            cov[6, 6] += POT_SIGMA_RAD**2
-            cov[8, 8] += POT_SIGMA_RAD**2
-        return cov
-
-    def _measured_axes(self) -> list[str]:
-        """Axes whose backlash pair (both sides, enough samples at both points) was flown."""
-        axes = []
-        for axis in ("boom", "dish"):
-            pair = [s for s in self.samples if self.points[s.point_index].backlash_axis == axis]
-            sides = {s.boom_side if axis == "boom" else s.dish_side for s in pair}
-            counts = Counter(s.point_index for s in pair)
-            if sides == {-1, 1} and len(counts) >= 2 and min(counts.values()) >= MIN_BACKLASH_SAMPLES:
-                axes.append(axis)
-        return axes
-
-    def _estimate(self) -> _Solution:
+    def _estimate(self) -> PassSolution:
         """z (and the gap with it) from the pass's samples and prior, as they stand."""
-        flt, converged = self.solve()
-        mean, cov, used = flt.x, flt.P, flt.n_accepted
-        gap, gap_sigma = self.gap_prior_rad, self.gap_prior_sigma_rad
-        backlash: dict[str, BacklashEstimate] = {}
-        gated = flt.n_rejected
-        considered = len(self._pointing())
-        pointing_points = {s.point_index for s in self._pointing()}
-        joint = self.settings.estimate_backlash and len(pointing_points) >= MIN_JOINT_POINTS
-        if joint:
-            solution = self._solve_joint(flt.x)
-            mean, cov = solution.mean, solution.cov
-            used = int(np.count_nonzero(solution.accepted))
-            considered = len(self.samples)
-            gated = considered - used
-            converged = converged and solution.converged
-            gap = (float(solution.gap_rad[0]), float(solution.gap_rad[1]))
-            gap_sigma = (float(solution.gap_sigma_rad[0]), float(solution.gap_sigma_rad[1]))
-            for axis in self._measured_axes():
-                k = 0 if axis == "boom" else 1
-                n_pair = sum(1 for s in self.samples if self.points[s.point_index].backlash_axis == axis)
-                backlash[axis] = BacklashEstimate(axis, gap[k], gap_sigma[k], n_pair)
-        return _Solution(flt, mean, cov, used, gated, considered, converged, joint, gap, gap_sigma, backlash)
+        return self._solver().estimate()
 
-    def _assess(self, solution: _Solution, prior_cov: NDArray[np.float64]) -> Contradiction:
+    def _assess(self, solution: PassSolution, prior_cov: NDArray[np.float64]) -> Contradiction:
         above = sum(1 for s in self.screened_out if s.reason == REASON_ABOVE_LEVEL)
         below = [s.sample.observation for s in self.screened_out if s.reason == REASON_BELOW_MAIN_LOBE]
         misplaced = 0
@@ -720,7 +426,7 @@ class CalibrationPass:
             else:
                 self.samples.append(c.sample)
 
-    def _adapt(self, first: _Solution, verdict: Contradiction) -> tuple[_Solution, Contradiction]:
+    def _adapt(self, first: PassSolution, verdict: Contradiction) -> tuple[PassSolution, Contradiction]:
         """Solve a contradicted pass again from a wider prior (the module docstring of
         :mod:`hga_pointing.estimation.contradiction`), its samples screened at the level each
         solution finds; the smallest scale whose solution no longer contradicts its prior is
@@ -734,8 +440,9 @@ class CalibrationPass:
         if not first.used:
             toward[Z11] = level  # no sample used: the data moved only the level
         directions = [toward]
-        pointing = [s.observation for s in self._pointing()]
-        through = self._through_brightest(pointing) if pointing else None
+        solver = self._solver()
+        pointing = [s.observation for s in solver.pointing()]
+        through = solver.through_brightest(pointing) if pointing else None
         if through is not None:
             # A pattern far from the prior's direction (an acquisition search re-centred it):
             # the first solution is a compromise with the prior, so widen toward the
@@ -786,7 +493,7 @@ class CalibrationPass:
             # Too few pointing points to tell the pointing from the gap (the
             # signal level at one or two positions): the filter's result over
             # the pointing samples only, the gap unchanged.
-            unused = len(self.samples) - len(self._pointing())
+            unused = len(self.samples) - len(self._solver().pointing())
             if unused:
                 self.rejections["too few pointing points for the backlash solution"] += unused
         self.finished = True
