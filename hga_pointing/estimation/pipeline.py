@@ -389,9 +389,11 @@ class CalibrationPass:
         return best or self._nav
 
     # --- estimates -------------------------------------------------------------------
-    def _solver(self) -> PassSolver:
-        """The solver of the pass's accepted samples and prior as they stand."""
-        return PassSolver(self.plan, self.points, self.samples, self.prior_mean, self.prior_cov, self.settings,
+    def _solver(self, prior_cov: NDArray[np.float64] | None = None) -> PassSolver:
+        """The solver of the pass's accepted samples as they stand, from its prior (covariance
+        ``prior_cov`` instead when given: :meth:`_adapt`'s wider prior)."""
+        cov = self.prior_cov if prior_cov is None else prior_cov
+        return PassSolver(self.plan, self.points, self.samples, self.prior_mean, cov, self.settings,
                           backlash_rad=self.backlash_rad, backlash_sigma_rad=self.backlash_sigma_rad,
                           gap_prior_rad=self.gap_prior_rad, gap_prior_sigma_rad=self.gap_prior_sigma_rad)
 
@@ -399,9 +401,9 @@ class CalibrationPass:
         """The pass's estimate from the pointing samples so far (:meth:`PassSolver.solve`)."""
         return self._solver().solve(quick)
 
-    def _estimate(self) -> PassSolution:
-        """z (and the gap with it) from the pass's samples and prior, as they stand."""
-        return self._solver().estimate()
+    def _estimate(self, prior_cov: NDArray[np.float64] | None = None) -> PassSolution:
+        """z (and the gap with it) from the pass's samples and prior, as they stand (see :meth:`_solver`)."""
+        return self._solver(prior_cov).estimate()
 
     def _assess(self, solution: PassSolution, prior_cov: NDArray[np.float64]) -> Contradiction:
         above = sum(1 for s in self.screened_out if s.reason == REASON_ABOVE_LEVEL)
@@ -431,7 +433,7 @@ class CalibrationPass:
         :mod:`hga_pointing.estimation.contradiction`), its samples screened at the level each
         solution finds; the smallest scale whose solution no longer contradicts its prior is
         kept.  When none does, the first solution and its screening stay."""
-        prior_cov, kept = self.prior_cov, (self.samples, self.screened_out)
+        kept = (self.samples, self.screened_out)
         candidates = [ScreenedSample(s, 0.0, "") for s in self.samples] + list(self.screened_out)
         above = [c.sample.observation.signal_dbm for c in self.screened_out if c.reason == REASON_ABOVE_LEVEL]
         # Samples above the level the prior predicts: the level is at least the highest of them.
@@ -449,24 +451,21 @@ class CalibrationPass:
             # direction of the brightest sample as well.
             through[Z11] = level
             directions.append(through)
-        try:
-            for toward, scale in ((t, k) for t in directions for k in INFLATION_LADDER):
-                self.prior_cov = widened_prior(prior_cov, self.prior_mean, toward, scale)
-                level_sigma = math.sqrt(float(self.prior_cov[Z11, Z11]))
-                self._rescreen(candidates, level, level_sigma)
-                solution = self._estimate()
-                for _ in range(RESCREENS):
-                    # The screens at the level the solution found must keep the samples it used.
-                    used = [id(s) for s in self.samples]
-                    self._rescreen(candidates, float(solution.mean[Z11]), level_sigma)
-                    if [id(s) for s in self.samples] == used or not self.samples:
-                        break
-                    solution = self._estimate()
-                if self._assess(solution, self.prior_cov).resolved:
-                    return solution, replace(verdict, inflation=scale)
-                level = float(solution.mean[Z11]) if solution.used else level
-        finally:
-            self.prior_cov = prior_cov
+        for toward, scale in ((t, k) for t in directions for k in INFLATION_LADDER):
+            widened = widened_prior(self.prior_cov, self.prior_mean, toward, scale)
+            level_sigma = math.sqrt(float(widened[Z11, Z11]))
+            self._rescreen(candidates, level, level_sigma)
+            solution = self._estimate(widened)
+            for _ in range(RESCREENS):
+                # The screens at the level the solution found must keep the samples it used.
+                used = [id(s) for s in self.samples]
+                self._rescreen(candidates, float(solution.mean[Z11]), level_sigma)
+                if [id(s) for s in self.samples] == used or not self.samples:
+                    break
+                solution = self._estimate(widened)
+            if self._assess(solution, widened).resolved:
+                return solution, replace(verdict, inflation=scale)
+            level = float(solution.mean[Z11]) if solution.used else level
         self.samples, self.screened_out = kept
         return first, verdict
 
