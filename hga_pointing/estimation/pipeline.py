@@ -39,6 +39,7 @@ from hga_pointing.estimation.contradiction import (
 from hga_pointing.estimation.filter import CalibrationFilter
 from hga_pointing.estimation.measurement import Observation, geometry_batch, signal_from_geometry
 from hga_pointing.estimation.pass_solver import PassSolution, PassSolver
+from hga_pointing.estimation.pass_state import pass_state_dict, restore_pass
 from hga_pointing.estimation.pass_types import (
     PassResult,
     PassSettings,
@@ -48,7 +49,7 @@ from hga_pointing.estimation.pass_types import (
 )
 from hga_pointing.model.agc import AgcSample, validate_sample
 from hga_pointing.model.error_model import Z11
-from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord, flat_dict
+from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
 from hga_pointing.sequencing.patterns import PatternPoint
 from hga_pointing.sequencing.sequencer import CalibrationPlan, Phase, pattern_points
 from hga_pointing.sequencing.streams import USABLE, StreamMonitor
@@ -62,12 +63,6 @@ REASON_ABOVE_LEVEL = "above boresight level"
 REASON_BELOW_MAIN_LOBE = "below the main lobe"
 _Telemetry = TypeVar("_Telemetry", AttitudeRecord, GimbalRecord, NavRecord, StatusRecord)
 """A record kept in one of a pass's time-ordered input buffers."""
-
-
-def _point_sample(state: dict[str, Any]) -> PointSample:
-    observation = state["observation"]
-    return PointSample(int(state["point_index"]), int(state["boom_side"]), int(state["dish_side"]),
-                       Observation(**{**observation, "earth_unit_a": tuple(observation["earth_unit_a"])}))
 
 
 class CalibrationPass:
@@ -512,81 +507,10 @@ class CalibrationPass:
 
     # --- persistence ---------------------------------------------------------------
     def to_state_dict(self) -> dict[str, Any]:
-        """The accepted samples, the samples not yet decided, the transient
-        rejector and the counters (JSON-able), for a restarted node.
-
-        A pass restored from it (:meth:`restore`) and fed the rest of the
-        stream decides every sample exactly as this pass would have: the
-        rejector's own state (the last usable level, a jump's rejection or
-        settling, the open slew) is saved, not rebuilt.
-        """
-        return {
-            "samples": [{"point_index": s.point_index, "boom_side": s.boom_side, "dish_side": s.dish_side,
-                         "observation": flat_dict(s.observation)} for s in self.samples],
-            "screened_out": [{"point_index": c.sample.point_index, "boom_side": c.sample.boom_side,
-                              "dish_side": c.sample.dish_side, "observation": flat_dict(c.sample.observation),
-                              "quantisation_step_db": c.quantisation_step_db, "reason": c.reason}
-                             for c in self.screened_out],
-            "rejections": dict(self.rejections),
-            "processed_agc": self.processed_agc,
-            "last_processed_agc_s": self.last_agc_time_s if math.isfinite(self.last_agc_time_s) else None,
-            "awaiting_agc": [flat_dict(self._awaiting[t]) for t in sorted(self._awaiting)],
-            "pending_agc": [flat_dict(r) for r in self._agc_pending],
-            "rejector": self.rejector.to_state_dict(),
-            "was_moving": self._was_moving, "last_still_s": self._last_still_s,
-            "monitors": {name: monitor.to_state_dict() for name, monitor in self.monitors.items()},
-            "attitude": [flat_dict(r) for r in self._attitude],
-            "gimbal": [flat_dict(r) for r in self._gimbal],
-            "status": [flat_dict(r) for r in self._status],
-            "nav": [{**flat_dict(r), "earth_unit_a": list(r.earth_unit_a)} for r in self._nav_history],
-            "backlash_rad": dict(self.backlash_rad),
-            "gap_prior_rad": list(self.gap_prior_rad), "gap_prior_sigma_rad": list(self.gap_prior_sigma_rad),
-        }
+        """The pass's state (JSON-able) for a restarted node
+        (:func:`~hga_pointing.estimation.pass_state.pass_state_dict`)."""
+        return pass_state_dict(self)
 
     def restore(self, state: dict[str, Any]) -> None:
-        """Continue from a saved state: accepted samples are neither lost nor counted twice."""
-        self.samples = [_point_sample(s) for s in state["samples"]]
-        self.screened_out = [ScreenedSample(_point_sample(s), float(s["quantisation_step_db"]), str(s["reason"]))
-                             for s in state.get("screened_out", [])]
-        self.rejections = Counter({k: int(v) for k, v in state["rejections"].items()})
-        exact = "rejector" in state
-        if exact:
-            last = state["last_processed_agc_s"]
-            self.processed_agc = int(state["processed_agc"])
-            self.rejector = TransientRejector.from_state_dict(state["rejector"], self.settings.transient)
-            self._awaiting = {float(r["time_s"]): AgcRecord(**r) for r in state["awaiting_agc"]}
-            self._agc_pending = deque(AgcRecord(**r) for r in state["pending_agc"])
-            self._was_moving, self._last_still_s = state["was_moving"], state["last_still_s"]
-        else:
-            # A state saved before the rejector was (``undecided_agc``, ``last_agc_time_s``):
-            # the undecided samples are decided again by a fresh rejector, which can
-            # decide one or two near the restart differently.
-            last = state.get("last_agc_time_s")
-            self._agc_pending = deque(AgcRecord(**r) for r in state.get("undecided_agc", []))
-        self.last_agc_time_s = -math.inf if last is None else float(last)
-        self.backlash_rad = {k: float(v) for k, v in state["backlash_rad"].items()}
-        if "gap_prior_rad" in state:
-            self.gap_prior_rad = (float(state["gap_prior_rad"][0]), float(state["gap_prior_rad"][1]))
-            self.gap_prior_sigma_rad = (float(state["gap_prior_sigma_rad"][0]),
-                                        float(state["gap_prior_sigma_rad"][1]))
-            self.backlash_sigma_rad = {"boom": self.gap_prior_sigma_rad[0], "dish": self.gap_prior_sigma_rad[1]}
-        # The telemetry of the last HISTORY_S, for pairing; the slew windows it shows.
-        self._attitude = deque(AttitudeRecord(**r) for r in state.get("attitude", []))
-        self._status = deque(StatusRecord(**r) for r in state.get("status", []))
-        self._nav_history = deque((NavRecord(**{**r, "earth_unit_a": tuple(r["earth_unit_a"])})
-                                   for r in state.get("nav", [])), maxlen=self._nav_history.maxlen)
-        self._nav = self._nav_history[-1] if self._nav_history else self._nav
-        for raw in state.get("gimbal", []):
-            rec = GimbalRecord(**raw)
-            if not exact:
-                self._slew_edges(rec)  # the saved rejector already holds these slews
-            self._gimbal.append(rec)
-        if exact:
-            self.monitors = {name: StreamMonitor.from_state_dict(m) for name, m in state["monitors"].items()}
-            return
-        for name, stream in (("attitude", self._attitude), ("gimbal", self._gimbal), ("status", self._status),
-                             ("nav", self._nav_history)):
-            if stream:
-                self.monitors[name].last_sequence = stream[-1].sequence
-                self.monitors[name].last_time_s = stream[-1].time_s
-
+        """Continue from a saved state (:func:`~hga_pointing.estimation.pass_state.restore_pass`)."""
+        restore_pass(self, state)
