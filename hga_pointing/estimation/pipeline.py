@@ -10,7 +10,7 @@ main lobe, Section II), paired with the telemetry of its 5-s window and assigned
 points (memo: 1, 2, 3, 5, 7, 8, 9) to the Eq. 13 Kalman filter, backlash points (4, 5, 6, 7) to the
 external-backlash solution, solved jointly with z1..z11 at the end of the pass
 (:mod:`hga_pointing.estimation.pass_solver`); a pass whose data contradict the prior is solved again
-from a wider prior.
+from a wider prior.  What a restarted node resumes from is :mod:`hga_pointing.estimation.pass_state`.
 
 Design notes: docs/design.md, "estimation/pipeline.py: the reduction of a pass".
 """
@@ -393,7 +393,8 @@ class CalibrationPass:
                           gap_prior_rad=self.gap_prior_rad, gap_prior_sigma_rad=self.gap_prior_sigma_rad)
 
     def solve(self, quick: bool = False) -> tuple[CalibrationFilter, bool]:
-        """The pass's estimate from the pointing samples so far (:meth:`PassSolver.solve`)."""
+        """The pass's estimate from the pointing samples so far (prior if none); ``quick`` is the
+        one-round live estimate (:meth:`~hga_pointing.estimation.pass_solver.PassSolver.solve`)."""
         return self._solver().solve(quick)
 
     def _estimate(self, prior_cov: NDArray[np.float64] | None = None) -> PassSolution:
@@ -514,3 +515,12 @@ class CalibrationPass:
     def restore(self, state: dict[str, Any]) -> None:
         """Continue from a saved state (:func:`~hga_pointing.estimation.pass_state.restore_pass`)."""
         restore_pass(self, state)
+
+
+__all__ = [
+    "CalibrationPass",
+    "HISTORY_S",
+    "REASON_ABOVE_LEVEL",
+    "REASON_BELOW_MAIN_LOBE",
+    "RESCREENS",
+]
