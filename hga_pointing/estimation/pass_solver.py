@@ -122,9 +122,11 @@ class PassSolver:
         every sample taken there, and the pattern's positions differ by whole
         steps (box) or a fixed grid (revised), so most of it is common to the
         calibration: it is absorbed by z7/z9 ("telemetry data resolution
-        error", Section III) and re-drawn at every calibration, which
-        :meth:`~hga_pointing.estimation.ground.GroundSegment.pass_prior` models
-        as process noise on z7 and z9.  The revised pattern's Position-mode
+        error", Section III) and re-drawn at every calibration, which the
+        filter stage models by widening z7 and z9 of the pass's prior by the
+        quantisation variance (:meth:`_filter_prior_cov`) and the joint solve
+        as a bias common to the samples read at one pot value
+        (:meth:`_pot_groups`).  The revised pattern's Position-mode
         targets sit at different phases of the fine-pot grid, which adds a
         per-point error (an equivalent white variance n_point x
         (dS/dpsi)^2 sigma_q^2, the same information on the point as the
