@@ -648,7 +648,7 @@ def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0,
     """SIGINT every process (calibration first, recorder last) and wait.
 
     A node still running after ``timeout_s`` is asked for its threads' stacks
-    (:data:`~hga_pointing.nodes.common.STACKS_SIGNAL`, written to its log, and
+    (:data:`~hga_pointing.nodes.process.STACKS_SIGNAL`, written to its log, and
     the native ones from gdb when there is one, written to
     ``<stacks_dir>/<node>.native-stacks.txt``) and then SIGKILLed; its exit
     code is then -9."""
@@ -666,7 +666,7 @@ def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0,
         except subprocess.TimeoutExpired:
             print(f"hga-campaign: {name} did not stop within {timeout_s:.0f} s of SIGINT: its threads' stacks "
                   "go to its log, then it is killed", file=sys.stderr, flush=True)
-            os.kill(proc.pid, signal.SIGUSR1)  # nodes.common.STACKS_SIGNAL, without importing rclpy here
+            os.kill(proc.pid, signal.SIGUSR1)  # nodes.process.STACKS_SIGNAL, without importing rclpy here
             time.sleep(1.0)
             native = native_stacks(proc.pid) if stacks_dir is not None else ""
             if native and stacks_dir is not None:

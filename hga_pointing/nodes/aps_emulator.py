@@ -48,8 +48,9 @@ from hga_pointing import topics
 from hga_pointing.errors import CommandError
 from hga_pointing.files import write_text_atomic
 from hga_pointing.model.actuator import Aps, ApsAxis
-from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile
 from hga_pointing.nodes.convert import command_from_goal, fill_header
+from hga_pointing.nodes.process import run_node
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.records import wire_time_s
 from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT

@@ -14,8 +14,9 @@ from __future__ import annotations
 from hga_msgs.msg import AttitudeTelemetry, AttitudeTruth
 from hga_pointing import topics
 from hga_pointing.constants import PITCH_YAW_TELEMETRY_RESOLUTION_RAD, ROLL_TELEMETRY_RESOLUTION_RAD
-from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile
 from hga_pointing.nodes.convert import fill_header
+from hga_pointing.nodes.process import run_node
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.records import wire_time_s
 from hga_pointing.sim.lockstep import bin_start_due

@@ -68,15 +68,7 @@ from hga_pointing.estimation.ground_loop import (
     PassOpened,
 )
 from hga_pointing.files import write_text_atomic
-from hga_pointing.nodes.common import (
-    LOCKSTEP_PARAM,
-    MATCH_SETTLE_S,
-    SUBSCRIBER_DEPTH,
-    HgaNode,
-    ParamSpec,
-    qos_profile,
-    run_node,
-)
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, MATCH_SETTLE_S, SUBSCRIBER_DEPTH, HgaNode, ParamSpec, qos_profile
 from hga_pointing.nodes.convert import (
     acquisition_message,
     agc_record,
@@ -88,6 +80,7 @@ from hga_pointing.nodes.convert import (
     nav_record,
     status_message,
 )
+from hga_pointing.nodes.process import run_node
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.records import StatusRecord, stamp_s
 from hga_pointing.sequencing.link import LinkLost, LinkRestored

@@ -19,8 +19,9 @@ import math
 from hga_msgs.msg import AgcMeasurement, AttitudeTruth, GimbalTruth, TruthParameters
 from hga_pointing import topics
 from hga_pointing.errors import MeasurementError
-from hga_pointing.nodes.common import LOCKSTEP_PARAM, SUBSCRIBER_DEPTH, HgaNode, qos_profile, run_node
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, SUBSCRIBER_DEPTH, HgaNode, qos_profile
 from hga_pointing.nodes.convert import BAND_CODES, fill_header, parameters_message, stamp_s
+from hga_pointing.nodes.process import run_node
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.sim.station import STATION, Dss14Station
 

@@ -42,7 +42,8 @@ from hga_pointing.monitoring.channels import (
     check_bind_host,
 )
 from hga_pointing.monitoring.playback import BagSource, PlaybackClock
-from hga_pointing.nodes.common import Health, HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import Health, HgaNode, ParamSpec, qos_profile
+from hga_pointing.nodes.process import run_node
 
 PARAMS = (
     ParamSpec("host", "127.0.0.1", "address to serve on; loopback only unless allow_non_loopback", read_only=True),

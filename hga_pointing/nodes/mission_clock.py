@@ -35,7 +35,8 @@ from hga_msgs.srv import JumpTo
 from hga_pointing import topics
 from hga_pointing.constants import SECONDS_PER_DAY
 from hga_pointing.errors import CommandError
-from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node, stamp_from_s
+from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, stamp_from_s
+from hga_pointing.nodes.process import run_node
 from hga_pointing.records import stamp_ns
 from hga_pointing.sim.clock import MissionClock
 from hga_pointing.sim.lockstep import LockstepBarrier

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from hga_msgs.msg import Navigation as NavigationMsg
 from hga_pointing import topics
-from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import LOCKSTEP_PARAM, HgaNode, ParamSpec, qos_profile
 from hga_pointing.nodes.convert import nav_message
+from hga_pointing.nodes.process import run_node
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation

@@ -38,7 +38,8 @@ from hga_pointing.bag.replay import parse_topic_list
 from hga_pointing.bag.split_file import COMPRESSIONS, TopicSpec
 from hga_pointing.bag.writer import flush_loss_bound_s
 from hga_pointing.errors import BagError, ConfigError
-from hga_pointing.nodes.common import HgaNode, ParamSpec, run_node
+from hga_pointing.nodes.common import HgaNode, ParamSpec
+from hga_pointing.nodes.process import run_node
 
 PARAMS = (
     ParamSpec("output_dir", "bags", "root directory of the campaigns' bags", read_only=True),

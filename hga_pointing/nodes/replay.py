@@ -32,7 +32,8 @@ from hga_pointing import topics
 from hga_pointing.bag.reader import BagMessage, BagReader, TopicInfo
 from hga_pointing.bag.replay import CLOCK_TOPIC, ReplayOptions, Scheduled, clock_between, parse_topic_list, schedule
 from hga_pointing.errors import BagError, ConfigError
-from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, run_node
+from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile
+from hga_pointing.nodes.process import run_node
 from hga_pointing.nodes.recorder import message_class
 
 RESEND_DEPTH = 10000

@@ -53,7 +53,7 @@ def test_a_teardown_that_hangs_is_bounded_and_leaves_its_stacks_in_the_log() -> 
     cleanly once its time is up, instead of waiting for the launcher's SIGKILL."""
     proc = _run("""
     import time
-    from hga_pointing.nodes.common import _TeardownWatchdog
+    from hga_pointing.nodes.process import _TeardownWatchdog
     with _TeardownWatchdog("probe", timeout_s=0.5):
         time.sleep(120.0)  # a destroy_node that never returns
     print("returned")
@@ -69,7 +69,7 @@ def test_a_teardown_that_hangs_is_bounded_and_leaves_its_stacks_in_the_log() -> 
 
 def test_a_teardown_that_returns_in_time_is_left_alone() -> None:
     proc = _run("""
-    from hga_pointing.nodes.common import _TeardownWatchdog
+    from hga_pointing.nodes.process import _TeardownWatchdog
     with _TeardownWatchdog("probe", timeout_s=30.0):
         pass
     print("returned")
