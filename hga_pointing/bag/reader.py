@@ -63,9 +63,6 @@ from hga_pointing.bag.typestore import graph_typestore
 from hga_pointing.bag.yaml_text import load_yaml
 from hga_pointing.errors import BagError
 
-_MSGDEF_SEPARATOR = "=" * 80
-
-
 # -- what a bag holds -------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -651,27 +648,15 @@ def store_for_schema(type_name: str, schema_text: str, where: str) -> Typestore:
 
 
 def types_from_schema(type_name: str, schema_text: str) -> dict[str, Any]:
-    """Parse a ros2msg schema (the main type, then ``MSG: pkg/Name`` sections).
+    """The types of a ros2msg schema (the main type, then ``MSG: pkg/Name`` sections), by rosbags.
 
     Raises:
-        BagError: if a section does not parse.
+        BagError: if the schema does not parse (the type named, and the parser's reason).
     """
-    sections = schema_text.split(_MSGDEF_SEPARATOR)
-    types: dict[str, Any] = {}
-    for i, section in enumerate(sections):
-        text = section.strip("\n")
-        name = type_name
-        if i > 0:
-            first, _, text = text.partition("\n")
-            if not first.startswith("MSG: "):
-                raise BagError(f"schema of {type_name}: section {i} does not start with 'MSG: pkg/Name'")
-            pkg, _, short = first[len("MSG: "):].strip().partition("/")
-            name = f"{pkg}/msg/{short}" if "/" not in short else f"{pkg}/{short}"
-        try:
-            types.update(get_types_from_msg(text, name))
-        except Exception as exc:  # noqa: BLE001 - the parser raises its own error kinds
-            raise BagError(f"schema of {type_name}: cannot parse the definition of {name} ({exc})") from None
-    return types
+    try:
+        return dict(get_types_from_msg(schema_text, type_name))
+    except Exception as exc:  # noqa: BLE001 - the parser raises its own error kinds
+        raise BagError(f"schema of {type_name}: cannot parse it ({exc})") from None
 
 
 # -- campaigns -------------------------------------------------------------------------------------------
