@@ -67,7 +67,9 @@ class GimbalRecord:
 
 @dataclass(frozen=True)
 class AgcRecord:
-    """One 5-s AGC sample (AgcMeasurement.msg); ``time_s`` is the end of the window."""
+    """One 5-s AGC sample as the station sends it and the ground takes it, from the AGC to
+    the filter (AgcMeasurement.msg): the receiver's :class:`~hga_pointing.model.agc.AgcSample`
+    numbered by the station; ``time_s`` is the end of the window."""
 
     time_s: float
     sequence: int

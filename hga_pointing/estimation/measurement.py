@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import cast
 
 import numpy as np
@@ -46,7 +46,7 @@ from hga_pointing.model.pattern import (
     gain_terms,
     relative_gain_db,
 )
-from hga_pointing.records import UNIT_NORM_TOLERANCE
+from hga_pointing.records import UNIT_NORM_TOLERANCE, AgcRecord
 
 FloatArray = NDArray[np.float64]
 
@@ -355,3 +355,42 @@ def signal_map_dbm(z: ArrayLike, mounting: HgaMounting, earth_unit_a: ArrayLike,
                     for b, d in zip(boom.ravel(), dish.ravel(), strict=True)]
     flat = signal_from_geometry(z, geometry_batch(observations, mounting))
     return np.asarray(flat, dtype=float).reshape(boom.shape)
+
+
+def screen_sample(
+    sample: AgcRecord,
+    expected_boresight_dbm: float,
+    noise_sigma_db: float,
+    k_sigma: float = 5.0,
+) -> AgcRecord:
+    """The ground's first check of an incoming sample: the sample, flagged if unusable.
+
+    A sample already invalid keeps its reason.  Otherwise it becomes invalid
+    with reason ``"not finite"`` (NaN/inf) or ``"above boresight level"`` (more
+    than ``k_sigma`` noise sigmas, plus half a quantisation step, above the
+    expected boresight level: no pointing gives more than the boresight gain).
+
+    Args:
+        sample: the sample as received.
+        expected_boresight_dbm: predicted level with the boresight on Earth
+            (``math.inf``: no level check, only finiteness).
+        noise_sigma_db: 1-sigma noise of one sample.
+        k_sigma: how many sigmas above the boresight level are tolerated.
+
+    Raises:
+        MeasurementError: the expected level or the tolerance is not usable.
+    """
+    sigma = noise_sigma_db
+    level_ok = math.isfinite(expected_boresight_dbm) or expected_boresight_dbm == math.inf
+    if not (level_ok and math.isfinite(sigma) and sigma >= 0.0 and k_sigma >= 0.0):
+        raise MeasurementError(
+            f"screen_sample: expected_boresight_dbm={expected_boresight_dbm!r}, "
+            f"noise_sigma_db={sigma!r}, k_sigma={k_sigma!r} must be finite (the level may be +inf) and >= 0"
+        )
+    if not sample.valid:
+        return sample
+    if not math.isfinite(sample.signal_dbm):
+        return replace(sample, valid=False, invalid_reason="not finite")
+    if sample.signal_dbm > expected_boresight_dbm + k_sigma * sigma + 0.5 * sample.quantisation_step_db:
+        return replace(sample, valid=False, invalid_reason="above boresight level")
+    return sample

@@ -37,7 +37,7 @@ from hga_pointing.estimation.contradiction import (
     widened_prior,
 )
 from hga_pointing.estimation.filter import CalibrationFilter
-from hga_pointing.estimation.measurement import Observation, geometry_batch, signal_from_geometry
+from hga_pointing.estimation.measurement import Observation, geometry_batch, screen_sample, signal_from_geometry
 from hga_pointing.estimation.pass_solver import PassSolution, PassSolver
 from hga_pointing.estimation.pass_state import pass_state_dict, restore_pass
 from hga_pointing.estimation.pass_types import (
@@ -47,7 +47,6 @@ from hga_pointing.estimation.pass_types import (
     ScreenedSample,
     gap_prior,
 )
-from hga_pointing.model.agc import AgcSample, validate_sample
 from hga_pointing.model.error_model import Z11
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
 from hga_pointing.sequencing.patterns import PatternPoint
@@ -246,14 +245,10 @@ class CalibrationPass:
             # The level screens (above the boresight level, below the main lobe)
             # come after the transient rejection (:meth:`_decide`): they depend
             # on the prior, which a contradicted pass revises (:meth:`finish`).
-            sample = validate_sample(
-                AgcSample(rec.time_s, rec.band, rec.signal_dbm, rec.quantisation_step_db, rec.valid,
-                          rec.invalid_reason),
-                expected_boresight_dbm=math.inf, noise_sigma_db=self.settings.noise_sigma_db,
-                k_sigma=self.settings.validity_k_sigma,
-            )
-            self._awaiting[rec.time_s] = replace(rec, valid=sample.valid, invalid_reason=sample.reason)
-            for decision in self.rejector.feed(rec.time_s, rec.signal_dbm, sample.valid, sample.reason):
+            screened = screen_sample(rec, expected_boresight_dbm=math.inf, noise_sigma_db=self.settings.noise_sigma_db,
+                                     k_sigma=self.settings.validity_k_sigma)
+            self._awaiting[rec.time_s] = screened
+            for decision in self.rejector.feed(rec.time_s, rec.signal_dbm, screened.valid, screened.invalid_reason):
                 self._decide(decision.time_s, decision.valid, decision.reason)
         if final:
             for decision in self.rejector.flush():
@@ -283,7 +278,7 @@ class CalibrationPass:
         """Why a sample's level is unusable against a boresight level z11 (N(level, sigma^2)), '' if usable.
 
         Above z11 + 3 sigma plus the noise margin no pointing can take the
-        signal (:func:`~hga_pointing.model.agc.validate_sample`); below z11 - 10 dB
+        signal (:func:`~hga_pointing.estimation.measurement.screen_sample`); below z11 - 10 dB
         it is outside the main lobe, the only part calibrated and modelled
         (Section II).
         """

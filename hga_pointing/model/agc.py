@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -119,7 +119,9 @@ def _steps_in(duration_s: float, step_s: float, name: str) -> int:
 
 @dataclass(frozen=True)
 class AgcSample:
-    """One 5-s AGC sample (cf. ``hga_msgs/AgcMeasurement``).
+    """What the receiver measured over one 5-s window, before the station numbers it
+    and sends it as an :class:`~hga_pointing.records.AgcRecord` (a receiver restarts
+    after a truth gap; the station's numbering goes on).
 
     Attributes:
         time_s: end of the averaging window (station receive time).
@@ -373,46 +375,6 @@ def simulate_agc(
     return AgcReceiver(band, rng, config, start_time_s).feed(levels_dbm)
 
 
-def validate_sample(
-    sample: AgcSample,
-    expected_boresight_dbm: float,
-    noise_sigma_db: float,
-    k_sigma: float = 5.0,
-) -> AgcSample:
-    """Ground-side check of an incoming sample; returns it, flagged if unusable.
-
-    A sample already invalid keeps its reason.  Otherwise it becomes invalid
-    with reason ``"not finite"`` (NaN/inf) or ``"above boresight level"`` (more
-    than ``k_sigma`` noise sigmas, plus half a quantisation step, above the
-    expected boresight level: no pointing can give more than the boresight
-    gain).
-
-    Args:
-        sample: the incoming sample.
-        expected_boresight_dbm: predicted level with the boresight on Earth
-            (``math.inf``: no level check, only finiteness).
-        noise_sigma_db: 1-sigma noise of one sample (:attr:`AgcConfig.noise_sigma_db`).
-        k_sigma: how many sigmas above the boresight level are tolerated.
-
-    Raises:
-        MeasurementError: the expected level or the tolerance is not usable.
-    """
-    sigma = noise_sigma_db
-    level_ok = math.isfinite(expected_boresight_dbm) or expected_boresight_dbm == math.inf
-    if not (level_ok and math.isfinite(sigma) and sigma >= 0.0 and k_sigma >= 0.0):
-        raise MeasurementError(
-            f"validate_sample: expected_boresight_dbm={expected_boresight_dbm!r}, "
-            f"noise_sigma_db={sigma!r}, k_sigma={k_sigma!r} must be finite (the level may be +inf) and >= 0"
-        )
-    if not sample.valid:
-        return sample
-    if not math.isfinite(sample.signal_dbm):
-        return replace(sample, valid=False, reason="not finite")
-    if sample.signal_dbm > expected_boresight_dbm + k_sigma * sigma + 0.5 * sample.quantisation_step_db:
-        return replace(sample, valid=False, reason="above boresight level")
-    return sample
-
-
 __all__ = [
     "AgcConfig",
     "AgcReceiver",
@@ -422,5 +384,4 @@ __all__ = [
     "second_order_step_response",
     "simulate_agc",
     "transient_metrics",
-    "validate_sample",
 ]

@@ -20,12 +20,14 @@ from hga_pointing.estimation.measurement import (
     jacobian,
     jacobian_batch,
     jacobian_from_geometry,
+    screen_sample,
     signal_and_jacobian,
     signal_from_geometry,
 )
 from hga_pointing.model.error_model import Z10, Z11, cone_angle_from_earth
 from hga_pointing.model.frames import HgaMounting, frame_chain
 from hga_pointing.model.pattern import signal_dbm
+from hga_pointing.records import AgcRecord
 
 MOUNTING = HgaMounting(clock_alpha_rad=np.radians(30.0), cone_beta_rad=np.radians(100.0))
 K2_TABLE3_PER_RAD = 90.899
@@ -228,3 +230,23 @@ def test_bad_parameter_vector_is_refused() -> None:
     obs = observation_near_boresight(120.0, 40.0, 0.0, 0.0)
     with pytest.raises(MeasurementError, match="shape \\(11,\\)"):
         expected_signal_dbm(np.zeros(9), obs, MOUNTING)
+
+
+def test_screen_sample_flags_what_no_pointing_can_give_and_keeps_earlier_verdicts() -> None:
+    sigma = 0.172
+    ok = AgcRecord(5.0, 1, "X", -150.0, 5.0, 0.05, True)
+    assert screen_sample(ok, expected_boresight_dbm=-150.0, noise_sigma_db=sigma) is ok
+    for value in (float("nan"), float("inf")):
+        flagged = screen_sample(dataclasses.replace(ok, signal_dbm=value), -150.0, sigma)
+        assert (flagged.valid, flagged.invalid_reason) == (False, "not finite")
+    # 5 sigma plus half a quantum above the boresight level is the most a sample may read
+    edge = -150.0 + 5.0 * sigma + 0.5 * 0.05
+    assert screen_sample(dataclasses.replace(ok, signal_dbm=edge), -150.0, sigma).valid
+    high = screen_sample(dataclasses.replace(ok, signal_dbm=edge + 1e-9), -150.0, sigma)
+    assert (high.valid, high.invalid_reason) == (False, "above boresight level")
+    assert screen_sample(dataclasses.replace(ok, signal_dbm=edge + 1e-9), -150.0, sigma, k_sigma=10.0).valid
+    assert screen_sample(dataclasses.replace(ok, signal_dbm=edge + 100.0), math.inf, sigma).valid  # no level check
+    locked_out = dataclasses.replace(ok, signal_dbm=-200.0, valid=False, invalid_reason="out of lock")
+    assert screen_sample(locked_out, -150.0, sigma) is locked_out
+    with pytest.raises(MeasurementError, match="expected_boresight_dbm"):
+        screen_sample(ok, float("nan"), sigma)

@@ -23,7 +23,6 @@ from hga_pointing.model.agc import (
     second_order_step_response,
     simulate_agc,
     transient_metrics,
-    validate_sample,
 )
 from hga_pointing.sim.world import WorldConfig
 
@@ -133,25 +132,6 @@ def test_out_of_lock_and_bad_inputs() -> None:
         receiver.step(float("nan"))
     with pytest.raises(HgaError, match="cannot advance"):
         receiver.advance_to(5.0, -150.0)
-
-
-def test_validate_sample() -> None:
-    ok = AgcSample(time_s=5.0, band="X", signal_dbm=-150.0, quantisation_step_db=0.05)
-    sigma = SHIPPED.noise_sigma_db
-    assert validate_sample(ok, expected_boresight_dbm=-150.0, noise_sigma_db=sigma) is ok
-    nan = AgcSample(time_s=5.0, band="X", signal_dbm=float("nan"), quantisation_step_db=0.05)
-    assert (validate_sample(nan, -150.0, sigma).valid, validate_sample(nan, -150.0, sigma).reason) == (
-        False, "not finite")
-    inf = AgcSample(time_s=5.0, band="X", signal_dbm=float("inf"), quantisation_step_db=0.05)
-    assert validate_sample(inf, -150.0, sigma).reason == "not finite"
-    high = AgcSample(time_s=5.0, band="X", signal_dbm=-150.0 + 5.0 * sigma + 0.1, quantisation_step_db=0.05)
-    checked = validate_sample(high, -150.0, sigma)
-    assert (checked.valid, checked.reason) == (False, "above boresight level")
-    assert validate_sample(high, -150.0, sigma, k_sigma=10.0).valid
-    locked_out = AgcSample(5.0, "X", -200.0, 0.05, valid=False, reason="out of lock")
-    assert validate_sample(locked_out, -150.0, sigma).reason == "out of lock"
-    with pytest.raises(MeasurementError, match="expected_boresight_dbm"):
-        validate_sample(ok, float("nan"), sigma)
 
 
 def test_config_errors() -> None:
