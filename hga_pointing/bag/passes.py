@@ -1,33 +1,13 @@
 """Which bag a message belongs to: one bag per calibration pass, plus cruise.
 
 The recorder splits a campaign's recording into *segments*, one rosbag2
-directory each, driven by ``/ground/calibration/status``
-(``hga_msgs/msg/CalibrationStatus``: ``phase`` and ``calibration_number``):
+directory each, driven by ``/ground/calibration/status``: a **pass** segment
+holds one calibration (memo Table A1 number N), a **cruise** segment what
+comes between passes and before the first.  ``index.yaml``
+(:class:`CampaignIndex`) lists every segment in the order it was first
+opened.  Pure Python.
 
-- a **pass** segment holds one calibration (memo Table A1 number N): every
-  message from the first status whose phase is in a calibration
-  (SETUP, ACQUIRING, PATTERN, REDUCING, PAUSED) with
-  ``calibration_number`` N, up to the next status that leaves it;
-- a **cruise** segment holds what comes between passes (phase IDLE or DONE),
-  and what comes before the first status.
-
-Directory names carry what a person looks for, from the sim time at which
-the segment began (days from launch, memo Table A1)::
-
-    bags/<campaign>/cal04_day031/                 pass of calibration 4, began on day 31
-    bags/<campaign>/cruise_day033_after_cal04/    between calibrations 4 and 5
-    bags/<campaign>/cruise_start/                 before the first calibration (no day: the
-                                                  recorder usually starts before the clock)
-    bags/<campaign>/index.yaml                    the campaign's index (below)
-
-A segment is identified by its *key* (kind, calibration number), not by its
-name: entering the same key again (the calibration pauses into IDLE and
-comes back, or a restarted recorder receives the latched status) reopens
-the same directory and continues into a new split file.
-
-The index (``index.yaml``, :class:`CampaignIndex`) lists every segment in
-the order it was first opened, with its calibration number, sim days,
-log-time range, message counts and whether its bag was closed.  Pure Python.
+Design notes: docs/design.md, "bag/passes.py: one bag per pass".
 """
 
 from __future__ import annotations

@@ -25,17 +25,12 @@ One module per file (:mod:`~hga_pointing.config.prior_truth`,
 their public names.
 
 Files use the memo's units with the unit in the key (``z4_mrad``,
-``deadband_deg``); the loaders return SI (rad, s, rad^-1, dBm).
+``deadband_deg``); the loaders return SI.  They are strict: anything
+malformed, unknown, missing, out of range or inconsistent raises
+:class:`~hga_pointing.errors.ConfigError` naming the file and the key path
+(``config/prior.yaml: z4_mrad.sigma: must be > 0, got -1``).
 
-Strictness: malformed YAML, duplicated mapping keys, unknown keys, missing
-required keys, wrong types (a bool is not a number; an int is fine where a
-float is expected), non-finite numbers, values outside physical ranges,
-sigma <= 0, a correlation matrix that is not symmetric, unit-diagonal and
-positive definite, duplicated calibration numbers and decreasing days all
-raise :class:`~hga_pointing.errors.ConfigError`, whose message names the
-file and the key path, e.g.::
-
-    config/prior.yaml: z4_mrad.sigma: must be > 0, got -1
+Design notes: docs/design.md, "config: the files and their strictness".
 """
 
 from hga_pointing.config.faults import MAX_OUTAGE_S, DownlinkOutage, Faults, load_faults

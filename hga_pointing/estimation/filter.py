@@ -1,35 +1,16 @@
 """The calibration Kalman filter over z1..z11 (memo Section III Eq. 13, Section V).
 
-Each AGC sample is processed on its own as a scalar measurement, linearised
-"at the most updated values of parameters" (Eq. 13): an extended Kalman
-filter with state z (SI units, :mod:`hga_pointing.model.error_model`).  The
-update is filterpy's :class:`~filterpy.kalman.ExtendedKalmanFilter`, whose
-``update`` uses the Joseph form ``P = (I-KH) P (I-KH)' + K R K'`` (filterpy
-2.0.0, ``kalman/EKF.py``, ``update``: the lines after "P = (I-KH)P(I-KH)' +
-KRK' is more numerically stable"); P is symmetrised after every update.  A
-plain-numpy twin of the same scalar update, :func:`numpy_update`, can be
-selected instead (``backend="numpy"``); tests hold both equal to 1e-12.
+Each AGC sample is a scalar measurement, linearised "at the most updated
+values of parameters" (Eq. 13): an extended Kalman filter on z (SI units,
+:mod:`hga_pointing.model.error_model`), filterpy's Joseph-form update or a
+plain-numpy twin (:func:`numpy_update`), with an optional iterated update.
+Between calibrations the posterior is the next prior except z11, re-centred
+at the predicted link level (Section V,
+:meth:`CalibrationFilter.next_calibration`); the flip-flop reset is a choice,
+:class:`ResetPolicy`.  One class, the filter and its state, is most of the
+module's 690 lines.
 
-The parameters are constants (Section III), so by default there is no process
-noise; an optional per-parameter random-walk rate (variance per second) can
-be set.
-
-Nonlinearity: the a priori pointing error (about 1.6 deg, Table 4) is of the
-order of the 0.9 deg half-beamwidth, so ``update(obs, iterations=k)`` offers
-the iterated EKF (Bell & Cathey 1993: Gauss-Newton on the scalar MAP cost,
-relinearising about each iterate with the prior x0, P0 fixed)::
-
-    x_{i+1} = x0 + K_i (y - h(x_i) - H_i (x0 - x_i)),   K_i = P0 H_i' / (H_i P0 H_i' + R)
-
-with the covariance from the last gain and Jacobian (Joseph form).
-``iterations=1`` is the plain EKF.
-
-Between calibrations (Section V) the posterior is the next prior except z11,
-re-centred at the predicted link level with variance 1.0 dBm^2 and no
-correlations (:meth:`CalibrationFilter.next_calibration`).  What the memo's
-"accumulated knowledge ... was thrown out" at the flip-flop means is
-ambiguous (the memo, Section V); :class:`ResetPolicy` makes it
-a choice.
+Design notes: docs/design.md, "estimation/filter.py: the Kalman filter".
 """
 
 from __future__ import annotations

@@ -2,33 +2,13 @@
 
 Feeds the recorded telemetry, AGC, navigation and sequencer status of each
 calibration pass to the same :class:`~hga_pointing.estimation.pipeline.CalibrationPass`
-the calibration node ran, starting from the prior the node published at the
-start of the pass (the first ``CalibrationEstimate`` of the calibration with
-no samples used) and with the external backlash it knew then.
+the calibration node ran, from the prior the node published at the start of
+the pass and with the external backlash it knew then, so that with the same
+records the result equals the live estimate to the last bit.  Messages come
+as ``(topic, decoded message)`` pairs (rosbags dataclasses or rclpy
+messages, same field names).
 
-The live node and the reduction see the inputs in different orders (DDS
-delivery to the node, log time in the bag), so everything that decides
-*which* records a pass gets is made independent of that order:
-
-- :class:`PassInputs` (used by the node and here alike) keeps the recent
-  inputs and gives a pass that opens late every record stamped from its
-  start on, whenever it arrived;
-- the pass ends at the end stamp the node used (that of the final estimate,
-  known before the pass is fed when the whole bag is at hand, else the first
-  ``REDUCING`` status of the calibration), so AGC samples after the end never
-  reach it;
-- the pass is closed as soon as every input up to its end is in
-  (:meth:`~hga_pointing.estimation.pipeline.CalibrationPass.complete`, the
-  node's rule), not fed the rest of the campaign.
-
-:class:`CalibrationPass` decides from message contents only, so with the
-same records the result equals the live estimate to the last bit.  It can
-differ only when the node and the recorder did not receive the same records:
-the reduction reports the gaps it saw in the bag and the live node's own
-gap counts recorded on ``/diagnostics``.
-
-Pure Python: messages come as ``(topic, decoded message)`` pairs (rosbags
-dataclasses or rclpy messages, same field names).
+Design notes: docs/design.md, "estimation/reduction.py: the same answer from a bag".
 """
 
 from __future__ import annotations

@@ -1,35 +1,15 @@
-"""aps_emulator: the spacecraft's Articulation and Pointing Subsystem.
+"""aps_emulator: the spacecraft's Articulation and Pointing Subsystem (memo Section II).
 
 Serves the ``Slew`` action on /spacecraft/aps/slew for Position and
 Incremental mode commands at the two slew rates, on the two-stage backlash
 actuator model (:mod:`hga_pointing.model.actuator`), and publishes the pot
 telemetry on /spacecraft/aps/telemetry (except inside an injected downlink
 outage, :mod:`hga_pointing.sim.downlink`) and the true drive chain on
-/truth/aps every ``period_s`` of sim time.
+/truth/aps every ``period_s`` of sim time.  A refused goal (out of range,
+busy, malformed) is ABORTED with its reason and never moves the antenna; a
+restarted emulator resumes from ``state_file`` (the antenna has not moved).
 
-Command policy: a goal is always accepted; it takes effect at the next
-step of sim time (from the time of the previous one, as the offline
-campaign applies commands), and is then executed or ABORTED with
-``success=false`` and the reason (an action rejection carries no reason):
-out of range, more than 1023 steps, unknown mode, axis, direction or rate,
-NaN/inf, or a slew already running on that axis ("busy": no queueing; the
-other axis is independent).  A refused goal never moves the antenna.
-
-Restarts (README, "Reliability: bad input and faults").  The node is the APS electronics; the antenna
-is hardware and stays where it is when the electronics reboot.  With
-``state_file`` set, the emulator writes the physical state of both axes
-(motor, shaft and antenna angles, so both backlash stages) there whenever
-it changes, and a restarted emulator resumes from it ("warm" boot): the
-antenna has not moved, a slew that was running has stopped where it was
-(the motor stops with its controller), and goals in flight died with the
-process.  Without a state file (or with one from a later sim time than the
-clock, i.e. another campaign) it boots "cold" at the launch angles: the
-ground then sees the pot telemetry jump.  Either way the telemetry sequence
-numbers start at 1 again, which is how the ground recognises the reboot
-(:class:`~hga_pointing.sequencing.streams.StreamMonitor` RESTART) before it
-re-establishes a known backlash state.  The boot kind, the boot count and
-the sim time of the boot are on /diagnostics (``boot``, ``boots``,
-``boot_time_s``).  A state file belongs to one campaign.
+Design notes: docs/design.md, "nodes/aps_emulator.py: the APS node, its command policy and its restarts".
 """
 
 from __future__ import annotations

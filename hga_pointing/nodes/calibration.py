@@ -4,32 +4,13 @@ A thin shell over :class:`~hga_pointing.estimation.ground_loop.GroundLoop`
 (the same loop the offline campaign drives): telemetry, AGC and navigation
 messages become records fed to the loop; every ``period_s`` of sim time the
 loop ticks (in lockstep, at each step of the mission clock), and its outputs
-go to the publishers, the Slew action client (the APS) and the mission
-clock (a jump: with the step's answer in lockstep, else its jump service).
-It publishes:
+go to the publishers (status, estimate, correction), the Slew action client
+(the APS) and the mission clock (a jump).  It subscribes to telemetry, AGC
+and navigation only, never to /truth/..., and saves its state to
+``state_file`` after every change, so a restarted node continues where it
+stopped.
 
-- /ground/calibration/status every second of sim time (latched);
-- /ground/calibration/estimate at the start of a pass (its prior), after
-  every pattern point (the estimate so far) and at the end (final), latched;
-- /ground/calibration/correction once per calibration (latched).
-
-It subscribes to telemetry, AGC and navigation only: never to /truth/...
-Its state (ground knowledge, schedule position, the open pass's accepted
-samples) is saved to ``state_file`` after every change, so a restarted node
-continues where it stopped.
-
-Faults (README, "Reliability: bad input and faults"; the policies are the
-sequencer's): the loop's link watch hears every APS telemetry and X-band AGC
-sample, and whether the Slew action server is available.  When neither
-stream has arrived for ``link_timeout_s`` of sim time (and
-``link_min_wall_s`` of wall time) the status goes to PHASE_PAUSED with a
-message starting "link lost", and /diagnostics turns WARN with
-``link_state`` = "lost", ``link_outages`` and ``link_lost_since_s``; when
-samples flow again it logs "link restored after N s" and ``link_state`` is
-"ok".  An APS restart, a lost goal result and an unavailable APS are dealt
-with by the sequencer too; goals it abandons are forgotten here, so a late
-answer is ignored.  Also on /diagnostics: ``degraded_points``,
-``skipped_commands``, ``actuator_restarts``, ``recoveries``.
+Design notes: docs/design.md, "nodes/calibration.py: the ground node, its outputs and its faults".
 """
 
 from __future__ import annotations
