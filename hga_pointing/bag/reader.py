@@ -22,7 +22,8 @@ Closed or not:
 Decoding uses the schemas stored in the bag (so an old bag decodes with its
 own definitions): when a schema equals the graph's definition
 (:func:`hga_pointing.bag.typestore.graph_typestore`) that store decodes it,
-else a store built from the bag's schema text.  Pure Python.
+else a store built from the bag's schema text.  Pure Python; about 700 lines
+for one job (the split scan, the metadata and the reader it rests on).
 """
 
 from __future__ import annotations

@@ -13,7 +13,8 @@ started reached its running state and published each of its outputs
 (:func:`node_problems`), and every calibration used samples
 (:func:`~hga_pointing.estimation.summary.unmeasured_calibrations`).
 Otherwise it exits with :data:`~hga_pointing.cli.campaign_options.EXIT_NOT_MEASURED`,
-one line per problem.
+one line per problem.  About 680 lines for the launcher's one job: start the
+graph, watch it (:class:`GraphWatcher`) and stop it.
 """
 
 from __future__ import annotations

@@ -9,6 +9,8 @@ pots see them (telemetry frame), on the 0.125 deg grid; Incremental Mode is open
 loses the internal gap (the memo's extra steps, Fig. 5).  A refused command raises
 :class:`~hga_pointing.errors.CommandError` ("<axis>: <reason>", e.g. ``"busy"``) and changes **no** state.
 Time moves only by :meth:`ApsAxis.advance` / :meth:`ApsAxis.advance_to` (sim time).
+One model in about 730 lines: :class:`ApsAxis`, one axis's state machine (two modes,
+slews, both backlash stages, the pots), is half of it, and its parts do not stand alone.
 
 Design notes: docs/design.md, "model/actuator.py: drive chains and command policy".
 """
