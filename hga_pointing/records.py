@@ -118,7 +118,7 @@ class NavRecord:
 
 @dataclass(frozen=True)
 class StatusRecord:
-    """Sequencer status (CalibrationStatus.msg); phases as in :class:`hga_pointing.sequencing.sequencer.Phase`."""
+    """Sequencer status (CalibrationStatus.msg); phases as in :class:`hga_pointing.sequencing.actions.Phase`."""
 
     time_s: float
     sequence: int

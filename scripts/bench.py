@@ -251,7 +251,7 @@ def truncated_world(world: Any, calibrations: int) -> Any:
 def bench_offline(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     """Wall time of the offline campaign (pure core, one process)."""
     from hga_pointing.estimation.campaign import run_offline
-    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sequencing.actions import SequencerConfig
     from hga_pointing.sim.world import WorldConfig
 
     world = WorldConfig.load(seed=0)
@@ -282,7 +282,7 @@ def bench_offline(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
 def bench_monte_carlo(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     """Campaigns per second at increasing run counts and worker counts (scaling in runs and in cores)."""
     from hga_pointing.estimation.campaign import run_monte_carlo
-    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sequencing.actions import SequencerConfig
     from hga_pointing.sim.world import WorldConfig
 
     world = truncated_world(WorldConfig.load(seed=0), cfg.mc_max_calibrations)

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from hga_pointing.cli.campaign import build_parser, main, sequencer_config
-from hga_pointing.sequencing.sequencer import SequencerConfig
+from hga_pointing.sequencing.actions import SequencerConfig
 
 CALIBRATION_KEYS = {"number", "day", "estimate", "sigma", "truth", "nees", "ellipse_3sigma_semimajor_arcmin",
                     "boresight_error_deg", "worst_case_pointing_deg"}

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from hga_pointing.sequencing.sequencer import SequencerConfig
+from hga_pointing.sequencing.actions import SequencerConfig
 from hga_pointing.sim.world import WorldConfig
 
 EXIT_NOT_MEASURED = 3

@@ -41,7 +41,7 @@ from hga_pointing.estimation.pipeline import BacklashEstimate, PassResult
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.records import stamp_s
 from hga_pointing.ros_env import PARENT_PID_VAR, ensure_loopback_dds
-from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
+from hga_pointing.sequencing.actions import CalibrationPlan, SequencerConfig
 from hga_pointing.sim.clock import ElapsedSimTime, campaign_end_days, campaign_start_days
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
 

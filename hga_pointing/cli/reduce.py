@@ -35,7 +35,7 @@ from hga_pointing.errors import HgaError
 from hga_pointing.estimation.campaign import pass_settings
 from hga_pointing.estimation.reduction import ReducedPass, needs_decoding, pass_ends, reduce_messages
 from hga_pointing.model.error_model import PARAMETER_NAMES, to_table_units
-from hga_pointing.sequencing.sequencer import SequencerConfig
+from hga_pointing.sequencing.actions import SequencerConfig
 from hga_pointing.sim.world import WorldConfig
 
 WANTED = (topics.ESTIMATE.name, topics.STATUS.name, topics.NAVIGATION.name, topics.ATTITUDE_TELEMETRY.name,

@@ -39,7 +39,7 @@ from hga_pointing.model.pointing import Solution
 from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.records import AttitudeRecord, GimbalRecord, NavRecord, on_the_wire, wire_time_s
 from hga_pointing.sequencing.acquisition import AcquisitionResult
-from hga_pointing.sequencing.sequencer import IssueCommand, RequestJump, SequencerConfig
+from hga_pointing.sequencing.actions import IssueCommand, RequestJump, SequencerConfig
 from hga_pointing.sim import seeds
 from hga_pointing.sim.clock import MissionClock, campaign_end_days, campaign_start_days
 from hga_pointing.sim.lockstep import bin_start_due

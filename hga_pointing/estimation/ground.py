@@ -36,7 +36,7 @@ from hga_pointing.estimation.filter import CalibrationFilter, flip_flop_reset
 from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import NavRecord
-from hga_pointing.sequencing.sequencer import CalibrationPlan
+from hga_pointing.sequencing.actions import CalibrationPlan
 
 
 def compensation_reset(policy: ResetPolicy) -> bool:

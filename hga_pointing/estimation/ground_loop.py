@@ -42,13 +42,11 @@ from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord, wire_time_s
 from hga_pointing.sequencing.acquisition import AcquisitionResult
-from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
-from hga_pointing.sequencing.sequencer import (
+from hga_pointing.sequencing.actions import (
     AcquisitionFinished,
     Action,
     CalibrationFinished,
     CalibrationPlan,
-    CalibrationSequencer,
     CalibrationStarted,
     GoalsAbandoned,
     IssueCommand,
@@ -58,6 +56,8 @@ from hga_pointing.sequencing.sequencer import (
     RequestJump,
     SequencerConfig,
 )
+from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
+from hga_pointing.sequencing.sequencer import CalibrationSequencer
 from hga_pointing.sequencing.streams import USABLE, StreamMonitor
 from hga_pointing.sim.world import transient_config
 

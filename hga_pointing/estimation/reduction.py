@@ -46,7 +46,7 @@ from hga_pointing import topics
 from hga_pointing.errors import BagError, HgaError
 from hga_pointing.estimation.pipeline import CalibrationPass, PassResult, PassSettings
 from hga_pointing.records import agc_record, attitude_record, gimbal_record, nav_record, status_record
-from hga_pointing.sequencing.sequencer import CalibrationPlan, Phase
+from hga_pointing.sequencing.actions import CalibrationPlan, Phase
 from hga_pointing.sim.world import WorldConfig
 
 BACKLOG_S = 600.0

@@ -90,9 +90,7 @@ from hga_pointing.nodes.convert import (
 )
 from hga_pointing.nodes.world_params import WORLD_PARAMS, world_from_node
 from hga_pointing.records import StatusRecord, stamp_s
-from hga_pointing.sequencing.link import LinkLost, LinkRestored
-from hga_pointing.sequencing.save_policy import SAVE_PERIOD_WALL_S, SavePolicy
-from hga_pointing.sequencing.sequencer import (
+from hga_pointing.sequencing.actions import (
     AcquisitionFinished,
     CalibrationFinished,
     GoalsAbandoned,
@@ -102,6 +100,8 @@ from hga_pointing.sequencing.sequencer import (
     RequestJump,
     SequencerConfig,
 )
+from hga_pointing.sequencing.link import LinkLost, LinkRestored
+from hga_pointing.sequencing.save_policy import SAVE_PERIOD_WALL_S, SavePolicy
 from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT
 
 PARAMS = (

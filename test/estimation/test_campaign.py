@@ -26,7 +26,7 @@ from hga_pointing.estimation.campaign import (
 )
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, to_table_units
 from hga_pointing.records import StatusRecord
-from hga_pointing.sequencing.sequencer import Phase, SequencerConfig
+from hga_pointing.sequencing.actions import Phase, SequencerConfig
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
 
 SHORT = SequencerConfig(shortened_points=6, shortened_dwell_s=150.0)

@@ -15,7 +15,7 @@ from hga_pointing.estimation.pipeline import CalibrationPass
 from hga_pointing.model.error_model import PARAMETER_NAMES, Z11
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import NavRecord
-from hga_pointing.sequencing.sequencer import CalibrationPlan
+from hga_pointing.sequencing.actions import CalibrationPlan
 from hga_pointing.sim.world import Navigation, WorldConfig
 
 POT_VARIANCE_RAD2 = (math.radians(0.04) / math.sqrt(12.0)) ** 2

@@ -21,7 +21,7 @@ from hga_pointing.estimation import campaign
 from hga_pointing.estimation.ground_loop import EstimateOut, GroundKnowledge, GroundLoop, PassClosed
 from hga_pointing.model.error_model import N_PARAMS
 from hga_pointing.records import StatusRecord
-from hga_pointing.sequencing.sequencer import SequencerConfig
+from hga_pointing.sequencing.actions import SequencerConfig
 from hga_pointing.sim.world import WorldConfig
 
 SHORT = SequencerConfig(shortened_points=4, shortened_dwell_s=120.0)

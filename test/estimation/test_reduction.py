@@ -57,7 +57,7 @@ from hga_pointing.estimation.reduction import (  # noqa: E402
     reduce_messages,
 )
 from hga_pointing.records import agc_record, attitude_record, gimbal_record, nav_record, status_record  # noqa: E402
-from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig  # noqa: E402
+from hga_pointing.sequencing.actions import CalibrationPlan, SequencerConfig  # noqa: E402
 from hga_pointing.sim.world import WorldConfig  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "bags" / "example"

@@ -265,7 +265,7 @@ def test_runtime_parameter_set_is_in_range_or_refused_with_a_reason(all_nodes, d
 # --- telemetry into an open calibration pass (calibration) ------------------------------------
 def _open_pass(node: Any) -> float:
     """Open the first calibration's pass in the node, as its sequencer would; returns its start, s."""
-    from hga_pointing.sequencing.sequencer import CalibrationPlan
+    from hga_pointing.sequencing.actions import CalibrationPlan
     from hga_pointing.sim.world import Navigation as TrueNavigation
 
     schedule = node.loop.knowledge.schedule

@@ -371,7 +371,7 @@ order, lockstep time): they agree to the last bit, and to 1e-9 relative in any c
 
 def _offline_short():  # type: ignore[no-untyped-def]
     from hga_pointing.estimation.campaign import run_offline
-    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sequencing.actions import SequencerConfig
     from hga_pointing.sim.world import WorldConfig
 
     return run_offline(WorldConfig.load(seed=3), SequencerConfig(shortened_points=6, shortened_dwell_s=150.0),
@@ -418,7 +418,7 @@ the backlash state before the pattern resumes (the offline side: test_campaign.p
 def test_a_downlink_outage_in_sim_time_flies_the_same_in_the_graph_and_offline(tmp_path: Path) -> None:
     from hga_pointing.constants import SECONDS_PER_DAY
     from hga_pointing.estimation.campaign import run_offline
-    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sequencing.actions import SequencerConfig
     from hga_pointing.sim.world import WorldConfig
 
     start_s = WorldConfig.load(seed=3).schedule.calibrations[0].time_from_launch_s + OUTAGE_AFTER_S
@@ -446,7 +446,7 @@ def test_a_prior_the_data_contradict_is_said_on_diagnostics_and_solved_as_offlin
     from hga_pointing.bag.passes import load_index
     from hga_pointing.bag.reader import split_files
     from hga_pointing.estimation.campaign import run_offline
-    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sequencing.actions import SequencerConfig
     from hga_pointing.sim.world import WorldConfig
 
     truth = tmp_path / "truth.yaml"
@@ -484,7 +484,7 @@ def test_an_earth_off_the_main_lobe_is_searched_for_on_the_graph_as_offline(tmp_
     from hga_pointing.bag.passes import load_index
     from hga_pointing.bag.reader import split_files
     from hga_pointing.estimation.campaign import run_offline
-    from hga_pointing.sequencing.sequencer import Phase, SequencerConfig
+    from hga_pointing.sequencing.actions import Phase, SequencerConfig
     from hga_pointing.sim.world import WorldConfig
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "support"))

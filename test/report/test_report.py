@@ -26,7 +26,7 @@ from hga_pointing.model.error_model import PARAMETER_NAMES, to_table_units
 from hga_pointing.report.build import FIGURE_FILES, ReportResult, load_source, write_report
 from hga_pointing.report.memo_tables import MEMO_TABLE3, memo_table4
 from hga_pointing.report.tables import MISSING, TABLE3_DECIMALS, TABLE4_DECIMALS, parse_markdown_tables
-from hga_pointing.sequencing.sequencer import SequencerConfig
+from hga_pointing.sequencing.actions import SequencerConfig
 from hga_pointing.sim.world import Navigation, WorldConfig
 
 REPO = Path(__file__).resolve().parents[2]

@@ -34,16 +34,15 @@ from hga_pointing.sequencing.acquisition import (
     parabola_vertex,
     search_offsets,
 )
-from hga_pointing.sequencing.sequencer import (
+from hga_pointing.sequencing.actions import (
     AcquisitionFinished,
-    CalibrationSequencer,
     IssueCommand,
     Notice,
     PatternStarted,
     Phase,
     SequencerConfig,
-    expected_direction,
 )
+from hga_pointing.sequencing.sequencer import CalibrationSequencer, expected_direction
 from hga_pointing.sim.world import Navigation, WorldConfig
 
 SETTINGS = load_models().acquisition

@@ -22,11 +22,9 @@ from hga_pointing.model.actuator import ApsCommand
 from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.pointing import Solution, a_to_n, direction_in_n, nominal_solutions
 from hga_pointing.records import GimbalRecord, NavRecord
-from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
-from hga_pointing.sequencing.sequencer import (
+from hga_pointing.sequencing.actions import (
     Action,
     CalibrationFinished,
-    CalibrationSequencer,
     CalibrationStarted,
     GoalsAbandoned,
     IssueCommand,
@@ -35,6 +33,10 @@ from hga_pointing.sequencing.sequencer import (
     Phase,
     RequestJump,
     SequencerConfig,
+)
+from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
+from hga_pointing.sequencing.sequencer import (
+    CalibrationSequencer,
     approach_legs,
     build_pattern,
     expected_direction,

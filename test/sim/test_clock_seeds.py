@@ -117,7 +117,7 @@ def test_negative_seed_is_refused() -> None:
 
 def test_elapsed_sim_time_counts_missed_stretches_but_not_jumps() -> None:
     """Stamps 1 s apart with holes up to 300 s (messages missed) all count; the jump does not."""
-    from hga_pointing.sequencing.sequencer import SequencerConfig
+    from hga_pointing.sequencing.actions import SequencerConfig
     from hga_pointing.sim.clock import ElapsedSimTime
 
     seen = ElapsedSimTime(max_step_s=SequencerConfig(jump_threshold_s=600.0, lead_s=120.0).shortest_jump_s)
