@@ -59,8 +59,8 @@ from hga_pointing.model.error_model import Z11
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord, flat_dict
 from hga_pointing.sequencing.actions import CalibrationPlan, Phase, SequencerConfig
+from hga_pointing.sequencing.legs import pattern_points
 from hga_pointing.sequencing.patterns import PatternPoint
-from hga_pointing.sequencing.sequencer import pattern_points
 from hga_pointing.sequencing.streams import USABLE, StreamMonitor
 from hga_pointing.sequencing.transients import TransientConfig, TransientRejector
 

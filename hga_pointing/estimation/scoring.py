@@ -25,7 +25,7 @@ from hga_pointing.model.attitude import null_offsets_rad
 from hga_pointing.model.error_model import Z11
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import NavRecord
-from hga_pointing.sequencing.sequencer import expected_direction
+from hga_pointing.sequencing.legs import expected_direction
 from hga_pointing.sim.world import TruthSignal, WorldConfig, true_z11_offset_dbm, z11_pass_number
 
 

@@ -45,7 +45,7 @@ from hga_pointing.report.tables import (
 )
 from hga_pointing.report.traces import PassTrace, simulate_pass, trace_from_bag
 from hga_pointing.sequencing.acquisition import result_from
-from hga_pointing.sequencing.sequencer import build_pattern, expected_direction
+from hga_pointing.sequencing.legs import build_pattern, expected_direction
 from hga_pointing.sim.world import Navigation, WorldConfig
 
 CAMPAIGN_JSON = "campaign.json"

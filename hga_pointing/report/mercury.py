@@ -38,7 +38,7 @@ from hga_pointing.constants import (
 from hga_pointing.errors import HgaError
 from hga_pointing.model.attitude import null_offsets_rad
 from hga_pointing.model.pointing import Solution
-from hga_pointing.sequencing.sequencer import expected_direction
+from hga_pointing.sequencing.legs import expected_direction
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig, make_attitude
 
 FloatArray = NDArray[np.float64]

@@ -31,7 +31,7 @@ from hga_pointing.bag.reader import BagReader
 from hga_pointing.errors import CommandError, HgaError
 from hga_pointing.model.error_model import PARAMETER_NAMES, from_table_units
 from hga_pointing.model.pointing import Solution
-from hga_pointing.sequencing.sequencer import build_pattern, expected_direction
+from hga_pointing.sequencing.legs import build_pattern, expected_direction
 from hga_pointing.sequencing.transients import SlewWindow, reject_transients
 from hga_pointing.sim.world import (
     Navigation,

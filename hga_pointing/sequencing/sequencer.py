@@ -24,18 +24,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hga_pointing.config import AcquisitionSettings, Calibration, Pattern, Schedule
-from hga_pointing.constants import (
-    ACTUATOR_BACKLASH_RAD,
-    INCREMENTAL_STEP_RAD,
-    SECONDS_PER_DAY,
-    SLEW_RATE_HIGH_RAD_PER_S,
-    SLEW_RATE_LOW_RAD_PER_S,
-)
-from hga_pointing.model.actuator import RANGE_RAD, ApsCommand
-from hga_pointing.model.compensation import compensated_angles
+from hga_pointing.config import AcquisitionSettings, Calibration, Schedule
+from hga_pointing.constants import SECONDS_PER_DAY, SLEW_RATE_HIGH_RAD_PER_S
+from hga_pointing.model.actuator import ApsCommand
 from hga_pointing.model.frames import HgaMounting
-from hga_pointing.model.pointing import Solution, direction_in_n, in_range, nominal_solutions
+from hga_pointing.model.pointing import Solution, in_range
 from hga_pointing.records import GimbalRecord, NavRecord, StatusRecord
 from hga_pointing.sequencing.acquisition import (
     AcquisitionSearch,
@@ -59,120 +52,22 @@ from hga_pointing.sequencing.actions import (
     RequestJump,
     SequencerConfig,
 )
-from hga_pointing.sequencing.link import LinkLost, LinkRestored, LinkWatch
-from hga_pointing.sequencing.patterns import (
-    COMMAND_MARGIN_S,
-    PRELOAD_RAD,
-    CalibrationPattern,
-    PatternPoint,
-    TimedCommand,
-    initial_box_pattern,
-    revised_backlash_pattern,
-    shortened,
+from hga_pointing.sequencing.legs import (
+    _axis_angle,
+    _axis_moving,
+    approach_legs,
+    build_pattern,
+    expected_direction,
+    legs_duration_s,
+    slew_bound_s,
 )
+from hga_pointing.sequencing.link import LinkLost, LinkRestored, LinkWatch
+from hga_pointing.sequencing.patterns import COMMAND_MARGIN_S, CalibrationPattern, PatternPoint, TimedCommand
 
 GOAL_RESULT_GRACE_S = 60.0
 """Sim seconds past a slew's upper-bound duration before a goal with no result may be released."""
 RECOVERY_MARGIN_S = 10.0
 """Sim seconds allowed beyond the recovery slews' nominal durations (command round trips)."""
-
-
-def build_pattern(pattern: str, expected_boom_rad: float, expected_dish_rad: float,
-                  config: SequencerConfig | None = None) -> CalibrationPattern:
-    """The pattern a calibration flies around the expected Earth direction."""
-    conf = config or SequencerConfig()
-    if pattern == Pattern.INITIAL_BOX.value:
-        built = initial_box_pattern(expected_boom_rad, expected_dish_rad)
-    elif pattern == Pattern.REVISED_BACKLASH.value:
-        built = revised_backlash_pattern(expected_boom_rad, expected_dish_rad)
-    else:
-        raise ValueError(f"unknown pattern {pattern!r}")
-    if conf.shortened_points is not None:
-        built = shortened(built, conf.shortened_points, conf.shortened_dwell_s)
-    return built
-
-
-def pattern_points(pattern: str, config: SequencerConfig | None = None) -> dict[int, PatternPoint]:
-    """Point index -> point (use, approach sides, backlash axis) of a pattern.
-
-    These do not depend on the expected direction, so a bag reduction can
-    rebuild them from the pattern name alone.
-    """
-    built = build_pattern(pattern, 1.0, 0.5, config)
-    return {p.index: p for p in built.points if p.index > 0}
-
-
-def expected_direction(
-    mounting: HgaMounting, nav: NavRecord, solution: Solution, estimate: NDArray[np.float64] | None,
-    backlash_boom_rad: float = 0.0, backlash_dish_rad: float = 0.0,
-) -> tuple[float, float, bool]:
-    """Boom/dish (pot frame) that point the boresight at Earth, per the ground's knowledge.
-
-    With an estimate, the compensated angles of Fig. 9; the pointing points are
-    approached clockwise, so the antenna lags the shaft by half the estimated
-    external backlash, which is added back.  Without one, the nominal angles.
-    """
-    if estimate is not None:
-        angles = compensated_angles(estimate, mounting, nav.earth_unit_a_array, nav.beta_s_rad, solution)
-        return angles.boom_rad + 0.5 * backlash_boom_rad, angles.dish_rad + 0.5 * backlash_dish_rad, True
-    primary, secondary = nominal_solutions(direction_in_n(mounting, nav.earth_unit_a_array))
-    angles = primary if solution is Solution.PRIMARY else secondary
-    return angles.boom_rad, angles.dish_rad, False
-
-
-def _axis_angle(gimbal: GimbalRecord, axis: str) -> float:
-    return gimbal.boom_rad if axis == "boom" else gimbal.dish_rad
-
-
-def _axis_moving(gimbal: GimbalRecord, axis: str) -> bool:
-    return gimbal.boom_moving if axis == "boom" else gimbal.dish_moving
-
-
-def slew_bound_s(command: ApsCommand, angle_rad: float | None) -> float:
-    """Upper bound of a slew's duration, s, from the axis angle at issue (None: unknown).
-
-    Position Mode: the distance plus the internal backlash taken up at the
-    rate (the whole axis range when the start is unknown); Incremental Mode:
-    the steps at the rate.
-    """
-    rate = command.rate_rad_per_s
-    if command.mode == "incremental":
-        return float(command.steps or 0) * INCREMENTAL_STEP_RAD / rate
-    low, high = RANGE_RAD[command.axis]
-    if angle_rad is None or command.target_rad is None or not math.isfinite(angle_rad):
-        distance = high - low
-    else:
-        distance = abs(command.target_rad - angle_rad)
-    return (distance + ACTUATOR_BACKLASH_RAD) / rate
-
-
-def approach_legs(axis: str, target_rad: float, side: int) -> list[ApsCommand]:
-    """Position Mode slews that leave ``axis`` at ``target_rad`` approached from ``side``.
-
-    The pattern's set-up/approach legs (sequencing/patterns.py): for side +1
-    (clockwise) dip the preload below the target at the high rate and come up
-    at the low rate; for -1 overshoot above and come down; for 0 (the
-    pattern does not care) one slew at the high rate.  A dip that would leave
-    the axis range is left out (one slew at the low rate).
-    """
-    target = on_position_grid(target_rad)
-    if side == 0:
-        return [ApsCommand.position(axis, target, SLEW_RATE_HIGH_RAD_PER_S)]
-    dip = on_position_grid(target - side * PRELOAD_RAD)
-    low, high = RANGE_RAD[axis]
-    if not low <= dip <= high:
-        return [ApsCommand.position(axis, target, SLEW_RATE_LOW_RAD_PER_S)]
-    return [ApsCommand.position(axis, dip, SLEW_RATE_HIGH_RAD_PER_S),
-            ApsCommand.position(axis, target, SLEW_RATE_LOW_RAD_PER_S)]
-
-
-def legs_duration_s(legs: list[ApsCommand], angle_rad: float) -> float:
-    """Nominal duration of consecutive legs on one axis, with the pattern's command margin."""
-    total, angle = 0.0, angle_rad
-    for leg in legs:
-        total += slew_bound_s(leg, angle) + COMMAND_MARGIN_S
-        angle = leg.target_rad if leg.target_rad is not None else angle
-    return total
 
 
 @dataclass

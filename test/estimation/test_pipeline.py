@@ -28,8 +28,8 @@ from hga_pointing.model.error_model import Z11
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
 from hga_pointing.sequencing.actions import CalibrationPlan, Phase, SequencerConfig
+from hga_pointing.sequencing.legs import build_pattern
 from hga_pointing.sequencing.patterns import CalibrationPattern
-from hga_pointing.sequencing.sequencer import build_pattern
 from hga_pointing.sim.world import Navigation, WorldConfig
 
 SEQUENCER = SequencerConfig(shortened_points=7, shortened_dwell_s=150.0)

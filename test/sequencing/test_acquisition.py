@@ -42,7 +42,8 @@ from hga_pointing.sequencing.actions import (
     Phase,
     SequencerConfig,
 )
-from hga_pointing.sequencing.sequencer import CalibrationSequencer, expected_direction
+from hga_pointing.sequencing.legs import expected_direction
+from hga_pointing.sequencing.sequencer import CalibrationSequencer
 from hga_pointing.sim.world import Navigation, WorldConfig
 
 SETTINGS = load_models().acquisition

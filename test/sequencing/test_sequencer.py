@@ -34,15 +34,9 @@ from hga_pointing.sequencing.actions import (
     RequestJump,
     SequencerConfig,
 )
+from hga_pointing.sequencing.legs import approach_legs, build_pattern, expected_direction, legs_duration_s, slew_bound_s
 from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
-from hga_pointing.sequencing.sequencer import (
-    CalibrationSequencer,
-    approach_legs,
-    build_pattern,
-    expected_direction,
-    legs_duration_s,
-    slew_bound_s,
-)
+from hga_pointing.sequencing.sequencer import CalibrationSequencer
 from hga_pointing.sim.world import Navigation, WorldConfig
 
 SCHEDULE = load_schedule()
