@@ -6,11 +6,11 @@ campaign feeds it from the emulators directly.  Per calibration of the schedule 
 WAITING -> SETUP (slews to the predicted Earth direction, compensated with the current estimate, Fig. 9)
 -> PATTERN (the initial box, Fig. 5, or the revised pattern, Figs. 6-7, on 3-minute centres) -> REDUCING.
 A refused command degrades its point and the sequence goes on.  Link loss, APS restarts, an unavailable
-APS, lost goal results (:data:`GOAL_RESULT_GRACE_S`) and a restart of the calibration node
-(:meth:`CalibrationSequencer.restore`) cost points, never shift the pattern (README, "Reliability: bad
-input and faults").
+APS, lost goal results and a restart of the calibration node (:meth:`CalibrationSequencer.restore`) cost
+points, never shift the pattern (README, "Reliability: bad input and faults"); the tick watches for them
+and recovers through :mod:`hga_pointing.sequencing.recovery`.
 
-Design notes: docs/design.md, "sequencing/sequencer.py: phases, faults and recovery".
+Design notes: docs/design.md, "sequencing/sequencer.py: phases".
 """
 
 from __future__ import annotations
@@ -44,7 +44,6 @@ from hga_pointing.sequencing.actions import (
     CalibrationFinished,
     CalibrationPlan,
     CalibrationStarted,
-    GoalsAbandoned,
     IssueCommand,
     Notice,
     PatternStarted,
@@ -52,22 +51,22 @@ from hga_pointing.sequencing.actions import (
     RequestJump,
     SequencerConfig,
 )
-from hga_pointing.sequencing.legs import (
-    _axis_angle,
-    _axis_moving,
-    approach_legs,
-    build_pattern,
-    expected_direction,
-    legs_duration_s,
-    slew_bound_s,
+from hga_pointing.sequencing.legs import _axis_angle, build_pattern, expected_direction, slew_bound_s
+from hga_pointing.sequencing.link import LinkWatch
+from hga_pointing.sequencing.patterns import CalibrationPattern, PatternPoint, TimedCommand
+from hga_pointing.sequencing.recovery import (
+    GOAL_RESULT_GRACE_S,
+    _Flight,
+    _Recovery,
+    disrupt,
+    mark_paused,
+    pause_if_lost,
+    recover,
+    release_stale_goals,
+    retry_setup,
+    watch_actuator,
+    watch_link,
 )
-from hga_pointing.sequencing.link import LinkLost, LinkRestored, LinkWatch
-from hga_pointing.sequencing.patterns import COMMAND_MARGIN_S, CalibrationPattern, PatternPoint, TimedCommand
-
-GOAL_RESULT_GRACE_S = 60.0
-"""Sim seconds past a slew's upper-bound duration before a goal with no result may be released."""
-RECOVERY_MARGIN_S = 10.0
-"""Sim seconds allowed beyond the recovery slews' nominal durations (command round trips)."""
 
 
 @dataclass
@@ -89,34 +88,6 @@ class _Slot:
     def overlapping(self, from_s: float, to_s: float) -> list[int]:
         """Slots whose [start, end) overlaps [from_s, to_s]."""
         return [k for k, start in enumerate(self.starts_s) if start <= to_s and self.end_s(k) > from_s]
-
-
-@dataclass(frozen=True)
-class _Flight:
-    """A goal in flight: when it was issued, and when its result is overdue."""
-
-    issued_s: float
-    deadline_s: float
-
-
-@dataclass
-class _Recovery:
-    """A disruption of the pattern being dealt with (see the module docstring).
-
-    Attributes:
-        since_s: when the disruption began: commands due after it are skipped,
-            slots from it on are degraded.
-        fresh_after_s: the plan waits for gimbal telemetry stamped at or after this.
-    """
-
-    reason: str
-    since_s: float
-    needed: bool
-    fresh_after_s: float = -math.inf
-    planned: bool = False
-    resume_slot: int = -1
-    resume_s: float = math.inf
-    queue: deque[TimedCommand] = field(default_factory=deque)
 
 
 @dataclass
@@ -287,11 +258,11 @@ class CalibrationSequencer:
             self.phase = Phase.DONE
             self.message = "schedule complete"
             return actions
-        actions.extend(self._watch_actuator(time_s, gimbal))
-        actions.extend(self._release_stale_goals(gimbal))
-        actions.extend(self._watch_link(time_s, wall_s, lagging))
+        actions.extend(watch_actuator(self, time_s, gimbal))
+        actions.extend(release_stale_goals(self._in_flight, gimbal))
+        actions.extend(watch_link(self, time_s, wall_s, lagging))
         if self.phase is Phase.PAUSED:
-            self._paused(time_s)
+            mark_paused(self, time_s)
             return actions
         if self.phase is Phase.WAITING:
             start = self.window_start_s(self.index)
@@ -314,7 +285,7 @@ class CalibrationSequencer:
             return actions
         if self.phase is Phase.SETUP:
             if self._setup_retry_since_s is not None:
-                actions.extend(self._retry_setup(time_s, gimbal, actuator_ready))
+                actions.extend(retry_setup(self, time_s, gimbal, actuator_ready))
                 return actions
             if not self._in_flight and gimbal is not None and not gimbal.moving:
                 assert self.plan is not None
@@ -336,9 +307,9 @@ class CalibrationSequencer:
                 if self.phase is not Phase.PATTERN:
                     return actions
             if not actuator_ready and self._recovery is None and self._due(time_s):
-                self._disrupt(time_s, "APS Slew action server not available", needed=True)
+                disrupt(self, time_s, "APS Slew action server not available", needed=True)
             if self._recovery is not None:
-                actions.extend(self._recover(time_s, gimbal, actuator_ready))
+                actions.extend(recover(self, time_s, gimbal, actuator_ready))
             if self._recovery is None:
                 actions.extend(self._issue_due(time_s, self._pending, "pattern"))
             assert self.pattern is not None and self.pattern_start_s is not None and self.plan is not None
@@ -518,232 +489,6 @@ class CalibrationSequencer:
     def _degrade(self, points: list[int]) -> None:
         self.degraded = sorted(set(self.degraded) | set(points))
 
-    def _degrade_span(self, from_s: float, to_s: float) -> None:
-        """Degrade every pattern point whose slot overlaps [from_s, to_s]."""
-        if self._slots is None:
-            return
-        self._degrade([self._slots.points[k].index for k in self._slots.overlapping(from_s, to_s)
-                       if self._slots.points[k].index > 0])
-
-    def _watch_actuator(self, time_s: float, gimbal: GimbalRecord | None) -> list[Action]:
-        """An APS restart seen in the telemetry: sequence back, stamps forward."""
-        if gimbal is None:
-            return []
-        key = (int(gimbal.sequence), float(gimbal.time_s))
-        previous = self._last_gimbal_key
-        if previous == key:
-            return []
-        self._last_gimbal_key = key
-        if previous is None or not (key[0] < previous[0] and key[1] >= previous[1]):
-            return []
-        self.actuator_restarts += 1
-        reason = (f"APS restarted (telemetry sequence {previous[0]} -> {key[0]}, "
-                  f"silent from {previous[1]:.1f} to {key[1]:.1f} s)")
-        actions: list[Action] = [Notice(reason)]
-        if self._in_flight:
-            actions.append(GoalsAbandoned(tuple(sorted(self._in_flight)), reason))
-            self._in_flight.clear()
-        phase = self._paused_from if self.phase is Phase.PAUSED else self.phase
-        if phase is Phase.PATTERN:
-            self._degrade_span(previous[1], time_s)
-            if self.phase is Phase.PAUSED:
-                self._pause_needs_recovery = True
-            else:
-                self._disrupt(previous[1], reason, needed=True, fresh_after_s=key[1])
-        elif phase is Phase.SETUP:
-            self._setup_retry_since_s = key[1]
-        elif phase is Phase.ACQUIRING and self._search is not None:
-            self._search.again()
-        return actions
-
-    def _release_stale_goals(self, gimbal: GimbalRecord | None) -> list[Action]:
-        """Release goals whose result is overdue while the telemetry shows their axis still."""
-        if gimbal is None or not self._in_flight:
-            return []
-        stale = sorted(axis for axis, flight in self._in_flight.items()
-                       if gimbal.time_s > flight.deadline_s and not _axis_moving(gimbal, axis))
-        if not stale:
-            return []
-        for axis in stale:
-            del self._in_flight[axis]
-        reason = (f"no Slew result for {', '.join(stale)} by {gimbal.time_s:.1f} s and the telemetry shows "
-                  f"the axis still: released")
-        return [GoalsAbandoned(tuple(stale), reason), Notice(reason)]
-
-    def _watch_link(self, time_s: float, wall_s: float | None, lagging: bool) -> list[Action]:
-        assert self.link is not None
-        active = self.phase in (Phase.WAITING, Phase.SETUP, Phase.PATTERN, Phase.ACQUIRING)
-        event = self.link.update(time_s, wall_s, active=active, lagging=lagging)
-        if isinstance(event, LinkLost):
-            self._paused_from = self.phase
-            self.phase = Phase.PAUSED
-            outage = event.outage
-            if self._paused_from is Phase.PATTERN:
-                self._pause_needs_recovery = (self._pause_needs_recovery or bool(self._in_flight)
-                                              or self._last_issue_s >= outage.start_s)
-            self._paused(time_s)
-            return [event]
-        if isinstance(event, LinkRestored):
-            if self.phase is Phase.PAUSED:
-                outage = event.outage
-                resumed = self._paused_from or Phase.WAITING
-                self.phase = resumed
-                self._paused_from = None
-                if resumed is Phase.ACQUIRING and self._search is not None:
-                    self._search.again()
-                if resumed is Phase.PATTERN:
-                    assert outage.end_s is not None
-                    self._degrade_span(outage.start_s, outage.end_s)
-                    self._disrupt(outage.start_s, f"link outage from {outage.start_s:.1f} s",
-                                  self._pause_needs_recovery, fresh_after_s=time_s)
-                self._pause_needs_recovery = False
-                self.message = event.message
-            return [event]
-        return []
-
-    def _paused(self, time_s: float) -> None:
-        assert self.link is not None
-        outage = self.link.current
-        if outage is None:
-            return
-        if self._paused_from is Phase.PATTERN:
-            self._degrade_span(outage.start_s, time_s)
-        left = (self._paused_from or Phase.WAITING).name.lower()
-        self.message = (f"link lost: {outage.describe()} (timeout {self.link.timeout_s:g} s); "
-                        f"{left} paused since {outage.detected_s:.1f} s, no commands")
-
-    def _retry_setup(self, time_s: float, gimbal: GimbalRecord | None, actuator_ready: bool) -> list[Action]:
-        """After an APS restart in SETUP: issue the set-up slews again once the APS is back."""
-        since = self._setup_retry_since_s
-        assert since is not None
-        if not actuator_ready or gimbal is None or gimbal.time_s < since or self._in_flight:
-            self.message = "set-up interrupted by an APS restart: waiting for the APS"
-            return []
-        self._setup_retry_since_s = None
-        self.message = "set-up slews issued again after the APS restart"
-        return [Notice(self.message, warning=False), *self._setup_commands(time_s)]
-
-    def _disrupt(self, since_s: float, reason: str, needed: bool, fresh_after_s: float | None = None) -> None:
-        """Open (or widen) a recovery of the pattern (see the module docstring)."""
-        fresh = since_s if fresh_after_s is None else fresh_after_s
-        if self._recovery is None:
-            self._recovery = _Recovery(reason, since_s, needed, fresh)
-            return
-        rec = self._recovery
-        rec.reason = reason if rec.reason == reason else f"{rec.reason}; {reason}"
-        rec.needed = rec.needed or needed or rec.planned
-        rec.since_s = min(rec.since_s, since_s)
-        rec.fresh_after_s = max(rec.fresh_after_s, fresh)
-        rec.planned = False
-        rec.queue.clear()
-
-    def _skip_past_due(self, time_s: float, after_s: float) -> int:
-        """Drop the commands that fell due in (after_s, time_s); those due before
-        ``after_s`` were held for a busy axis and still go out when it is free."""
-        kept = deque(c for c in self._pending if not after_s < c.time_s < time_s)
-        skipped = len(self._pending) - len(kept)
-        self._pending = kept
-        self.skipped_commands += skipped
-        return skipped
-
-    def _recover(self, time_s: float, gimbal: GimbalRecord | None, actuator_ready: bool) -> list[Action]:
-        rec = self._recovery
-        assert rec is not None and self._slots is not None and self.pattern is not None
-        if not rec.planned:
-            skipped = self._skip_past_due(time_s, rec.since_s)
-            rec.needed = rec.needed or skipped > 0
-            if not rec.needed:
-                self._recovery = None
-                self.message = f"pattern continues after {rec.reason} (no command missed)"
-                return [Notice(self.message, warning=False)]
-            waiting = self._recovery_blocked(rec, gimbal, actuator_ready)
-            end_s = (self.pattern_start_s or 0.0) + self.pattern.duration_s
-            if waiting and time_s >= end_s:
-                return self._give_up(rec, time_s, waiting)
-            if waiting:
-                self.message = f"recovering from {rec.reason}: waiting for {waiting}"
-                return []
-            return self._plan_recovery(rec, time_s, gimbal)
-        actions = self._issue_due(time_s, rec.queue, "recovery")
-        if not rec.queue and not self._in_flight and time_s >= rec.resume_s:
-            self._recovery = None
-            if rec.resume_slot < len(self._slots.starts_s):
-                if time_s > rec.resume_s + COMMAND_MARGIN_S:
-                    self._degrade([self._slots.points[rec.resume_slot].index])
-                point = self._slots.points[rec.resume_slot]
-                self.message = f"pattern resumed at slot {rec.resume_slot} (point {point.index}) after {rec.reason}"
-            else:
-                self.message = f"pattern ended after {rec.reason}: no slot left to resume"
-            actions.append(Notice(self.message, warning=False))
-        return actions
-
-    def _give_up(self, rec: _Recovery, time_s: float, waiting: str) -> list[Action]:
-        """The pattern's time is over while the recovery still waits: end the calibration."""
-        assert self._slots is not None
-        actions: list[Action] = []
-        if self._in_flight:
-            reason = f"pattern over while waiting for {waiting}"
-            actions.append(GoalsAbandoned(tuple(sorted(self._in_flight)), reason))
-            self._in_flight.clear()
-        self.skipped_commands += len(self._pending)
-        self._pending.clear()
-        self._degrade_span(rec.since_s, time_s)
-        self._recovery = None
-        self.message = f"pattern ended while recovering from {rec.reason} (still waiting for {waiting})"
-        actions.append(Notice(self.message))
-        return actions
-
-    def _recovery_blocked(self, rec: _Recovery, gimbal: GimbalRecord | None, actuator_ready: bool) -> str:
-        """What the recovery still waits for ('' when it can be planned)."""
-        if not actuator_ready:
-            return "the APS Slew action server"
-        if self._in_flight:
-            return f"the result of the {', '.join(sorted(self._in_flight))} slew"
-        if gimbal is None or gimbal.time_s < rec.fresh_after_s:
-            return "gimbal telemetry from after the disruption"
-        if gimbal.moving:
-            return "the gimbal to stop"
-        return ""
-
-    def _plan_recovery(self, rec: _Recovery, time_s: float, gimbal: GimbalRecord | None) -> list[Action]:
-        """Pick the resume slot and queue the set-up slews that reach its predecessor's state."""
-        assert self._slots is not None and self.pattern is not None and gimbal is not None
-        slots = self._slots
-        current = slots.index_at(time_s)[0]
-        count = len(slots.starts_s)
-        chosen, legs_by_axis = count, {}
-        for slot in range(max(current + 1, 1), count):
-            previous = slots.points[slot - 1]
-            angles = dict(zip(("boom", "dish"), self.pattern.commanded_angles_rad(previous), strict=True))
-            sides = {"boom": previous.boom_side, "dish": previous.dish_side}
-            legs = {axis: approach_legs(axis, angles[axis], sides[axis]) for axis in ("boom", "dish")}
-            duration = max(legs_duration_s(legs[axis], _axis_angle(gimbal, axis)) for axis in legs)
-            if slots.starts_s[slot] >= time_s + duration + RECOVERY_MARGIN_S:
-                chosen, legs_by_axis = slot, legs
-                break
-        first = slots.index_at(rec.since_s)[0]
-        lost = [slots.points[k].index for k in range(max(first, 0), chosen) if slots.points[k].index > 0]
-        self._degrade(lost)
-        while self._pending and self._pending[0].slot < chosen:
-            self._pending.popleft()
-            self.skipped_commands += 1
-        rec.planned = True
-        rec.resume_slot = chosen
-        end = self.pattern_start_s + self.pattern.duration_s if self.pattern_start_s is not None else time_s
-        rec.resume_s = slots.starts_s[chosen] if chosen < count else end
-        rec.queue = deque(TimedCommand(time_s, -1, 0, leg, None)
-                          for axis in ("boom", "dish") for leg in legs_by_axis.get(axis, []))
-        self.recoveries += 1
-        if chosen < count:
-            target = slots.points[chosen - 1]
-            self.message = (f"recovering from {rec.reason}: set-up slews to the state of slot {chosen - 1} "
-                            f"(point {target.index}), pattern resumes at slot {chosen} at {rec.resume_s:.1f} s; "
-                            f"degraded points {self.degraded}")
-        else:
-            self.message = (f"recovering from {rec.reason}: no slot can be reached in time; the rest of the "
-                            f"pattern is skipped; degraded points {self.degraded}")
-        return [Notice(self.message), *self._issue_due(time_s, rec.queue, "recovery")]
-
     # --- status -----------------------------------------------------------------------
     def status(self, time_s: float, sequence: int, samples_accepted: int = 0,
                samples_rejected: int = 0) -> StatusRecord:
@@ -805,7 +550,7 @@ class CalibrationSequencer:
         A pattern in progress resumes with the commands not yet issued at the
         save (those issued then are not issued again).  At the first tick, the
         commands that fell due while the node was down are skipped and the
-        backlash state re-established (module docstring, recovery policy).
+        backlash state re-established (:mod:`~hga_pointing.sequencing.recovery`).
         Goals in flight at the save are released by the first telemetry
         after the save that shows their axis still.  A link outage in
         progress at the save stays on until a sample arrives.
@@ -839,7 +584,7 @@ class CalibrationSequencer:
         if plan is None or self.phase in (Phase.WAITING, Phase.DONE):
             self.phase = Phase.WAITING if self.current is not None else Phase.DONE
             self.plan = None
-            self._pause_if_lost()
+            pause_if_lost(self)
             return
         self.plan = CalibrationPlan(
             number=int(plan["number"]), index=int(plan["index"]), total=int(plan["total"]),
@@ -853,7 +598,7 @@ class CalibrationSequencer:
             # known backlash state (a search is flown again from its start).
             self.phase = Phase.WAITING
             self.plan = None
-            self._pause_if_lost()
+            pause_if_lost(self)
             return
         self.pattern = build_pattern(self.plan.pattern, self.plan.expected_boom_rad, self.plan.expected_dish_rad,
                                      self.config)
@@ -875,11 +620,4 @@ class CalibrationSequencer:
         needed = bool(recovering and recovering.get("needed"))
         reason = "calibration node restart" if not recovering else f"calibration node restart; {recovering['reason']}"
         self._recovery = _Recovery(reason, time_s, needed, time_s)
-        self._pause_if_lost()
-
-    def _pause_if_lost(self) -> None:
-        assert self.link is not None
-        if self.link.lost and self.phase in (Phase.WAITING, Phase.PATTERN):
-            self._paused_from = self.phase
-            self.phase = Phase.PAUSED
-            self._paused(self._last_time_s)
+        pause_if_lost(self)
