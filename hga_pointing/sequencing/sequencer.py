@@ -6,9 +6,10 @@ campaign feeds it from the emulators directly.  Per calibration of the schedule 
 WAITING -> SETUP (slews to the predicted Earth direction, compensated with the current estimate, Fig. 9)
 -> PATTERN (the initial box, Fig. 5, or the revised pattern, Figs. 6-7, on 3-minute centres) -> REDUCING.
 A refused command degrades its point and the sequence goes on.  Link loss, APS restarts, an unavailable
-APS, lost goal results and a restart of the calibration node (:meth:`CalibrationSequencer.restore`) cost
-points, never shift the pattern (README, "Reliability: bad input and faults"); the tick watches for them
-and recovers through :mod:`hga_pointing.sequencing.recovery`.
+APS, lost goal results and a restart of the calibration node cost points, never shift the pattern
+(README, "Reliability: bad input and faults"): the tick watches for them and recovers through
+:mod:`hga_pointing.sequencing.recovery`; the state a restarted node continues from is saved and
+restored by :mod:`hga_pointing.sequencing.sequencer_state` (:meth:`CalibrationSequencer.restore`).
 
 Design notes: docs/design.md, "sequencing/sequencer.py: phases".
 """
@@ -30,6 +31,7 @@ from hga_pointing.model.actuator import ApsCommand
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution, in_range
 from hga_pointing.records import GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.sequencing import sequencer_state
 from hga_pointing.sequencing.acquisition import (
     AcquisitionSearch,
     Probe,
@@ -53,41 +55,20 @@ from hga_pointing.sequencing.actions import (
 )
 from hga_pointing.sequencing.legs import _axis_angle, build_pattern, expected_direction, slew_bound_s
 from hga_pointing.sequencing.link import LinkWatch
-from hga_pointing.sequencing.patterns import CalibrationPattern, PatternPoint, TimedCommand
+from hga_pointing.sequencing.patterns import CalibrationPattern, TimedCommand
 from hga_pointing.sequencing.recovery import (
     GOAL_RESULT_GRACE_S,
     _Flight,
     _Recovery,
     disrupt,
     mark_paused,
-    pause_if_lost,
     recover,
     release_stale_goals,
     retry_setup,
     watch_actuator,
     watch_link,
 )
-
-
-@dataclass
-class _Slot:
-    starts_s: tuple[float, ...]
-    points: tuple[PatternPoint, ...]
-
-    def index_at(self, time_s: float) -> tuple[int, int]:
-        """(slot, point index) at a time; slot -1 before the first."""
-        slot = -1
-        for k, start in enumerate(self.starts_s):
-            if time_s >= start:
-                slot = k
-        return slot, (self.points[slot].index if slot >= 0 else 0)
-
-    def end_s(self, slot: int) -> float:
-        return self.starts_s[slot] + self.points[slot].dwell_s
-
-    def overlapping(self, from_s: float, to_s: float) -> list[int]:
-        """Slots whose [start, end) overlaps [from_s, to_s]."""
-        return [k for k, start in enumerate(self.starts_s) if start <= to_s and self.end_s(k) > from_s]
+from hga_pointing.sequencing.slots import _Slot
 
 
 @dataclass
@@ -206,11 +187,7 @@ class CalibrationSequencer:
 
     def state_marker(self) -> tuple[Any, ...]:
         """Changes whenever :meth:`to_state_dict` would save something new (the node saves then)."""
-        assert self.link is not None
-        rec = self._recovery
-        return (self.index, int(self.phase), len(self._pending), tuple(sorted(self._in_flight)), len(self.degraded),
-                len(self.link.outages), self.link.lost, None if rec is None else (rec.planned, rec.resume_slot),
-                self.actuator_restarts, self._paused_from)
+        return sequencer_state.state_marker(self)
 
     def expect_level(self, level_dbm: float, sigma_db: float) -> None:
         """The current calibration's predicted boresight level (its prior z11) and 1-sigma, dBm and dB."""
@@ -485,7 +462,7 @@ class CalibrationSequencer:
             queue.appendleft(timed)
         return actions
 
-    # --- faults ------------------------------------------------------------------
+    # --- degraded points (faults and recovery: hga_pointing.sequencing.recovery) -----------
     def _degrade(self, points: list[int]) -> None:
         self.degraded = sorted(set(self.degraded) | set(points))
 
@@ -504,45 +481,10 @@ class CalibrationSequencer:
             degraded_points=len(self.degraded), message=self.message,
         )
 
-    # --- persistence -----------------------------------------------------------
-    def _pending_indices(self) -> list[int] | None:
-        if self.pattern is None or self.pattern_start_s is None:
-            return None
-        remaining = list(self._pending)
-        indices, cursor = [], 0
-        for k, timed in enumerate(self.pattern.timed_commands(self.pattern_start_s)):
-            if cursor < len(remaining) and remaining[cursor] == timed:
-                indices.append(k)
-                cursor += 1
-        return indices
-
+    # --- persistence (hga_pointing.sequencing.sequencer_state) ------------------------------
     def to_state_dict(self) -> dict[str, Any]:
         """JSON-able state, so a restarted node continues the schedule."""
-        assert self.link is not None
-        rec = self._recovery
-        return {
-            "index": self.index, "phase": int(self.phase), "degraded": list(self.degraded),
-            "previous_end_s": self._previous_end_s,
-            "last_solution": None if self._last_solution is None else self._last_solution.value,
-            "plan": None if self.plan is None else {
-                "number": self.plan.number, "index": self.plan.index, "total": self.plan.total,
-                "day_from_launch": self.plan.day_from_launch, "solution": self.plan.solution.value,
-                "pattern": self.plan.pattern, "start_time_s": self.plan.start_time_s,
-                "expected_boom_rad": self.plan.expected_boom_rad, "expected_dish_rad": self.plan.expected_dish_rad,
-                "compensated": self.plan.compensated,
-            },
-            "pattern_start_s": self.pattern_start_s,
-            "pending": self._pending_indices(),
-            "in_flight": {axis: [f.issued_s, f.deadline_s] for axis, f in self._in_flight.items()},
-            "paused_from": None if self._paused_from is None else int(self._paused_from),
-            "pause_needs_recovery": self._pause_needs_recovery,
-            "recovering": None if rec is None else {"reason": rec.reason, "needed": rec.needed or rec.planned},
-            "last_gimbal": None if self._last_gimbal_key is None else list(self._last_gimbal_key),
-            "last_issue_s": self._last_issue_s if math.isfinite(self._last_issue_s) else None,
-            "skipped_commands": self.skipped_commands, "actuator_restarts": self.actuator_restarts,
-            "recoveries": self.recoveries, "link": self.link.to_state_dict(),
-            "level": None if self._level is None else list(self._level), "judged": self._judged,
-        }
+        return sequencer_state.to_state_dict(self)
 
     def restore(self, state: dict[str, Any], time_s: float) -> None:
         """Continue from a state saved at ``time_s``.
@@ -555,69 +497,9 @@ class CalibrationSequencer:
         after the save that shows their axis still.  A link outage in
         progress at the save stays on until a sample arrives.
         """
-        assert self.link is not None
-        self.index = int(state["index"])
-        self._previous_end_s = float(state["previous_end_s"])
-        self._last_solution = None if state["last_solution"] is None else Solution(state["last_solution"])
-        self.degraded = [int(p) for p in state["degraded"]]
-        self.skipped_commands = int(state.get("skipped_commands", 0))
-        self.actuator_restarts = int(state.get("actuator_restarts", 0))
-        self.recoveries = int(state.get("recoveries", 0))
-        self.link.restore(state.get("link", {}))
-        last_gimbal = state.get("last_gimbal")
-        self._last_gimbal_key = None if last_gimbal is None else (int(last_gimbal[0]), float(last_gimbal[1]))
-        last_issue = state.get("last_issue_s")
-        self._last_issue_s = -math.inf if last_issue is None else float(last_issue)
-        plan = state["plan"]
-        self.phase = Phase(int(state["phase"]))
-        paused_from = state.get("paused_from")
-        if self.phase is Phase.PAUSED:
-            self.phase = Phase(int(paused_from)) if paused_from is not None else Phase.WAITING
-        self._paused_from = None
-        self._recovery = None
-        self._in_flight = {}
-        level = state.get("level")
-        self._level = None if level is None else (float(level[0]), float(level[1]))
-        self._judged = bool(state.get("judged", True))
-        self._search = None
-        self._setup_levels = []
-        if plan is None or self.phase in (Phase.WAITING, Phase.DONE):
-            self.phase = Phase.WAITING if self.current is not None else Phase.DONE
-            self.plan = None
-            pause_if_lost(self)
-            return
-        self.plan = CalibrationPlan(
-            number=int(plan["number"]), index=int(plan["index"]), total=int(plan["total"]),
-            day_from_launch=float(plan["day_from_launch"]), solution=Solution(plan["solution"]),
-            pattern=str(plan["pattern"]), start_time_s=float(plan["start_time_s"]),
-            expected_boom_rad=float(plan["expected_boom_rad"]), expected_dish_rad=float(plan["expected_dish_rad"]),
-            compensated=bool(plan["compensated"]),
-        )
-        if self.phase in (Phase.SETUP, Phase.ACQUIRING) or state["pattern_start_s"] is None:
-            # Start the calibration again: the set-up slews re-establish a
-            # known backlash state (a search is flown again from its start).
-            self.phase = Phase.WAITING
-            self.plan = None
-            pause_if_lost(self)
-            return
-        self.pattern = build_pattern(self.plan.pattern, self.plan.expected_boom_rad, self.plan.expected_dish_rad,
-                                     self.config)
-        self.pattern_start_s = float(state["pattern_start_s"])
-        self._slots = _Slot(self.pattern.slot_start_times_s(self.pattern_start_s), self.pattern.points)
-        timed = self.pattern.timed_commands(self.pattern_start_s)
-        pending = state.get("pending")
-        if pending is None:
-            self._pending = deque(c for c in timed if c.time_s > time_s)
-        else:
-            self._pending = deque(timed[int(k)] for k in pending)
-        if self.phase is Phase.REDUCING:
-            return
-        self.phase = Phase.PATTERN
-        # Their results went to the process that died: released by the first still telemetry after the save.
-        self._in_flight = {axis: _Flight(float(v[0]), time_s) for axis, v in state.get("in_flight", {}).items()}
-        recovering = state.get("recovering")
-        self._pause_needs_recovery = bool(state.get("pause_needs_recovery", False))
-        needed = bool(recovering and recovering.get("needed"))
-        reason = "calibration node restart" if not recovering else f"calibration node restart; {recovering['reason']}"
-        self._recovery = _Recovery(reason, time_s, needed, time_s)
-        pause_if_lost(self)
+        sequencer_state.restore(self, state, time_s)
+
+
+__all__ = [
+    "CalibrationSequencer",
+]
