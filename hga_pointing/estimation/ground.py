@@ -37,7 +37,7 @@ from hga_pointing.estimation.pass_types import PassResult, PassSettings
 from hga_pointing.estimation.pipeline import CalibrationPass
 from hga_pointing.model.pointing import Solution
 from hga_pointing.records import NavRecord
-from hga_pointing.sequencing.sequencer import CalibrationPlan
+from hga_pointing.sequencing.actions import CalibrationPlan
 
 
 def compensation_reset(policy: ResetPolicy) -> bool:

@@ -44,8 +44,8 @@ from hga_pointing.estimation.pass_types import (
 )
 from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.error_model import Z11
+from hga_pointing.sequencing.actions import CalibrationPlan
 from hga_pointing.sequencing.patterns import PatternPoint
-from hga_pointing.sequencing.sequencer import CalibrationPlan
 
 MIN_BACKLASH_SAMPLES = 6
 """Samples needed at each of the two points of a backlash pair for the pass

@@ -25,7 +25,7 @@ from hga_pointing.errors import MeasurementError
 from hga_pointing.estimation.contradiction import Contradiction
 from hga_pointing.estimation.measurement import Observation
 from hga_pointing.model.frames import HgaMounting
-from hga_pointing.sequencing.sequencer import CalibrationPlan, SequencerConfig
+from hga_pointing.sequencing.actions import CalibrationPlan, SequencerConfig
 from hga_pointing.sequencing.transients import TransientConfig
 
 MIN_GAP_SIGMA_RAD = 1.0e-4

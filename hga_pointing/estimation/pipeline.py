@@ -49,8 +49,9 @@ from hga_pointing.estimation.pass_types import (
 )
 from hga_pointing.model.error_model import Z11
 from hga_pointing.records import AgcRecord, AttitudeRecord, GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.sequencing.actions import CalibrationPlan, Phase
+from hga_pointing.sequencing.legs import pattern_points
 from hga_pointing.sequencing.patterns import PatternPoint
-from hga_pointing.sequencing.sequencer import CalibrationPlan, Phase, pattern_points
 from hga_pointing.sequencing.streams import USABLE, StreamMonitor
 from hga_pointing.sequencing.transients import TransientRejector
 

@@ -6,17 +6,17 @@ campaign feeds it from the emulators directly.  Per calibration of the schedule 
 WAITING -> SETUP (slews to the predicted Earth direction, compensated with the current estimate, Fig. 9)
 -> PATTERN (the initial box, Fig. 5, or the revised pattern, Figs. 6-7, on 3-minute centres) -> REDUCING.
 A refused command degrades its point and the sequence goes on.  Link loss, APS restarts, an unavailable
-APS, lost goal results (:data:`GOAL_RESULT_GRACE_S`) and a restart of the calibration node
-(:meth:`CalibrationSequencer.restore`) cost points, never shift the pattern (README, "Reliability: bad
-input and faults").
+APS, lost goal results and a restart of the calibration node cost points, never shift the pattern
+(README, "Reliability: bad input and faults"): the tick watches for them and recovers through
+:mod:`hga_pointing.sequencing.recovery`; the state a restarted node continues from is saved and
+restored by :mod:`hga_pointing.sequencing.sequencer_state` (:meth:`CalibrationSequencer.restore`).
 
-Design notes: docs/design.md, "sequencing/sequencer.py: phases, faults and recovery".
+Design notes: docs/design.md, "sequencing/sequencer.py: phases".
 """
 
 from __future__ import annotations
 
 import dataclasses
-import enum
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -25,21 +25,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hga_pointing.config import AcquisitionSettings, Calibration, Pattern, Schedule
-from hga_pointing.constants import (
-    ACTUATOR_BACKLASH_RAD,
-    INCREMENTAL_STEP_RAD,
-    SECONDS_PER_DAY,
-    SLEW_RATE_HIGH_RAD_PER_S,
-    SLEW_RATE_LOW_RAD_PER_S,
-)
-from hga_pointing.model.actuator import RANGE_RAD, ApsCommand
-from hga_pointing.model.compensation import compensated_angles
+from hga_pointing.config import AcquisitionSettings, Calibration, Schedule
+from hga_pointing.constants import SECONDS_PER_DAY, SLEW_RATE_HIGH_RAD_PER_S
+from hga_pointing.model.actuator import ApsCommand
 from hga_pointing.model.frames import HgaMounting
-from hga_pointing.model.pointing import Solution, direction_in_n, in_range, nominal_solutions
+from hga_pointing.model.pointing import Solution, in_range
 from hga_pointing.records import GimbalRecord, NavRecord, StatusRecord
+from hga_pointing.sequencing import sequencer_state
 from hga_pointing.sequencing.acquisition import (
-    AcquisitionResult,
     AcquisitionSearch,
     Probe,
     check_settings,
@@ -47,299 +40,35 @@ from hga_pointing.sequencing.acquisition import (
     mean_level_dbm,
     on_position_grid,
 )
-from hga_pointing.sequencing.link import (
-    DEFAULT_MIN_WALL_S,
-    DEFAULT_TIMEOUT_S,
-    LinkLost,
-    LinkRestored,
-    LinkWatch,
+from hga_pointing.sequencing.actions import (
+    AcquisitionFinished,
+    Action,
+    CalibrationFinished,
+    CalibrationPlan,
+    CalibrationStarted,
+    IssueCommand,
+    Notice,
+    PatternStarted,
+    Phase,
+    RequestJump,
+    SequencerConfig,
 )
-from hga_pointing.sequencing.patterns import (
-    COMMAND_MARGIN_S,
-    PRELOAD_RAD,
-    CalibrationPattern,
-    PatternPoint,
-    TimedCommand,
-    initial_box_pattern,
-    revised_backlash_pattern,
-    shortened,
+from hga_pointing.sequencing.legs import _axis_angle, build_pattern, expected_direction, slew_bound_s
+from hga_pointing.sequencing.link import LinkWatch
+from hga_pointing.sequencing.patterns import CalibrationPattern, TimedCommand
+from hga_pointing.sequencing.recovery import (
+    GOAL_RESULT_GRACE_S,
+    _Flight,
+    _Recovery,
+    disrupt,
+    mark_paused,
+    recover,
+    release_stale_goals,
+    retry_setup,
+    watch_actuator,
+    watch_link,
 )
-
-GOAL_RESULT_GRACE_S = 60.0
-"""Sim seconds past a slew's upper-bound duration before a goal with no result may be released."""
-RECOVERY_MARGIN_S = 10.0
-"""Sim seconds allowed beyond the recovery slews' nominal durations (command round trips)."""
-
-
-class Phase(enum.IntEnum):
-    """Sequencer phases; values equal hga_msgs/CalibrationStatus PHASE_*."""
-
-    IDLE = 0
-    WAITING = 1
-    SETUP = 2
-    PATTERN = 3
-    REDUCING = 4
-    DONE = 5
-    PAUSED = 6
-    ACQUIRING = 7
-
-
-@dataclass(frozen=True)
-class SequencerConfig:
-    """Operational settings.
-
-    Attributes:
-        lead_s: the clock is asked to jump to this long before a window opens.
-        jump_threshold_s: jump only when the window is further ahead than this.
-        gap_s: time between two calibrations on the same day (7 and 8).
-        shortened_points: if set, a shortened pattern with this many points (tests).
-        shortened_dwell_s: dwell of a shortened pattern's points.
-        link_timeout_s: silence of both link streams that pauses the sequence, s of sim time.
-        link_min_wall_s: the silence must also last this long in wall time (live only), s.
-    """
-
-    lead_s: float = 120.0
-    jump_threshold_s: float = 600.0
-    gap_s: float = 60.0
-    shortened_points: int | None = None
-    shortened_dwell_s: float = 60.0
-    link_timeout_s: float = DEFAULT_TIMEOUT_S
-    link_min_wall_s: float = DEFAULT_MIN_WALL_S
-
-    @property
-    def shortest_jump_s(self) -> float:
-        """Every jump is longer than this, s: one is asked for only when the window is more than
-        ``jump_threshold_s`` ahead, and it lands ``lead_s`` before the window (:meth:`Sequencer.tick`)."""
-        return self.jump_threshold_s - self.lead_s
-
-
-@dataclass(frozen=True)
-class CalibrationPlan:
-    """What the ground decided when a calibration started (published, recorded).
-
-    Angles are in the telemetry (pot) frame.
-    """
-
-    number: int
-    index: int
-    total: int
-    day_from_launch: float
-    solution: Solution
-    pattern: str
-    start_time_s: float
-    expected_boom_rad: float
-    expected_dish_rad: float
-    compensated: bool
-
-
-@dataclass(frozen=True)
-class IssueCommand:
-    """Send this command to the APS.
-
-    Attributes:
-        purpose: ``"setup"`` (the set-up slews), ``"pattern"`` or ``"recovery"``.
-    """
-
-    command: ApsCommand
-    point_index: int
-    slot: int
-    purpose: str = "pattern"
-
-
-@dataclass(frozen=True)
-class RequestJump:
-    days_from_launch: float
-
-
-@dataclass(frozen=True)
-class CalibrationStarted:
-    plan: CalibrationPlan
-
-
-@dataclass(frozen=True)
-class PatternStarted:
-    plan: CalibrationPlan
-    start_time_s: float
-
-
-@dataclass(frozen=True)
-class CalibrationFinished:
-    plan: CalibrationPlan
-    degraded_points: tuple[int, ...]
-
-
-@dataclass(frozen=True)
-class GoalsAbandoned:
-    """The goals in flight on ``axes`` will get no result worth waiting for: forget them."""
-
-    axes: tuple[str, ...]
-    reason: str
-
-
-@dataclass(frozen=True)
-class AcquisitionFinished:
-    """The Earth acquisition search of a calibration is over (found or not)."""
-
-    result: AcquisitionResult
-
-
-@dataclass(frozen=True)
-class Notice:
-    """Something an operator should read in the log (APS restart, recovery, resume)."""
-
-    message: str
-    warning: bool = True
-
-
-Action = (IssueCommand | RequestJump | CalibrationStarted | PatternStarted | CalibrationFinished | GoalsAbandoned
-          | Notice | LinkLost | LinkRestored | AcquisitionFinished)
-
-
-def build_pattern(pattern: str, expected_boom_rad: float, expected_dish_rad: float,
-                  config: SequencerConfig | None = None) -> CalibrationPattern:
-    """The pattern a calibration flies around the expected Earth direction."""
-    conf = config or SequencerConfig()
-    if pattern == Pattern.INITIAL_BOX.value:
-        built = initial_box_pattern(expected_boom_rad, expected_dish_rad)
-    elif pattern == Pattern.REVISED_BACKLASH.value:
-        built = revised_backlash_pattern(expected_boom_rad, expected_dish_rad)
-    else:
-        raise ValueError(f"unknown pattern {pattern!r}")
-    if conf.shortened_points is not None:
-        built = shortened(built, conf.shortened_points, conf.shortened_dwell_s)
-    return built
-
-
-def pattern_points(pattern: str, config: SequencerConfig | None = None) -> dict[int, PatternPoint]:
-    """Point index -> point (use, approach sides, backlash axis) of a pattern.
-
-    These do not depend on the expected direction, so a bag reduction can
-    rebuild them from the pattern name alone.
-    """
-    built = build_pattern(pattern, 1.0, 0.5, config)
-    return {p.index: p for p in built.points if p.index > 0}
-
-
-def expected_direction(
-    mounting: HgaMounting, nav: NavRecord, solution: Solution, estimate: NDArray[np.float64] | None,
-    backlash_boom_rad: float = 0.0, backlash_dish_rad: float = 0.0,
-) -> tuple[float, float, bool]:
-    """Boom/dish (pot frame) that point the boresight at Earth, per the ground's knowledge.
-
-    With an estimate, the compensated angles of Fig. 9; the pointing points are
-    approached clockwise, so the antenna lags the shaft by half the estimated
-    external backlash, which is added back.  Without one, the nominal angles.
-    """
-    if estimate is not None:
-        angles = compensated_angles(estimate, mounting, nav.earth_unit_a_array, nav.beta_s_rad, solution)
-        return angles.boom_rad + 0.5 * backlash_boom_rad, angles.dish_rad + 0.5 * backlash_dish_rad, True
-    primary, secondary = nominal_solutions(direction_in_n(mounting, nav.earth_unit_a_array))
-    angles = primary if solution is Solution.PRIMARY else secondary
-    return angles.boom_rad, angles.dish_rad, False
-
-
-def _axis_angle(gimbal: GimbalRecord, axis: str) -> float:
-    return gimbal.boom_rad if axis == "boom" else gimbal.dish_rad
-
-
-def _axis_moving(gimbal: GimbalRecord, axis: str) -> bool:
-    return gimbal.boom_moving if axis == "boom" else gimbal.dish_moving
-
-
-def slew_bound_s(command: ApsCommand, angle_rad: float | None) -> float:
-    """Upper bound of a slew's duration, s, from the axis angle at issue (None: unknown).
-
-    Position Mode: the distance plus the internal backlash taken up at the
-    rate (the whole axis range when the start is unknown); Incremental Mode:
-    the steps at the rate.
-    """
-    rate = command.rate_rad_per_s
-    if command.mode == "incremental":
-        return float(command.steps or 0) * INCREMENTAL_STEP_RAD / rate
-    low, high = RANGE_RAD[command.axis]
-    if angle_rad is None or command.target_rad is None or not math.isfinite(angle_rad):
-        distance = high - low
-    else:
-        distance = abs(command.target_rad - angle_rad)
-    return (distance + ACTUATOR_BACKLASH_RAD) / rate
-
-
-def approach_legs(axis: str, target_rad: float, side: int) -> list[ApsCommand]:
-    """Position Mode slews that leave ``axis`` at ``target_rad`` approached from ``side``.
-
-    The pattern's set-up/approach legs (sequencing/patterns.py): for side +1
-    (clockwise) dip the preload below the target at the high rate and come up
-    at the low rate; for -1 overshoot above and come down; for 0 (the
-    pattern does not care) one slew at the high rate.  A dip that would leave
-    the axis range is left out (one slew at the low rate).
-    """
-    target = on_position_grid(target_rad)
-    if side == 0:
-        return [ApsCommand.position(axis, target, SLEW_RATE_HIGH_RAD_PER_S)]
-    dip = on_position_grid(target - side * PRELOAD_RAD)
-    low, high = RANGE_RAD[axis]
-    if not low <= dip <= high:
-        return [ApsCommand.position(axis, target, SLEW_RATE_LOW_RAD_PER_S)]
-    return [ApsCommand.position(axis, dip, SLEW_RATE_HIGH_RAD_PER_S),
-            ApsCommand.position(axis, target, SLEW_RATE_LOW_RAD_PER_S)]
-
-
-def legs_duration_s(legs: list[ApsCommand], angle_rad: float) -> float:
-    """Nominal duration of consecutive legs on one axis, with the pattern's command margin."""
-    total, angle = 0.0, angle_rad
-    for leg in legs:
-        total += slew_bound_s(leg, angle) + COMMAND_MARGIN_S
-        angle = leg.target_rad if leg.target_rad is not None else angle
-    return total
-
-
-@dataclass
-class _Slot:
-    starts_s: tuple[float, ...]
-    points: tuple[PatternPoint, ...]
-
-    def index_at(self, time_s: float) -> tuple[int, int]:
-        """(slot, point index) at a time; slot -1 before the first."""
-        slot = -1
-        for k, start in enumerate(self.starts_s):
-            if time_s >= start:
-                slot = k
-        return slot, (self.points[slot].index if slot >= 0 else 0)
-
-    def end_s(self, slot: int) -> float:
-        return self.starts_s[slot] + self.points[slot].dwell_s
-
-    def overlapping(self, from_s: float, to_s: float) -> list[int]:
-        """Slots whose [start, end) overlaps [from_s, to_s]."""
-        return [k for k, start in enumerate(self.starts_s) if start <= to_s and self.end_s(k) > from_s]
-
-
-@dataclass(frozen=True)
-class _Flight:
-    """A goal in flight: when it was issued, and when its result is overdue."""
-
-    issued_s: float
-    deadline_s: float
-
-
-@dataclass
-class _Recovery:
-    """A disruption of the pattern being dealt with (see the module docstring).
-
-    Attributes:
-        since_s: when the disruption began: commands due after it are skipped,
-            slots from it on are degraded.
-        fresh_after_s: the plan waits for gimbal telemetry stamped at or after this.
-    """
-
-    reason: str
-    since_s: float
-    needed: bool
-    fresh_after_s: float = -math.inf
-    planned: bool = False
-    resume_slot: int = -1
-    resume_s: float = math.inf
-    queue: deque[TimedCommand] = field(default_factory=deque)
+from hga_pointing.sequencing.slots import _Slot
 
 
 @dataclass
@@ -458,11 +187,7 @@ class CalibrationSequencer:
 
     def state_marker(self) -> tuple[Any, ...]:
         """Changes whenever :meth:`to_state_dict` would save something new (the node saves then)."""
-        assert self.link is not None
-        rec = self._recovery
-        return (self.index, int(self.phase), len(self._pending), tuple(sorted(self._in_flight)), len(self.degraded),
-                len(self.link.outages), self.link.lost, None if rec is None else (rec.planned, rec.resume_slot),
-                self.actuator_restarts, self._paused_from)
+        return sequencer_state.state_marker(self)
 
     def expect_level(self, level_dbm: float, sigma_db: float) -> None:
         """The current calibration's predicted boresight level (its prior z11) and 1-sigma, dBm and dB."""
@@ -510,11 +235,11 @@ class CalibrationSequencer:
             self.phase = Phase.DONE
             self.message = "schedule complete"
             return actions
-        actions.extend(self._watch_actuator(time_s, gimbal))
-        actions.extend(self._release_stale_goals(gimbal))
-        actions.extend(self._watch_link(time_s, wall_s, lagging))
+        actions.extend(watch_actuator(self, time_s, gimbal))
+        actions.extend(release_stale_goals(self._in_flight, gimbal))
+        actions.extend(watch_link(self, time_s, wall_s, lagging))
         if self.phase is Phase.PAUSED:
-            self._paused(time_s)
+            mark_paused(self, time_s)
             return actions
         if self.phase is Phase.WAITING:
             start = self.window_start_s(self.index)
@@ -537,7 +262,7 @@ class CalibrationSequencer:
             return actions
         if self.phase is Phase.SETUP:
             if self._setup_retry_since_s is not None:
-                actions.extend(self._retry_setup(time_s, gimbal, actuator_ready))
+                actions.extend(retry_setup(self, time_s, gimbal, actuator_ready))
                 return actions
             if not self._in_flight and gimbal is not None and not gimbal.moving:
                 assert self.plan is not None
@@ -559,9 +284,9 @@ class CalibrationSequencer:
                 if self.phase is not Phase.PATTERN:
                     return actions
             if not actuator_ready and self._recovery is None and self._due(time_s):
-                self._disrupt(time_s, "APS Slew action server not available", needed=True)
+                disrupt(self, time_s, "APS Slew action server not available", needed=True)
             if self._recovery is not None:
-                actions.extend(self._recover(time_s, gimbal, actuator_ready))
+                actions.extend(recover(self, time_s, gimbal, actuator_ready))
             if self._recovery is None:
                 actions.extend(self._issue_due(time_s, self._pending, "pattern"))
             assert self.pattern is not None and self.pattern_start_s is not None and self.plan is not None
@@ -737,235 +462,9 @@ class CalibrationSequencer:
             queue.appendleft(timed)
         return actions
 
-    # --- faults ------------------------------------------------------------------
+    # --- degraded points (faults and recovery: hga_pointing.sequencing.recovery) -----------
     def _degrade(self, points: list[int]) -> None:
         self.degraded = sorted(set(self.degraded) | set(points))
-
-    def _degrade_span(self, from_s: float, to_s: float) -> None:
-        """Degrade every pattern point whose slot overlaps [from_s, to_s]."""
-        if self._slots is None:
-            return
-        self._degrade([self._slots.points[k].index for k in self._slots.overlapping(from_s, to_s)
-                       if self._slots.points[k].index > 0])
-
-    def _watch_actuator(self, time_s: float, gimbal: GimbalRecord | None) -> list[Action]:
-        """An APS restart seen in the telemetry: sequence back, stamps forward."""
-        if gimbal is None:
-            return []
-        key = (int(gimbal.sequence), float(gimbal.time_s))
-        previous = self._last_gimbal_key
-        if previous == key:
-            return []
-        self._last_gimbal_key = key
-        if previous is None or not (key[0] < previous[0] and key[1] >= previous[1]):
-            return []
-        self.actuator_restarts += 1
-        reason = (f"APS restarted (telemetry sequence {previous[0]} -> {key[0]}, "
-                  f"silent from {previous[1]:.1f} to {key[1]:.1f} s)")
-        actions: list[Action] = [Notice(reason)]
-        if self._in_flight:
-            actions.append(GoalsAbandoned(tuple(sorted(self._in_flight)), reason))
-            self._in_flight.clear()
-        phase = self._paused_from if self.phase is Phase.PAUSED else self.phase
-        if phase is Phase.PATTERN:
-            self._degrade_span(previous[1], time_s)
-            if self.phase is Phase.PAUSED:
-                self._pause_needs_recovery = True
-            else:
-                self._disrupt(previous[1], reason, needed=True, fresh_after_s=key[1])
-        elif phase is Phase.SETUP:
-            self._setup_retry_since_s = key[1]
-        elif phase is Phase.ACQUIRING and self._search is not None:
-            self._search.again()
-        return actions
-
-    def _release_stale_goals(self, gimbal: GimbalRecord | None) -> list[Action]:
-        """Release goals whose result is overdue while the telemetry shows their axis still."""
-        if gimbal is None or not self._in_flight:
-            return []
-        stale = sorted(axis for axis, flight in self._in_flight.items()
-                       if gimbal.time_s > flight.deadline_s and not _axis_moving(gimbal, axis))
-        if not stale:
-            return []
-        for axis in stale:
-            del self._in_flight[axis]
-        reason = (f"no Slew result for {', '.join(stale)} by {gimbal.time_s:.1f} s and the telemetry shows "
-                  f"the axis still: released")
-        return [GoalsAbandoned(tuple(stale), reason), Notice(reason)]
-
-    def _watch_link(self, time_s: float, wall_s: float | None, lagging: bool) -> list[Action]:
-        assert self.link is not None
-        active = self.phase in (Phase.WAITING, Phase.SETUP, Phase.PATTERN, Phase.ACQUIRING)
-        event = self.link.update(time_s, wall_s, active=active, lagging=lagging)
-        if isinstance(event, LinkLost):
-            self._paused_from = self.phase
-            self.phase = Phase.PAUSED
-            outage = event.outage
-            if self._paused_from is Phase.PATTERN:
-                self._pause_needs_recovery = (self._pause_needs_recovery or bool(self._in_flight)
-                                              or self._last_issue_s >= outage.start_s)
-            self._paused(time_s)
-            return [event]
-        if isinstance(event, LinkRestored):
-            if self.phase is Phase.PAUSED:
-                outage = event.outage
-                resumed = self._paused_from or Phase.WAITING
-                self.phase = resumed
-                self._paused_from = None
-                if resumed is Phase.ACQUIRING and self._search is not None:
-                    self._search.again()
-                if resumed is Phase.PATTERN:
-                    assert outage.end_s is not None
-                    self._degrade_span(outage.start_s, outage.end_s)
-                    self._disrupt(outage.start_s, f"link outage from {outage.start_s:.1f} s",
-                                  self._pause_needs_recovery, fresh_after_s=time_s)
-                self._pause_needs_recovery = False
-                self.message = event.message
-            return [event]
-        return []
-
-    def _paused(self, time_s: float) -> None:
-        assert self.link is not None
-        outage = self.link.current
-        if outage is None:
-            return
-        if self._paused_from is Phase.PATTERN:
-            self._degrade_span(outage.start_s, time_s)
-        left = (self._paused_from or Phase.WAITING).name.lower()
-        self.message = (f"link lost: {outage.describe()} (timeout {self.link.timeout_s:g} s); "
-                        f"{left} paused since {outage.detected_s:.1f} s, no commands")
-
-    def _retry_setup(self, time_s: float, gimbal: GimbalRecord | None, actuator_ready: bool) -> list[Action]:
-        """After an APS restart in SETUP: issue the set-up slews again once the APS is back."""
-        since = self._setup_retry_since_s
-        assert since is not None
-        if not actuator_ready or gimbal is None or gimbal.time_s < since or self._in_flight:
-            self.message = "set-up interrupted by an APS restart: waiting for the APS"
-            return []
-        self._setup_retry_since_s = None
-        self.message = "set-up slews issued again after the APS restart"
-        return [Notice(self.message, warning=False), *self._setup_commands(time_s)]
-
-    def _disrupt(self, since_s: float, reason: str, needed: bool, fresh_after_s: float | None = None) -> None:
-        """Open (or widen) a recovery of the pattern (see the module docstring)."""
-        fresh = since_s if fresh_after_s is None else fresh_after_s
-        if self._recovery is None:
-            self._recovery = _Recovery(reason, since_s, needed, fresh)
-            return
-        rec = self._recovery
-        rec.reason = reason if rec.reason == reason else f"{rec.reason}; {reason}"
-        rec.needed = rec.needed or needed or rec.planned
-        rec.since_s = min(rec.since_s, since_s)
-        rec.fresh_after_s = max(rec.fresh_after_s, fresh)
-        rec.planned = False
-        rec.queue.clear()
-
-    def _skip_past_due(self, time_s: float, after_s: float) -> int:
-        """Drop the commands that fell due in (after_s, time_s); those due before
-        ``after_s`` were held for a busy axis and still go out when it is free."""
-        kept = deque(c for c in self._pending if not after_s < c.time_s < time_s)
-        skipped = len(self._pending) - len(kept)
-        self._pending = kept
-        self.skipped_commands += skipped
-        return skipped
-
-    def _recover(self, time_s: float, gimbal: GimbalRecord | None, actuator_ready: bool) -> list[Action]:
-        rec = self._recovery
-        assert rec is not None and self._slots is not None and self.pattern is not None
-        if not rec.planned:
-            skipped = self._skip_past_due(time_s, rec.since_s)
-            rec.needed = rec.needed or skipped > 0
-            if not rec.needed:
-                self._recovery = None
-                self.message = f"pattern continues after {rec.reason} (no command missed)"
-                return [Notice(self.message, warning=False)]
-            waiting = self._recovery_blocked(rec, gimbal, actuator_ready)
-            end_s = (self.pattern_start_s or 0.0) + self.pattern.duration_s
-            if waiting and time_s >= end_s:
-                return self._give_up(rec, time_s, waiting)
-            if waiting:
-                self.message = f"recovering from {rec.reason}: waiting for {waiting}"
-                return []
-            return self._plan_recovery(rec, time_s, gimbal)
-        actions = self._issue_due(time_s, rec.queue, "recovery")
-        if not rec.queue and not self._in_flight and time_s >= rec.resume_s:
-            self._recovery = None
-            if rec.resume_slot < len(self._slots.starts_s):
-                if time_s > rec.resume_s + COMMAND_MARGIN_S:
-                    self._degrade([self._slots.points[rec.resume_slot].index])
-                point = self._slots.points[rec.resume_slot]
-                self.message = f"pattern resumed at slot {rec.resume_slot} (point {point.index}) after {rec.reason}"
-            else:
-                self.message = f"pattern ended after {rec.reason}: no slot left to resume"
-            actions.append(Notice(self.message, warning=False))
-        return actions
-
-    def _give_up(self, rec: _Recovery, time_s: float, waiting: str) -> list[Action]:
-        """The pattern's time is over while the recovery still waits: end the calibration."""
-        assert self._slots is not None
-        actions: list[Action] = []
-        if self._in_flight:
-            reason = f"pattern over while waiting for {waiting}"
-            actions.append(GoalsAbandoned(tuple(sorted(self._in_flight)), reason))
-            self._in_flight.clear()
-        self.skipped_commands += len(self._pending)
-        self._pending.clear()
-        self._degrade_span(rec.since_s, time_s)
-        self._recovery = None
-        self.message = f"pattern ended while recovering from {rec.reason} (still waiting for {waiting})"
-        actions.append(Notice(self.message))
-        return actions
-
-    def _recovery_blocked(self, rec: _Recovery, gimbal: GimbalRecord | None, actuator_ready: bool) -> str:
-        """What the recovery still waits for ('' when it can be planned)."""
-        if not actuator_ready:
-            return "the APS Slew action server"
-        if self._in_flight:
-            return f"the result of the {', '.join(sorted(self._in_flight))} slew"
-        if gimbal is None or gimbal.time_s < rec.fresh_after_s:
-            return "gimbal telemetry from after the disruption"
-        if gimbal.moving:
-            return "the gimbal to stop"
-        return ""
-
-    def _plan_recovery(self, rec: _Recovery, time_s: float, gimbal: GimbalRecord | None) -> list[Action]:
-        """Pick the resume slot and queue the set-up slews that reach its predecessor's state."""
-        assert self._slots is not None and self.pattern is not None and gimbal is not None
-        slots = self._slots
-        current = slots.index_at(time_s)[0]
-        count = len(slots.starts_s)
-        chosen, legs_by_axis = count, {}
-        for slot in range(max(current + 1, 1), count):
-            previous = slots.points[slot - 1]
-            angles = dict(zip(("boom", "dish"), self.pattern.commanded_angles_rad(previous), strict=True))
-            sides = {"boom": previous.boom_side, "dish": previous.dish_side}
-            legs = {axis: approach_legs(axis, angles[axis], sides[axis]) for axis in ("boom", "dish")}
-            duration = max(legs_duration_s(legs[axis], _axis_angle(gimbal, axis)) for axis in legs)
-            if slots.starts_s[slot] >= time_s + duration + RECOVERY_MARGIN_S:
-                chosen, legs_by_axis = slot, legs
-                break
-        first = slots.index_at(rec.since_s)[0]
-        lost = [slots.points[k].index for k in range(max(first, 0), chosen) if slots.points[k].index > 0]
-        self._degrade(lost)
-        while self._pending and self._pending[0].slot < chosen:
-            self._pending.popleft()
-            self.skipped_commands += 1
-        rec.planned = True
-        rec.resume_slot = chosen
-        end = self.pattern_start_s + self.pattern.duration_s if self.pattern_start_s is not None else time_s
-        rec.resume_s = slots.starts_s[chosen] if chosen < count else end
-        rec.queue = deque(TimedCommand(time_s, -1, 0, leg, None)
-                          for axis in ("boom", "dish") for leg in legs_by_axis.get(axis, []))
-        self.recoveries += 1
-        if chosen < count:
-            target = slots.points[chosen - 1]
-            self.message = (f"recovering from {rec.reason}: set-up slews to the state of slot {chosen - 1} "
-                            f"(point {target.index}), pattern resumes at slot {chosen} at {rec.resume_s:.1f} s; "
-                            f"degraded points {self.degraded}")
-        else:
-            self.message = (f"recovering from {rec.reason}: no slot can be reached in time; the rest of the "
-                            f"pattern is skipped; degraded points {self.degraded}")
-        return [Notice(self.message), *self._issue_due(time_s, rec.queue, "recovery")]
 
     # --- status -----------------------------------------------------------------------
     def status(self, time_s: float, sequence: int, samples_accepted: int = 0,
@@ -982,45 +481,10 @@ class CalibrationSequencer:
             degraded_points=len(self.degraded), message=self.message,
         )
 
-    # --- persistence -----------------------------------------------------------
-    def _pending_indices(self) -> list[int] | None:
-        if self.pattern is None or self.pattern_start_s is None:
-            return None
-        remaining = list(self._pending)
-        indices, cursor = [], 0
-        for k, timed in enumerate(self.pattern.timed_commands(self.pattern_start_s)):
-            if cursor < len(remaining) and remaining[cursor] == timed:
-                indices.append(k)
-                cursor += 1
-        return indices
-
+    # --- persistence (hga_pointing.sequencing.sequencer_state) ------------------------------
     def to_state_dict(self) -> dict[str, Any]:
         """JSON-able state, so a restarted node continues the schedule."""
-        assert self.link is not None
-        rec = self._recovery
-        return {
-            "index": self.index, "phase": int(self.phase), "degraded": list(self.degraded),
-            "previous_end_s": self._previous_end_s,
-            "last_solution": None if self._last_solution is None else self._last_solution.value,
-            "plan": None if self.plan is None else {
-                "number": self.plan.number, "index": self.plan.index, "total": self.plan.total,
-                "day_from_launch": self.plan.day_from_launch, "solution": self.plan.solution.value,
-                "pattern": self.plan.pattern, "start_time_s": self.plan.start_time_s,
-                "expected_boom_rad": self.plan.expected_boom_rad, "expected_dish_rad": self.plan.expected_dish_rad,
-                "compensated": self.plan.compensated,
-            },
-            "pattern_start_s": self.pattern_start_s,
-            "pending": self._pending_indices(),
-            "in_flight": {axis: [f.issued_s, f.deadline_s] for axis, f in self._in_flight.items()},
-            "paused_from": None if self._paused_from is None else int(self._paused_from),
-            "pause_needs_recovery": self._pause_needs_recovery,
-            "recovering": None if rec is None else {"reason": rec.reason, "needed": rec.needed or rec.planned},
-            "last_gimbal": None if self._last_gimbal_key is None else list(self._last_gimbal_key),
-            "last_issue_s": self._last_issue_s if math.isfinite(self._last_issue_s) else None,
-            "skipped_commands": self.skipped_commands, "actuator_restarts": self.actuator_restarts,
-            "recoveries": self.recoveries, "link": self.link.to_state_dict(),
-            "level": None if self._level is None else list(self._level), "judged": self._judged,
-        }
+        return sequencer_state.to_state_dict(self)
 
     def restore(self, state: dict[str, Any], time_s: float) -> None:
         """Continue from a state saved at ``time_s``.
@@ -1028,81 +492,14 @@ class CalibrationSequencer:
         A pattern in progress resumes with the commands not yet issued at the
         save (those issued then are not issued again).  At the first tick, the
         commands that fell due while the node was down are skipped and the
-        backlash state re-established (module docstring, recovery policy).
+        backlash state re-established (:mod:`~hga_pointing.sequencing.recovery`).
         Goals in flight at the save are released by the first telemetry
         after the save that shows their axis still.  A link outage in
         progress at the save stays on until a sample arrives.
         """
-        assert self.link is not None
-        self.index = int(state["index"])
-        self._previous_end_s = float(state["previous_end_s"])
-        self._last_solution = None if state["last_solution"] is None else Solution(state["last_solution"])
-        self.degraded = [int(p) for p in state["degraded"]]
-        self.skipped_commands = int(state.get("skipped_commands", 0))
-        self.actuator_restarts = int(state.get("actuator_restarts", 0))
-        self.recoveries = int(state.get("recoveries", 0))
-        self.link.restore(state.get("link", {}))
-        last_gimbal = state.get("last_gimbal")
-        self._last_gimbal_key = None if last_gimbal is None else (int(last_gimbal[0]), float(last_gimbal[1]))
-        last_issue = state.get("last_issue_s")
-        self._last_issue_s = -math.inf if last_issue is None else float(last_issue)
-        plan = state["plan"]
-        self.phase = Phase(int(state["phase"]))
-        paused_from = state.get("paused_from")
-        if self.phase is Phase.PAUSED:
-            self.phase = Phase(int(paused_from)) if paused_from is not None else Phase.WAITING
-        self._paused_from = None
-        self._recovery = None
-        self._in_flight = {}
-        level = state.get("level")
-        self._level = None if level is None else (float(level[0]), float(level[1]))
-        self._judged = bool(state.get("judged", True))
-        self._search = None
-        self._setup_levels = []
-        if plan is None or self.phase in (Phase.WAITING, Phase.DONE):
-            self.phase = Phase.WAITING if self.current is not None else Phase.DONE
-            self.plan = None
-            self._pause_if_lost()
-            return
-        self.plan = CalibrationPlan(
-            number=int(plan["number"]), index=int(plan["index"]), total=int(plan["total"]),
-            day_from_launch=float(plan["day_from_launch"]), solution=Solution(plan["solution"]),
-            pattern=str(plan["pattern"]), start_time_s=float(plan["start_time_s"]),
-            expected_boom_rad=float(plan["expected_boom_rad"]), expected_dish_rad=float(plan["expected_dish_rad"]),
-            compensated=bool(plan["compensated"]),
-        )
-        if self.phase in (Phase.SETUP, Phase.ACQUIRING) or state["pattern_start_s"] is None:
-            # Start the calibration again: the set-up slews re-establish a
-            # known backlash state (a search is flown again from its start).
-            self.phase = Phase.WAITING
-            self.plan = None
-            self._pause_if_lost()
-            return
-        self.pattern = build_pattern(self.plan.pattern, self.plan.expected_boom_rad, self.plan.expected_dish_rad,
-                                     self.config)
-        self.pattern_start_s = float(state["pattern_start_s"])
-        self._slots = _Slot(self.pattern.slot_start_times_s(self.pattern_start_s), self.pattern.points)
-        timed = self.pattern.timed_commands(self.pattern_start_s)
-        pending = state.get("pending")
-        if pending is None:
-            self._pending = deque(c for c in timed if c.time_s > time_s)
-        else:
-            self._pending = deque(timed[int(k)] for k in pending)
-        if self.phase is Phase.REDUCING:
-            return
-        self.phase = Phase.PATTERN
-        # Their results went to the process that died: released by the first still telemetry after the save.
-        self._in_flight = {axis: _Flight(float(v[0]), time_s) for axis, v in state.get("in_flight", {}).items()}
-        recovering = state.get("recovering")
-        self._pause_needs_recovery = bool(state.get("pause_needs_recovery", False))
-        needed = bool(recovering and recovering.get("needed"))
-        reason = "calibration node restart" if not recovering else f"calibration node restart; {recovering['reason']}"
-        self._recovery = _Recovery(reason, time_s, needed, time_s)
-        self._pause_if_lost()
+        sequencer_state.restore(self, state, time_s)
 
-    def _pause_if_lost(self) -> None:
-        assert self.link is not None
-        if self.link.lost and self.phase in (Phase.WAITING, Phase.PATTERN):
-            self._paused_from = self.phase
-            self.phase = Phase.PAUSED
-            self._paused(self._last_time_s)
+
+__all__ = [
+    "CalibrationSequencer",
+]
