@@ -57,7 +57,8 @@ class SequencerConfig:
     @property
     def shortest_jump_s(self) -> float:
         """Every jump is longer than this, s: one is asked for only when the window is more than
-        ``jump_threshold_s`` ahead, and it lands ``lead_s`` before the window (:meth:`~hga_pointing.sequencing.sequencer.CalibrationSequencer.tick`)."""
+        ``jump_threshold_s`` ahead, and it lands ``lead_s`` before the window
+        (:meth:`~hga_pointing.sequencing.sequencer.CalibrationSequencer.tick`)."""
         return self.jump_threshold_s - self.lead_s
 
 
