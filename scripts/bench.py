@@ -206,15 +206,18 @@ def synthetic_observations(rng: np.random.Generator,
 def bench_filter(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     """Measurement updates per second, filterpy-based vs plain-numpy backend, same samples, same numbers."""
     from hga_pointing.estimation.filter import CalibrationFilter
+    from hga_pointing.sim.world import WorldConfig
 
     mounting, prior_mean, prior_cov, observations = synthetic_observations(np.random.default_rng(7))
+    shipped = WorldConfig.load(seed=0)
+    settings = {"noise_sigma_db": shipped.noise_sigma_db, "gate_sigma": shipped.models.filter.gate_sigma}
     rates: dict[str, list[float]] = {"filterpy": [], "numpy": []}
     finals: dict[str, tuple[np.ndarray, np.ndarray, int]] = {}
     for backend in ("filterpy", "numpy"):  # one untimed pass each: first-call costs are not the steady rate
-        CalibrationFilter(mounting, prior_mean, prior_cov, backend=backend).process(observations)
+        CalibrationFilter(mounting, prior_mean, prior_cov, backend=backend, **settings).process(observations)
     for _ in range(cfg.filter_repeats):
         for backend in ("filterpy", "numpy"):  # interleaved: both sides under the same load
-            kf = CalibrationFilter(mounting, prior_mean, prior_cov, backend=backend)
+            kf = CalibrationFilter(mounting, prior_mean, prior_cov, backend=backend, **settings)
             t0 = time.perf_counter()
             kf.process(observations)
             rates[backend].append(len(observations) / (time.perf_counter() - t0))

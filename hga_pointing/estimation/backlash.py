@@ -229,7 +229,8 @@ def solve_joint(
     gap_prior_sigma_rad: Sequence[float],
     mounting: HgaMounting,
     start_mean: FloatArray | None = None,
-    gate_sigma: float = 5.0,
+    *,
+    gate_sigma: float,
     telemetry_bias_sigma_rad: Sequence[float] = (0.0, 0.0),
     telemetry_bias_cov: tuple[FloatArray, FloatArray] | None = None,
 ) -> JointSolution:

@@ -29,7 +29,6 @@ from hga_pointing.config import ResetPolicy
 from hga_pointing.constants import ALPHA_X_RAD, Z11_PRIOR_VARIANCE_DBM2
 from hga_pointing.errors import ConfigError, MeasurementError
 from hga_pointing.estimation.measurement import (
-    MEASUREMENT_NOISE_SIGMA_DB,
     MeasurementGeometry,
     Observation,
     geometry,
@@ -43,8 +42,6 @@ from hga_pointing.model.frames import HgaMounting
 
 FloatArray = NDArray[np.float64]
 
-DEFAULT_GATE_SIGMA = 5.0
-"""Innovations beyond 5 sigma of sqrt(HPH' + R) are rejected."""
 
 STATE_FORMAT = "hga_pointing.CalibrationFilter"
 STATE_VERSION = 1
@@ -231,9 +228,9 @@ class CalibrationFilter:
         mounting: HGA clock and cone settings used to build the frame chain.
         prior_mean: a priori z (SI), (11,).
         prior_cov: a priori covariance (SI^2), (11, 11).
-        noise_sigma_db: 1-sigma of n(t), default 0.172 dB.
+        noise_sigma_db: 1-sigma of n(t) (config/models.yaml, ``measurement_noise``).
         gate_sigma: reject a sample whose |innovation| exceeds this many
-            sigma of sqrt(HPH' + R).
+            sigma of sqrt(HPH' + R) (config/models.yaml, ``filter.gate_sigma``).
         process_noise_rate: optional (11,) random-walk variances per second
             (SI^2/s), default all zero (constant parameters).
         backend: ``"filterpy"`` (default) or ``"numpy"``.
@@ -249,8 +246,8 @@ class CalibrationFilter:
         prior_mean: ArrayLike,
         prior_cov: ArrayLike,
         *,
-        noise_sigma_db: float = MEASUREMENT_NOISE_SIGMA_DB,
-        gate_sigma: float = DEFAULT_GATE_SIGMA,
+        noise_sigma_db: float,
+        gate_sigma: float,
         process_noise_rate: ArrayLike | None = None,
         backend: Backend | str = Backend.FILTERPY,
         alpha_x_rad: float = ALPHA_X_RAD,

@@ -89,7 +89,8 @@ class GroundSegment:
                 self.flip_flop.policy, mean, cov, self.prior_mean, self.prior_cov,
                 self.flip_flop.covariance_parameters or None,
             )
-        flt = CalibrationFilter(self.settings.mounting, mean, cov, noise_sigma_db=self.settings.noise_sigma_db)
+        flt = CalibrationFilter(self.settings.mounting, mean, cov, noise_sigma_db=self.settings.noise_sigma_db,
+                                gate_sigma=self.settings.gate_sigma)
         flt.next_calibration(nav.predicted_x_level_dbm + float(self.prior_mean[-1]))
         return flt.x, flt.P
 

@@ -14,6 +14,7 @@ from hga_pointing.estimation.backlash import SidedObservation, solve_joint, with
 from hga_pointing.estimation.measurement import MEASUREMENT_NOISE_SIGMA_DB, Observation, expected_signal_dbm_batch
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import a_to_n, boresight_in_n
+from hga_pointing.sim.world import WorldConfig
 
 MOUNTING = HgaMounting(clock_alpha_rad=np.radians(30.0), cone_beta_rad=np.radians(100.0))
 BETA_S_RAD = np.radians(95.0)
@@ -53,13 +54,15 @@ def draw(rng: np.random.Generator) -> np.ndarray:
 
 GAP_PRIOR_RAD = (np.radians(0.20), np.radians(0.15))
 GAP_PRIOR_SIGMA_RAD = (np.radians(0.1), np.radians(0.1))
+SHIPPED_GATE_SIGMA = WorldConfig.load(seed=0).models.filter.gate_sigma
+"""The innovation gate of config/models.yaml."""
 
 
 def solve(samples: list[SidedObservation], gap_prior=GAP_PRIOR_RAD, gap_sigma=GAP_PRIOR_SIGMA_RAD,
           prior_sigma=PRIOR_SIGMA, **kwargs):
     variances = [MEASUREMENT_NOISE_SIGMA_DB**2] * len(samples)
     return solve_joint(samples, variances, PRIOR_MEAN, np.diag(prior_sigma**2), gap_prior, gap_sigma, MOUNTING,
-                       **kwargs)
+                       **{"gate_sigma": SHIPPED_GATE_SIGMA, **kwargs})
 
 
 def test_recovers_the_gap_and_z_within_three_sigma() -> None:

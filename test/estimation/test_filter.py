@@ -29,9 +29,12 @@ from hga_pointing.estimation.measurement import (
 from hga_pointing.model.error_model import Z10, Z11, from_table_units
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import a_to_n, boresight_in_n
+from hga_pointing.sim.world import WorldConfig
 
 MOUNTING = HgaMounting(clock_alpha_rad=np.radians(30.0), cone_beta_rad=np.radians(100.0))
 BETA_S_RAD = np.radians(95.0)
+SHIPPED_GATE_SIGMA = WorldConfig.load(seed=0).models.filter.gate_sigma
+"""The innovation gate of config/models.yaml."""
 LINK_LEVEL_DBM = -130.0
 TABLE3_PRIOR_SIGMA = from_table_units(np.array([1.5, 1.5, 0.3, 3.1, 6.6, 3.1, 13.1, 3.5, 3.1, 0.010, 1.00]))
 """Table 3 a priori 1-sigma, SI (not yet in constants.py/config; see the helper's report)."""
@@ -83,8 +86,14 @@ def pointing_error_deg(z_estimate: np.ndarray, z_true: np.ndarray, obs: Observat
     return math.degrees(math.atan2(np.linalg.norm(np.cross(a, b)), a @ b))
 
 
+def _kf(prior_mean, prior_cov, **kwargs) -> CalibrationFilter:
+    """A filter with the noise the synthetic samples are drawn with and the shipped gate."""
+    settings = {"noise_sigma_db": MEASUREMENT_NOISE_SIGMA_DB, "gate_sigma": SHIPPED_GATE_SIGMA, **kwargs}
+    return CalibrationFilter(MOUNTING, prior_mean, prior_cov, **settings)
+
+
 def small_prior_filter(**kwargs) -> CalibrationFilter:
-    return CalibrationFilter(MOUNTING, PRIOR_MEAN, np.diag(SMALL_PRIOR_SIGMA**2), **kwargs)
+    return _kf(PRIOR_MEAN, np.diag(SMALL_PRIOR_SIGMA**2), **kwargs)
 
 
 def test_numpy_update_equals_filterpy_update_to_1e12() -> None:
@@ -230,7 +239,7 @@ def _filter_after_one_calibration() -> tuple[CalibrationFilter, np.ndarray]:
     rng = np.random.default_rng(12)
     prior_cov = np.diag(SMALL_PRIOR_SIGMA**2)
     z_true = PRIOR_MEAN + SMALL_PRIOR_SIGMA * rng.normal(size=11)
-    kalman = CalibrationFilter(MOUNTING, PRIOR_MEAN, prior_cov)
+    kalman = _kf(PRIOR_MEAN, prior_cov)
     kalman.process(synthetic_calibration(z_true, rng, samples_per_point=5))
     return kalman, prior_cov
 
@@ -296,7 +305,7 @@ def test_iterated_ekf_beats_plain_ekf_from_a_one_degree_error() -> None:
         z_true, observations = _one_degree_case(seed)
         assert pointing_error_deg(PRIOR_MEAN, z_true, observations[0]) == pytest.approx(1.0, abs=1e-3)
         for iterations in errors:
-            kalman = CalibrationFilter(MOUNTING, PRIOR_MEAN, np.diag(TABLE3_PRIOR_SIGMA**2), gate_sigma=1e9,
+            kalman = _kf(PRIOR_MEAN, np.diag(TABLE3_PRIOR_SIGMA**2), gate_sigma=1e9,
                                        backend="numpy")
             kalman.process(observations, iterations=iterations)
             errors[iterations].append(pointing_error_deg(kalman.x, z_true, observations[0]))
@@ -307,8 +316,8 @@ def test_iterated_ekf_beats_plain_ekf_from_a_one_degree_error() -> None:
 
 def test_iterations_one_is_the_plain_ekf() -> None:
     z_true, observations = _one_degree_case(1)
-    plain = CalibrationFilter(MOUNTING, PRIOR_MEAN, np.diag(TABLE3_PRIOR_SIGMA**2))
-    explicit = CalibrationFilter(MOUNTING, PRIOR_MEAN, np.diag(TABLE3_PRIOR_SIGMA**2))
+    plain = _kf(PRIOR_MEAN, np.diag(TABLE3_PRIOR_SIGMA**2))
+    explicit = _kf(PRIOR_MEAN, np.diag(TABLE3_PRIOR_SIGMA**2))
     plain.process(observations[:40])
     results = explicit.process(observations[:40], iterations=1)
     np.testing.assert_array_equal(plain.x, explicit.x)
@@ -321,7 +330,7 @@ def test_global_iteration_converges_from_one_degree_with_the_default_gate() -> N
     """process_global: every seed ends below 0.02 deg, final-pass NIS near 1."""
     for seed in ONE_DEG_SEEDS:
         z_true, observations = _one_degree_case(seed)
-        kalman = CalibrationFilter(MOUNTING, PRIOR_MEAN, np.diag(TABLE3_PRIOR_SIGMA**2), backend="numpy")
+        kalman = _kf(PRIOR_MEAN, np.diag(TABLE3_PRIOR_SIGMA**2), backend="numpy")
         solution = kalman.process_global(observations)
         assert solution.converged
         assert len(solution.results) == len(observations)
@@ -351,15 +360,15 @@ def test_process_noise_grows_the_covariance_between_samples() -> None:
 
 def test_constructor_refuses_bad_configuration() -> None:
     with pytest.raises(ConfigError, match="prior_mean must be 11 finite numbers"):
-        CalibrationFilter(MOUNTING, np.zeros(10), np.eye(11))
+        _kf(np.zeros(10), np.eye(11))
     with pytest.raises(ConfigError, match="prior_cov is not positive semi-definite"):
-        CalibrationFilter(MOUNTING, PRIOR_MEAN, -np.eye(11))
+        _kf(PRIOR_MEAN, -np.eye(11))
     with pytest.raises(ConfigError, match="gate_sigma must be positive"):
-        CalibrationFilter(MOUNTING, PRIOR_MEAN, np.eye(11), gate_sigma=0.0)
+        _kf(PRIOR_MEAN, np.eye(11), gate_sigma=0.0)
     with pytest.raises(ConfigError, match="backend must be"):
-        CalibrationFilter(MOUNTING, PRIOR_MEAN, np.eye(11), backend="cuda")
+        _kf(PRIOR_MEAN, np.eye(11), backend="cuda")
     with pytest.raises(ConfigError, match="z10 \\(k2\\) must be positive"):
-        CalibrationFilter(MOUNTING, np.zeros(11), np.eye(11))
+        _kf(np.zeros(11), np.eye(11))
 
 
 def test_sigma_is_the_root_of_the_covariance_diagonal() -> None:
