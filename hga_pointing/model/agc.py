@@ -1,7 +1,8 @@
 """DSS-14 AGC receiver emulation (memo Sections II, III, IV; Fig. 8 text).
 
 :class:`AgcReceiver` (and :func:`simulate_agc`) turns the **true instantaneous received carrier level**
-in dBm, supplied by the caller at the internal step :attr:`AgcConfig.step_s` (1 s in config/models.yaml), into
+in dBm, supplied by the caller at the internal step :attr:`AgcConfig.step_s` (``agc.step_s`` in
+config/models.yaml), into
 :class:`AgcSample`: pure delay -> second-order underdamped filter (the lag and overshoot of Section IV)
 -> 5-s average of the AGC voltage -> white noise (0.172 dB) -> voltage-to-dB scale factor (Section II)
 -> quantiser; a sample below :attr:`AgcConfig.threshold_dbm` is invalid, reason ``"out of lock"``.
