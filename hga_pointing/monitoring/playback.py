@@ -5,12 +5,14 @@ set.  Three layouts are read:
 
 - a campaign directory (``hga-campaign``'s recorder: an index and one bag per
   pass or cruise segment), its segments in recording order, as one bag;
-- a rosbag2 directory (``metadata.yaml`` plus storage files, MCAP or
-  SQLite3), through the rosbags reader, in log-time order;
-- an ``.mcap`` file, or a directory of ``.mcap`` files without
-  ``metadata.yaml`` (a recording that did not close), record by record with
-  the ``mcap`` stream reader, which keeps every complete chunk and stops at
-  a torn end.
+- an MCAP bag: a rosbag2 directory (``metadata.yaml`` and its splits), a
+  directory of ``.mcap`` files without ``metadata.yaml`` (a recording that did
+  not close), or one ``.mcap`` file, through
+  :class:`hga_pointing.bag.reader.BagReader`, the reader ``hga-bag`` and the
+  reduction use: splits merged in log-time order, and an unclosed or torn
+  split read up to its damage;
+- a rosbag2 directory in SQLite3 storage (``storage_identifier: sqlite3``,
+  which our reader does not read), through the rosbags reader.
 
 :class:`PlaybackClock` is where playback stands and when each message is
 due, under the Foxglove app's playback controls (play, pause, seek, speed).
@@ -23,16 +25,18 @@ recorded CDR bytes, unchanged, with the recorded log time.  Pure Python.
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from hga_pointing.bag import reader as bag_format
+from hga_pointing.bag.format import METADATA_FILE, METADATA_ROOT_KEY
+from hga_pointing.bag.yaml_text import load_yaml
 from hga_pointing.errors import BagError
 from hga_pointing.monitoring.channels import SCHEMA_ENCODING, TopicFilter, graph_schema
 
-METADATA_FILE = "metadata.yaml"
+SQLITE3_STORAGE = "sqlite3"
+"""The rosbag2 storage identifier of a bag read through rosbags."""
 
 
 @dataclass(frozen=True)
@@ -81,14 +85,8 @@ class BagSource:
         if self.path.is_dir() and bag_format.is_campaign_dir(self.path):
             self._campaign_channels()
             return
-        if (self.path / METADATA_FILE).is_file():
-            self._rosbag2 = True
-            stored = self._rosbag2_channels()
-        else:
-            self._rosbag2 = False
-            if not self._mcap_files():
-                raise BagError(f"bag: {self.path} has neither {METADATA_FILE} nor .mcap files")
-            stored = self._mcap_channels()
+        self._sqlite3 = self.path.is_dir() and _storage_identifier(self.path) == SQLITE3_STORAGE
+        stored = self._sqlite3_channels() if self._sqlite3 else self._mcap_channels()
         for topic, (type_name, schema_text) in sorted(stored.items()):
             refusal = self.topic_filter.refusal(topic)
             if refusal is not None:
@@ -119,8 +117,8 @@ class BagSource:
         if not self._segments:
             raise BagError(f"bag: campaign {self.path} has no segment bags")
 
-    # -- rosbag2 directory ------------------------------------------------------
-    def _rosbag2_channels(self) -> dict[str, tuple[str, str]]:
+    # -- SQLite3 rosbag2 directory: rosbags -----------------------------------------
+    def _sqlite3_channels(self) -> dict[str, tuple[str, str]]:
         from rosbags.interfaces import MessageDefinitionFormat
         from rosbags.rosbag2 import Reader
 
@@ -135,7 +133,7 @@ class BagSource:
             raise BagError(f"bag: cannot read {self.path}: {exc}") from exc
         return stored
 
-    def _rosbag2_messages(self, start_ns: int | None) -> Iterator[BagMessage]:
+    def _sqlite3_messages(self, start_ns: int | None) -> Iterator[BagMessage]:
         from rosbags.rosbag2 import Reader
 
         with Reader(self.path) as reader:
@@ -145,50 +143,26 @@ class BagSource:
             for connection, log_time_ns, payload in reader.messages(connections=wanted, start=start_ns):
                 yield BagMessage(connection.topic, int(log_time_ns), bytes(payload))
 
-    # -- bare MCAP ----------------------------------------------------------------
-    def _mcap_files(self) -> list[Path]:
-        if self.path.is_file():
-            return [self.path] if self.path.suffix == ".mcap" else []
-        return sorted(self.path.glob("*.mcap"))
-
-    def _mcap_records(self) -> Iterator[object]:
-        from mcap.exceptions import McapError
-        from mcap.stream_reader import StreamReader
-
-        for file_path in self._mcap_files():
-            with file_path.open("rb") as stream:
-                try:
-                    yield from StreamReader(stream).records
-                except (McapError, EOFError, ValueError, struct.error):
-                    continue  # torn end of a recording that did not close: keep what came before
+    # -- MCAP: the bag reader ----------------------------------------------------------
+    def _reader(self) -> bag_format.BagReader:
+        if self.path.is_dir() and not (self.path / METADATA_FILE).is_file() \
+                and not bag_format.split_files(self.path):
+            raise BagError(f"bag: {self.path} has neither {METADATA_FILE} nor .mcap files")
+        try:
+            return bag_format.BagReader(self.path, allow_unclosed=True)
+        except BagError as exc:
+            raise BagError(f"bag: cannot read {self.path}: {exc}") from None
 
     def _mcap_channels(self) -> dict[str, tuple[str, str]]:
-        from mcap.records import Channel, Schema
-
-        schemas: dict[int, Schema] = {}
-        stored: dict[str, tuple[str, str]] = {}
-        for record in self._mcap_records():
-            if isinstance(record, Schema):
-                schemas[record.id] = record
-            elif isinstance(record, Channel) and record.topic not in stored:
-                schema = schemas.get(record.schema_id)
-                if schema is None:
-                    continue
-                text = schema.data.decode("utf-8") if schema.encoding == SCHEMA_ENCODING else ""
-                stored[record.topic] = (schema.name, text)
-        return stored
+        self._bag = self._reader()
+        return {name: (topic.type_name, topic.schema_text if topic.schema_encoding == SCHEMA_ENCODING else "")
+                for name, topic in self._bag.info.topics.items() if topic.type_name}
 
     def _mcap_messages(self, start_ns: int | None) -> Iterator[BagMessage]:
-        from mcap.records import Channel, Message
-
-        topics: dict[int, str] = {}
-        for record in self._mcap_records():
-            if isinstance(record, Channel):
-                topics[record.id] = record.topic
-            elif isinstance(record, Message):
-                topic = topics.get(record.channel_id)
-                if topic in self.channels and (start_ns is None or record.log_time >= start_ns):
-                    yield BagMessage(topic, int(record.log_time), bytes(record.data))
+        if not self.channels:
+            return
+        for message in self._bag.messages(topics=self.channels, start_ns=start_ns):
+            yield BagMessage(message.topic, message.log_time_ns, message.data)
 
     def messages(self, start_ns: int | None = None) -> Iterator[BagMessage]:
         """Every served message logged at ``start_ns`` or later, in recorded order.
@@ -198,7 +172,7 @@ class BagSource:
         """
         if self._segments:
             return (m for segment in self._segments for m in segment.messages(start_ns))
-        return self._rosbag2_messages(start_ns) if self._rosbag2 else self._mcap_messages(start_ns)
+        return self._sqlite3_messages(start_ns) if self._sqlite3 else self._mcap_messages(start_ns)
 
     def time_range_ns(self) -> tuple[int, int]:
         """Log times of the first and the last served message ((0, 0) for none)."""
@@ -210,6 +184,15 @@ class BagSource:
             first = message.log_time_ns if first is None else min(first, message.log_time_ns)
             last = message.log_time_ns if last is None else max(last, message.log_time_ns)
         return (first, last) if first is not None and last is not None else (0, 0)
+
+
+def _storage_identifier(directory: Path) -> str:
+    """The ``storage_identifier`` of a rosbag2 directory's metadata.yaml ("" without a readable one)."""
+    try:
+        document = load_yaml((directory / METADATA_FILE).read_text(encoding="utf-8"))
+        return str(document[METADATA_ROOT_KEY]["storage_identifier"])
+    except Exception:  # noqa: BLE001 - no metadata or not rosbag2's: the MCAP reader says what is wrong
+        return ""
 
 
 @dataclass
