@@ -116,7 +116,7 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     # remember the signal: the executor then leaves spin() at a point of its own choosing.  A
     # KeyboardInterrupt raised at whatever bytecode the main thread is at could land inside the
     # executor's wait, between entering an entity's handle and registering its exit, and leave
-    # the handle in use for ever: destroy_node then hangs, and the node has to be killed.
+    # the handle marked in use: rclpy then defers its destruction past destroy_node, for ever.
     def _on_sigint(*_: object) -> None:
         interrupts.append(time.monotonic())
         if not initialised or len(interrupts) > 1:

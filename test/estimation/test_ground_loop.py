@@ -74,11 +74,6 @@ def _replay(loop: GroundLoop, calls: list[tuple[str, tuple[Any, ...]]]) -> list[
 
 
 @pytest.fixture(scope="module")
-def world() -> WorldConfig:
-    return WorldConfig.load(seed=3)
-
-
-@pytest.fixture(scope="module")
 def recorded(world: WorldConfig) -> tuple[campaign.CampaignRun, RecordingLoop]:
     """Two shortened calibrations of the offline campaign, every loop call recorded."""
     made: list[RecordingLoop] = []
