@@ -26,7 +26,7 @@ from hga_pointing import topics
 from hga_pointing.errors import BagError, HgaError
 from hga_pointing.estimation.pass_types import PassResult, PassSettings
 from hga_pointing.estimation.pipeline import CalibrationPass
-from hga_pointing.records import agc_record, attitude_record, gimbal_record, nav_record, status_record
+from hga_pointing.records import agc_record, attitude_record, gimbal_record, nav_record, stamp_s, status_record
 from hga_pointing.sequencing.actions import CalibrationPlan, Phase
 from hga_pointing.sim.world import WorldConfig
 
@@ -53,10 +53,6 @@ _RECORD: dict[str, tuple[str, Callable[[Any], Any]]] = {
 
 def _vector(params: Any) -> NDArray[np.float64]:
     return np.array([*params.z1_to_z9_rad, params.z10_per_rad, params.z11_dbm], dtype=float)
-
-
-def _stamp(header: Any) -> float:
-    return float(header.stamp.sec) + float(header.stamp.nanosec) * 1e-9
 
 
 class PassInputs:
@@ -257,7 +253,7 @@ class BagReduction:
             prior_mean = _vector(msg.value)
             prior_cov = np.array(msg.covariance, dtype=float).reshape(11, 11)
             backlash = (float(msg.external_backlash_boom_rad), float(msg.external_backlash_dish_rad))
-            calibration = CalibrationPass(self._plan(number, _stamp(msg.header)), prior_mean, prior_cov,
+            calibration = CalibrationPass(self._plan(number, stamp_s(msg.header)), prior_mean, prior_cov,
                                           self.settings, backlash, _gap_sigma(msg))
             if number in self.ends:
                 calibration.end(self.ends[number])
@@ -268,7 +264,7 @@ class BagReduction:
         elif msg.final and self.current is not None and number == self.current.calibration.plan.number:
             self.current.recorded = msg
             if self.current.calibration.end_s is None:
-                self.current.calibration.end(_stamp(msg.header))
+                self.current.calibration.end(stamp_s(msg.header))
             if self.current.calibration.complete(self.last_agc_s):
                 self._close()
         elif msg.final:
@@ -347,7 +343,7 @@ def needs_decoding(topic: str, data: bytes) -> bool:
 
 def pass_ends(estimates: Iterable[Any]) -> dict[int, float]:
     """End stamp of every calibration with a final ``CalibrationEstimate`` among ``estimates``."""
-    return {int(msg.calibration_number): _stamp(msg.header) for msg in estimates
+    return {int(msg.calibration_number): stamp_s(msg.header) for msg in estimates
             if msg.final and int(msg.calibration_number) != 0}
 
 

@@ -33,6 +33,7 @@ from hga_pointing.model.earth_track import earth_track
 from hga_pointing.model.error_model import PARAMETER_NAMES, from_table_units, to_table_units
 from hga_pointing.model.pointing import Solution
 from hga_pointing.model.trajectory import Trajectory
+from hga_pointing.records import stamp_s
 from hga_pointing.report import figures
 from hga_pointing.report.mercury import THRESHOLDS_DEG, mercury_pointing
 from hga_pointing.report.tables import (
@@ -85,10 +86,6 @@ class ReportSource:
     pass_bags: list[Path] = field(default_factory=list)
 
 
-def _stamp_s(header: Any) -> float:
-    return float(header.stamp.sec) + float(header.stamp.nanosec) * 1e-9
-
-
 def calibration_from_pass_bag(bag_dir: Path) -> dict[str, Any]:
     """A minimal calibration record from a pass bag's last ``/ground/calibration/estimate``.
 
@@ -113,7 +110,7 @@ def calibration_from_pass_bag(bag_dir: Path) -> dict[str, Any]:
 
     cov = np.array(last.covariance, dtype=float).reshape(11, 11)
     scale = from_table_units(np.ones(11))
-    time_s = _stamp_s(last.header)
+    time_s = stamp_s(last.header)
     prior = getattr(last, "prior_covariance", None)  # absent from bags recorded before it was kept
     return {"number": int(last.calibration_number), "day": math.floor(time_s / SECONDS_PER_DAY),
             "estimate": table(last.value), "sigma": table(last.sigma), "truth": None,

@@ -31,6 +31,7 @@ from hga_pointing.bag.reader import BagReader
 from hga_pointing.errors import CommandError, HgaError
 from hga_pointing.model.error_model import PARAMETER_NAMES, from_table_units
 from hga_pointing.model.pointing import Solution
+from hga_pointing.records import stamp_s
 from hga_pointing.sequencing.legs import build_pattern, expected_direction
 from hga_pointing.sequencing.transients import SlewWindow, reject_transients
 from hga_pointing.sim.world import (
@@ -131,10 +132,6 @@ def _rejected_reasons(world: WorldConfig, times: FloatArray, values: FloatArray,
     return result.reasons
 
 
-def _stamp_s(header: Any) -> float:
-    return float(header.stamp.sec) + float(header.stamp.nanosec) * 1e-9
-
-
 def trace_from_bag(world: WorldConfig, bag_dir: Path | str, label: str | None = None) -> PassTrace:
     """The AGC and gimbal series of one pass bag (unclosed bags are read up to their damage).
 
@@ -148,7 +145,7 @@ def trace_from_bag(world: WorldConfig, bag_dir: Path | str, label: str | None = 
     wanted = [topics.AGC_X.name, topics.GIMBAL_TELEMETRY.name, topics.GIMBAL_TRUTH.name]
     for message in reader.messages(wanted):
         msg = reader.decode(message)
-        t = _stamp_s(msg.header)
+        t = stamp_s(msg.header)
         if message.topic == topics.AGC_X.name:
             agc.append((t, float(msg.signal_dbm), bool(msg.valid), str(msg.invalid_reason)))
         elif message.topic == topics.GIMBAL_TELEMETRY.name:
