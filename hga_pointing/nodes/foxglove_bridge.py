@@ -44,6 +44,7 @@ from hga_pointing.monitoring.channels import (
 from hga_pointing.monitoring.playback import BagSource, PlaybackClock
 from hga_pointing.nodes.common import Health, HgaNode, ParamSpec, qos_profile
 from hga_pointing.nodes.process import run_node
+from hga_pointing.records import stamp_ns
 
 PARAMS = (
     ParamSpec("host", "127.0.0.1", "address to serve on; loopback only unless allow_non_loopback", read_only=True),
@@ -239,7 +240,7 @@ class FoxgloveBridge(HgaNode):
     # -- relay ----------------------------------------------------------------------
     def _on_clock(self, message: Any) -> None:
         """Live, sim_time: /clock is the server time (the ``time`` capability) and the relay's log time."""
-        self._sim_ns = message.clock.sec * 1_000_000_000 + message.clock.nanosec
+        self._sim_ns = stamp_ns(message.clock)
         self._server.broadcast_time(self._sim_ns)
 
     def _log_time_ns(self) -> int:
