@@ -164,3 +164,31 @@ def test_the_launch_file_names_every_process_and_finds_its_parameters_beside_its
                for call in nodes)
     assert "os.path.dirname(os.path.abspath(__file__)), 'params.yaml'" in text
     assert str(tmp_path) not in text and "/tmp" not in text
+
+
+def test_the_clock_waits_until_each_writer_has_matched_its_readers() -> None:
+    """A subscription in the ROS graph is not a match: until the publisher node reports (on its
+    /diagnostics) that its writer has matched every required reader, the pair is still missing."""
+    from types import SimpleNamespace
+
+    from hga_pointing.cli.orchestrator import GraphWatcher, NodeHealth
+
+    class Graph:
+        def get_subscriptions_info_by_topic(self, topic: str) -> list[SimpleNamespace]:
+            return [SimpleNamespace(node_name="dss14_agc"), SimpleNamespace(node_name="recorder")]
+
+        def get_publishers_info_by_topic(self, topic: str) -> list[SimpleNamespace]:
+            return [SimpleNamespace(node_name="aps_emulator"), SimpleNamespace(node_name="ros2_cli")]
+
+    required = {"dss14_agc": ("/truth/aps",), "recorder": ("/truth/aps",)}
+    publishers = frozenset({"aps_emulator", "dss14_agc", "recorder"})
+    watcher = SimpleNamespace(node=Graph(), health={})
+    assert GraphWatcher.missing_matches(watcher, required, publishers) == [  # type: ignore[arg-type]
+        "aps_emulator's writer of /truth/aps (0 of 2 readers matched)"]
+    watcher.health["aps_emulator"] = NodeHealth("idle", {"/truth/aps.subscribers": "1"}, 1.0)
+    assert GraphWatcher.missing_matches(watcher, required, publishers) == [  # type: ignore[arg-type]
+        "aps_emulator's writer of /truth/aps (1 of 2 readers matched)"]
+    watcher.health["aps_emulator"] = NodeHealth("idle", {"/truth/aps.subscribers": "2"}, 2.0)
+    assert GraphWatcher.missing_matches(watcher, required, publishers) == []  # type: ignore[arg-type]
+    assert GraphWatcher.missing_matches(watcher, {"calibration": ("/truth/aps",)}, publishers) == [  # type: ignore[arg-type]
+        "calibration <- /truth/aps"]

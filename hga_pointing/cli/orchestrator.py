@@ -224,6 +224,12 @@ class NodeHealth:
     def published(self, topic: str) -> int:
         return int(self.values.get(f"{topic}.published", "0"))
 
+    def matched_subscribers(self, topic: str) -> int | None:
+        """How many subscriptions this node's publisher of ``topic`` has matched, from its own
+        rmw "matched" event (None: the node does not report that topic)."""
+        value = self.values.get(f"{topic}.subscribers")
+        return None if value is None else int(value)
+
 
 def node_problems(started: list[str], health: dict[str, NodeHealth]) -> list[str]:
     """Why the nodes of a campaign that ran to its end did not make it a result; empty when they did.
@@ -415,24 +421,45 @@ class GraphWatcher:
         lines, self.lines = self.lines, []
         return lines
 
-    def missing_matches(self, required: dict[str, tuple[str, ...]]) -> list[str]:
-        """``node -> topics`` it must subscribe to: the pairs not matched yet in the ROS graph."""
+    def missing_matches(self, required: dict[str, tuple[str, ...]], publishers: frozenset[str] = frozenset()
+                        ) -> list[str]:
+        """``node -> topics`` it must subscribe to: the pairs not matched yet.
+
+        A subscription in the ROS graph is not yet a match: DDS matches each writer with each
+        reader on its own, and a volatile writer sends nothing to a reader it has not matched.
+        Under load that takes seconds, and the first step's messages were then lost to the
+        station (it started its averages late, and the campaign was no longer the offline
+        one).  So each publisher node of ``publishers`` (the nodes of the campaign) must also
+        report, on /diagnostics, that its writer of the topic has matched at least as many
+        subscriptions as there are required readers.
+        """
         missing = []
+        readers: dict[str, int] = {}
         for node, names in required.items():
             for topic in names:
                 subscribers = {info.node_name for info in self.node.get_subscriptions_info_by_topic(topic)}
                 if node not in subscribers:
                     missing.append(f"{node} <- {topic}")
-        return missing
+                readers[topic] = readers.get(topic, 0) + 1
+        for topic, wanted in sorted(readers.items()):
+            for info in self.node.get_publishers_info_by_topic(topic):
+                if info.node_name not in publishers:
+                    continue
+                seen = self.health.get(info.node_name)
+                matched = None if seen is None else seen.matched_subscribers(topic)
+                if seen is None or (matched is not None and matched < wanted):
+                    missing.append(f"{info.node_name}'s writer of {topic} ({0 if matched is None else matched} "
+                                   f"of {wanted} readers matched)")
+        return sorted(set(missing))
 
     def wait_for_matches(self, required: dict[str, tuple[str, ...]], timeout_s: float,
-                         alive: Any = None) -> None:
+                         alive: Any = None, publishers: frozenset[str] = frozenset()) -> None:
         """Spin until every node in ``required`` subscribes to its topics (the
         recorder finds topics by periodic discovery), so that nothing stamped
         after the clock starts is missed; GraphError naming the rest on timeout."""
         deadline = time.monotonic() + timeout_s
         while True:
-            missing = self.missing_matches(required)
+            missing = self.missing_matches(required, publishers)
             if not missing:
                 return
             if alive is not None:
@@ -548,7 +575,8 @@ def run_graph_campaign(args: Any) -> int:
         for p in processes:
             if p.executable != "mission_clock":
                 start(p)
-        watcher.wait_for_matches(required_subscriptions(processes), STARTUP_TIMEOUT_S, alive)
+        watcher.wait_for_matches(required_subscriptions(processes), STARTUP_TIMEOUT_S, alive,
+                                 publishers=frozenset(p.executable for p in processes))
         for p in processes:
             if p.executable == "mission_clock":
                 start(p)
