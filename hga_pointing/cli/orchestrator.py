@@ -421,8 +421,7 @@ class GraphWatcher:
         lines, self.lines = self.lines, []
         return lines
 
-    def missing_matches(self, required: dict[str, tuple[str, ...]], publishers: frozenset[str] = frozenset()
-                        ) -> list[str]:
+    def missing_matches(self, required: dict[str, tuple[str, ...]], publishers: frozenset[str]) -> list[str]:
         """``node -> topics`` it must subscribe to: the pairs not matched yet.
 
         A subscription in the ROS graph is not yet a match: DDS matches each writer with each
@@ -452,8 +451,8 @@ class GraphWatcher:
                                    f"of {wanted} readers matched)")
         return sorted(set(missing))
 
-    def wait_for_matches(self, required: dict[str, tuple[str, ...]], timeout_s: float,
-                         alive: Any = None, publishers: frozenset[str] = frozenset()) -> None:
+    def wait_for_matches(self, required: dict[str, tuple[str, ...]], publishers: frozenset[str], timeout_s: float,
+                         alive: Any = None) -> None:
         """Spin until every node in ``required`` subscribes to its topics (the
         recorder finds topics by periodic discovery), so that nothing stamped
         after the clock starts is missed; GraphError naming the rest on timeout."""
@@ -575,8 +574,8 @@ def run_graph_campaign(args: Any) -> int:
         for p in processes:
             if p.executable != "mission_clock":
                 start(p)
-        watcher.wait_for_matches(required_subscriptions(processes), STARTUP_TIMEOUT_S, alive,
-                                 publishers=frozenset(p.executable for p in processes))
+        watcher.wait_for_matches(required_subscriptions(processes), frozenset(p.executable for p in processes),
+                                 STARTUP_TIMEOUT_S, alive)
         for p in processes:
             if p.executable == "mission_clock":
                 start(p)
