@@ -454,8 +454,10 @@ class GraphWatcher:
     def wait_for_matches(self, required: dict[str, tuple[str, ...]], publishers: frozenset[str], timeout_s: float,
                          alive: Any = None) -> None:
         """Spin until every node in ``required`` subscribes to its topics (the
-        recorder finds topics by periodic discovery), so that nothing stamped
-        after the clock starts is missed; GraphError naming the rest on timeout."""
+        recorder finds topics by periodic discovery) and the writers of
+        ``publishers`` have matched those readers (:meth:`missing_matches`), so
+        that nothing stamped after the clock starts is missed; GraphError naming
+        the rest on timeout."""
         deadline = time.monotonic() + timeout_s
         while True:
             missing = self.missing_matches(required, publishers)
@@ -464,7 +466,7 @@ class GraphWatcher:
             if alive is not None:
                 alive()
             if time.monotonic() > deadline:
-                raise GraphError(f"the graph did not come up within {timeout_s:.0f} s: not yet subscribed: "
+                raise GraphError(f"the graph did not come up within {timeout_s:.0f} s: not yet matched: "
                                    + ", ".join(missing))
             self.spin(0.2)
 
