@@ -23,9 +23,9 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- filterpy, jplephem, de421, mcap, rosbags, foxglove-sdk and websockets have no rosdep
-       key this package relies on: requirements-runtime.txt pins them for pip
-       (README, "For users with a normal ROS 2 install"). -->
+  <!-- filterpy, jplephem, de421, mcap, rosbags, foxglove-sdk, websockets, dask, distributed
+       and tqdm have no rosdep key this package relies on: requirements-runtime.txt pins them
+       for pip (README, "For users with a normal ROS 2 install"). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -284,7 +284,7 @@ def bench_offline(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
 
 def bench_monte_carlo(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     """Campaigns per second at increasing run counts and worker counts (scaling in runs and in cores)."""
-    from hga_pointing.estimation.campaign import run_monte_carlo
+    from hga_pointing.estimation.monte_carlo import run_monte_carlo
     from hga_pointing.sequencing.actions import SequencerConfig
     from hga_pointing.sim.world import WorldConfig
 
@@ -296,10 +296,11 @@ def bench_monte_carlo(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
         for workers in cfg.mc_workers:
             walls, per_campaign = [], []
             for _ in range(repeats):
-                mc = run_monte_carlo(world, runs, seq, draw_from_prior=True, workers=workers)
-                walls.append(mc["wall_time_s"])
-                per_campaign += mc["campaign_wall_time_s"]
-            points.append({"runs": runs, "workers": workers, "wall_time_s": spread(walls),
+                mc = run_monte_carlo(world, runs, seq, draw_from_prior=True, workers=workers, progress=False)
+                walls.append(mc["timing"]["wall_time_s"])
+                per_campaign += mc["timing"]["campaign_wall_time_s"]
+            points.append({"runs": runs, "workers": workers, "engine": mc["engine"]["kind"],
+                           "wall_time_s": spread(walls),
                            "campaigns_per_s": spread([runs / w for w in walls]),
                            "wall_s_per_campaign": statistics.median(walls) / runs,
                            "one_campaign_cpu_wall_s": spread(per_campaign)})
@@ -311,8 +312,10 @@ def bench_monte_carlo(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
         "ideal_core_speedup": wn / w1,
         "core_efficiency": by[(hi, wn)] / by[(hi, w1)] / (wn / w1),
         "throughput_ratio_max_to_min_runs_all_workers": by[(hi, wn)] / by[(lo, wn)],
-        "note": "linear in runs = throughput independent of the run count (ratio 1); linear in cores = "
-                "efficiency 1; the lead's work shares the two cores, so efficiency < 1 partly measures that",
+        "note": "1 worker: a loop in this process; more: a Dask LocalCluster of that many single-threaded "
+                "worker processes, its start-up (about a second per worker) inside the timed span. Linear in "
+                "runs = throughput independent of the run count (ratio 1); linear in cores = efficiency 1; the "
+                "client's work shares the cores, so efficiency < 1 partly measures that",
     }
     return {
         "configuration": {"seed": 0, "draw_from_prior": True, "calibrations_per_campaign": cfg.mc_max_calibrations,
@@ -330,8 +333,8 @@ def bench_monte_carlo(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
 
 def bench_monte_carlo_pooled(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     """Filter consistency over several seeds: full campaigns, truth drawn from the Table 3 prior."""
-    from hga_pointing.estimation.campaign import run_monte_carlo
     from hga_pointing.estimation.consistency import pooled_consistency
+    from hga_pointing.estimation.monte_carlo import run_monte_carlo
     from hga_pointing.sim.world import WorldConfig
 
     t0 = time.perf_counter()

@@ -22,23 +22,17 @@ from hga_pointing.cli.campaign_options import (
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.summary import summary_lines, unmeasured_calibrations
 from hga_pointing.ros_env import stop_on_sigint
+from hga_pointing.sequencing.actions import SequencerConfig
+from hga_pointing.sim.world import WorldConfig
 
 
 def run_offline_cli(args: argparse.Namespace) -> int:
-    from hga_pointing.estimation.campaign import run_monte_carlo, run_offline
+    from hga_pointing.estimation.campaign import run_offline
 
     world = load_world(args)
     seq = sequencer_config(args)
     if args.monte_carlo:
-        mc = run_monte_carlo(world, args.monte_carlo, seq, draw_from_prior=args.truth is None, workers=args.workers)
-        print(f"Monte Carlo: {mc['runs']} runs on {mc['workers']} workers in {mc['wall_time_s']:.1f} s")
-        print("cal   mean NEES   95% band (11 dof)")
-        for c in mc["calibrations"]:
-            lo, hi = c["band_95"]
-            print(f"{c['number']:3d}   {c['mean_nees']:8.2f}   [{lo:.2f}, {hi:.2f}] {'ok' if c['in_band'] else 'OUT'}")
-        if args.json:
-            write_json(args.json, {"monte_carlo": mc, "sources": world.sources, "seed": world.seed})
-        return 0
+        return monte_carlo_cli(args, world, seq)
     progress = None if args.quiet else (lambda line: print(line, flush=True))
     wall0 = time.perf_counter()
     run = run_offline(world, seq, progress, args.max_calibrations)
@@ -53,6 +47,34 @@ def run_offline_cli(args: argparse.Namespace) -> int:
     for problem in problems:
         print(f"hga-campaign: not a result: {problem}", file=sys.stderr)
     return EXIT_NOT_MEASURED if problems else 0
+
+
+def monte_carlo_cli(args: argparse.Namespace, world: WorldConfig, seq: SequencerConfig) -> int:
+    """``--monte-carlo N``: the runs on the engine, the NEES table, the encounter scatter, failed runs."""
+    from hga_pointing.engine import resolve_engine
+    from hga_pointing.estimation.monte_carlo import run_monte_carlo
+
+    engine = resolve_engine(args.scheduler, args.workers)
+    mc = run_monte_carlo(world, args.monte_carlo, seq, draw_from_prior=args.truth is None, engine=engine,
+                         progress=None if not args.quiet else False, max_calibrations=args.max_calibrations)
+    where = engine.scheduler or ("this process" if engine.in_process else f"a LocalCluster of {engine.workers}")
+    print(f"Monte Carlo: {mc['runs_completed']} of {mc['runs']} runs on {where} "
+          f"in {mc['timing']['wall_time_s']:.1f} s")
+    print("cal   mean NEES   95% band (11 dof)")
+    for c in mc["calibrations"]:
+        lo, hi = c["band_95"]
+        print(f"{c['number']:3d}   {c['mean_nees']:8.2f}   [{lo:.2f}, {hi:.2f}] {'ok' if c['in_band'] else 'OUT'}")
+    for name, enc in mc["encounters"].items():
+        p, m = enc["predicted"], enc["monte_carlo"]
+        print(f"{name}: 3-sigma semi-major predicted {p['ellipse_3sigma_semimajor_arcmin']:.2f} arcmin, "
+              f"Monte Carlo {m['ellipse_3sigma_semimajor_arcmin']:.2f}; RMS/predicted sigma dish "
+              f"{enc['rms_over_predicted']['dish']:.2f}, cross-dish {enc['rms_over_predicted']['cross_dish']:.2f} "
+              f"(standard error {enc['standard_error_of_ratio']:.2f}, {enc['runs']} runs)")
+    if args.json:
+        write_json(args.json, {"monte_carlo": mc, "sources": world.sources, "seed": world.seed})
+    for failed in mc["failed_runs"]:
+        print(f"hga-campaign: Monte Carlo run {failed['run']} failed: {failed['error']}", file=sys.stderr)
+    return EXIT_NOT_MEASURED if mc["failed_runs"] else 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,7 +17,8 @@ from hga_pointing.sim.world import WorldConfig
 
 EXIT_NOT_MEASURED = 3
 """Exit status of a campaign that ran to its end but is not a result: a calibration used no
-samples, or (graph) a node never ran or never published one of its outputs."""
+samples, (graph) a node never ran or never published one of its outputs, or (Monte Carlo) a run
+failed (kept in the JSON with its error)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,7 +37,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     parser.add_argument("--monte-carlo", type=int, metavar="N", default=0,
                         help="N offline runs over all cores, truth drawn from the prior unless --truth is given")
-    parser.add_argument("--workers", type=int, default=None, help="Monte Carlo worker processes (default: all cores)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="Monte Carlo: worker processes of the local Dask cluster (default: the usable cores; "
+                             "1: no cluster, in this process)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help="Monte Carlo: run on the Dask cluster of this scheduler (tcp://host:8786; default: "
+                             "$DASK_SCHEDULER_ADDRESS, else a local cluster)")
     parser.add_argument("--json", type=Path, help="write the results here")
     parser.add_argument("--max-calibrations", type=int, default=None, help="stop after this many calibrations")
     parser.add_argument("--short", type=int, metavar="POINTS", default=None,

@@ -16,7 +16,6 @@ Results per calibration (JSON keys, Table 3 units): ``number``, ``day``,
 from __future__ import annotations
 
 import math
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -25,22 +24,28 @@ from typing import Any
 import numpy as np
 
 from hga_pointing import constants as memo
-from hga_pointing.config import Truth
-from hga_pointing.constants import SECONDS_PER_DAY
+from hga_pointing.constants import ARCMIN, SECONDS_PER_DAY
 from hga_pointing.errors import CommandError
+from hga_pointing.estimation.accuracy import G_X, G_Y
 from hga_pointing.estimation.ground import GroundSegment
 from hga_pointing.estimation.ground_loop import TELEMETRY_PERIOD_S, GroundKnowledge, GroundLoop, PassClosed, PassOpened
 from hga_pointing.estimation.information import pass_information
 from hga_pointing.estimation.pass_types import PassResult, PassSettings
-from hga_pointing.estimation.scoring import accuracy_at, boresight_error, budget_at, nees, truth_vector
+from hga_pointing.estimation.scoring import (
+    accuracy_at,
+    boresight_error,
+    budget_at,
+    knowledge_error_at,
+    nees,
+    truth_vector,
+)
 from hga_pointing.model.compensation import gimbal_compensation
-from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, covariance_to_table_units, to_table_units
+from hga_pointing.model.error_model import PARAMETER_NAMES, covariance_to_table_units, to_table_units
 from hga_pointing.model.pointing import Solution
 from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.records import AttitudeRecord, GimbalRecord, NavRecord, on_the_wire, wire_time_s
 from hga_pointing.sequencing.acquisition import AcquisitionResult
 from hga_pointing.sequencing.actions import IssueCommand, RequestJump, SequencerConfig
-from hga_pointing.sim import seeds
 from hga_pointing.sim.clock import MissionClock, campaign_end_days, campaign_start_days
 from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.station import Dss14Station
@@ -53,7 +58,6 @@ from hga_pointing.sim.world import (
     make_aps,
     make_attitude,
 )
-from hga_pointing.workers import process_pool
 
 STEP_S = TELEMETRY_PERIOD_S
 """Sim-time step of the loop = the telemetry period of the graph."""
@@ -183,7 +187,10 @@ def finish_reports(world: WorldConfig, truth_signal: TruthSignal, navigation: Na
         if source is None:
             continue
         res = results[source["index"]]
-        acc = accuracy_at(world, _nav_for_day(navigation, day), Solution(source["solution"]), res.cov, res.mean)
+        nav_encounter = _nav_for_day(navigation, day)
+        acc = accuracy_at(world, nav_encounter, Solution(source["solution"]), res.cov, res.mean)
+        error_g = knowledge_error_at(world, nav_encounter, Solution(source["solution"]), res.mean,
+                                     world.truth.z_si)
         encounters[name] = {
             "day": day, "from_calibration": source["number"],
             "ellipse_1sigma_semimajor_arcmin": acc.ellipse_1sigma.semi_major_arcmin,
@@ -191,6 +198,10 @@ def finish_reports(world: WorldConfig, truth_signal: TruthSignal, navigation: Na
             "ellipse_3sigma_semimajor_arcmin": acc.ellipse_3sigma.semi_major_arcmin,
             "sigma_dish_arcmin": acc.sigma_dish_arcmin, "sigma_cross_dish_arcmin": acc.sigma_cross_dish_arcmin,
             "ellipse_orientation_deg": math.degrees(acc.ellipse_1sigma.orientation_rad),
+            "covariance_g_rad2": acc.covariance_g_rad2.tolist(),
+            # what the ellipse describes, for this truth: J (z^ - z) at the encounter (Fig. 10)
+            "knowledge_error_dish_arcmin": float(error_g[G_Y]) / ARCMIN,
+            "knowledge_error_cross_dish_arcmin": float(error_g[G_X]) / ARCMIN,
         }
     last = reports[-1]
     return {
@@ -319,76 +330,3 @@ def run_offline(world: WorldConfig, sequencer_config: SequencerConfig | None = N
             sim_time += clock.now_s - t
     summary = finish_reports(world, truth_signal, scoring_navigation, reports, loop.ground.results)
     return CampaignRun(world.seed, reports, summary, time.perf_counter() - wall0, sim_time, list(loop.ground.results))
-
-
-# --- Monte Carlo ---------------------------------------------------------------------
-
-
-def draw_truth(world: WorldConfig, run: int) -> Truth:
-    """A truth drawn from the prior (z1..z10), z11 offsets N(0, 1 dBm) per calibration."""
-    rng = seeds.generator(world.seed, "monte_carlo", run)
-    z = rng.multivariate_normal(world.prior_mean, world.prior_cov)
-    z[Z11] = 0.0
-    offsets = {c.number: float(rng.normal(0.0, 1.0)) for c in world.schedule.calibrations}
-    return Truth(z, offsets, 1.0)
-
-
-def _mc_run(args: tuple[WorldConfig, int, SequencerConfig | None, bool]) -> dict[str, Any]:
-    world, run, seq_conf, draw = args
-    w = world.with_seed(world.seed * 1000 + run)
-    if draw:
-        w = w.with_truth(draw_truth(world, run))
-    result = run_offline(w, seq_conf)
-    return {"run": run, "nees": [c["nees"] for c in result.calibrations],
-            "normalised_error": [[(c["estimate"][k] - c["truth"][k]) / c["sigma"][k] for k in PARAMETER_NAMES]
-                                 for c in result.calibrations],
-            "contradicted": [bool((c.get("contradiction") or {}).get("contradicted")) for c in result.calibrations],
-            "searched": [c.get("acquisition") is not None for c in result.calibrations],
-            "acquired": [bool((c.get("acquisition") or {}).get("found")) for c in result.calibrations],
-            "numbers": [c["number"] for c in result.calibrations],
-            "final_boresight_error_deg": (result.calibrations[-1]["boresight_error_deg"]
-                                          if result.calibrations else None),
-            "wall_time_s": result.wall_time_s}
-
-
-def nees_band(runs: int, dof: int = N_PARAMS, confidence: float = 0.95) -> tuple[float, float]:
-    """The two-sided chi-square band of the mean NEES over ``runs`` runs."""
-    from scipy import stats  # imported here: scipy.stats costs a third of hga-reduce's start-up
-
-    lo = stats.chi2.ppf((1.0 - confidence) / 2.0, dof * runs) / runs
-    hi = stats.chi2.ppf(1.0 - (1.0 - confidence) / 2.0, dof * runs) / runs
-    return float(lo), float(hi)
-
-
-def run_monte_carlo(world: WorldConfig, runs: int, sequencer_config: SequencerConfig | None = None,
-                    draw_from_prior: bool = True, workers: int | None = None) -> dict[str, Any]:
-    """``runs`` campaigns spread over all cores; mean NEES per calibration with its band."""
-    wall0 = time.perf_counter()
-    jobs = [(world, run, sequencer_config, draw_from_prior) for run in range(runs)]
-    workers = workers or os.cpu_count() or 1
-    if workers == 1:
-        outcomes = [_mc_run(job) for job in jobs]
-    else:
-        with process_pool(workers, ["hga_pointing.estimation.campaign"]) as pool:
-            outcomes = list(pool.map(_mc_run, jobs))
-    numbers = outcomes[0]["numbers"]
-    nees_matrix = np.array([o["nees"] for o in outcomes], dtype=float)
-    lo, hi = nees_band(runs)
-    per_cal = []
-    for k, number in enumerate(numbers):
-        mean_nees = float(np.mean(nees_matrix[:, k]))
-        per_cal.append({"number": number, "mean_nees": mean_nees, "median_nees": float(np.median(nees_matrix[:, k])),
-                        "band_95": [lo, hi],
-                        "in_band": bool(lo <= mean_nees <= hi)})
-    return {"seed": world.seed, "runs": runs, "workers": workers, "draw_from_prior": draw_from_prior,
-            "calibrations": per_cal,
-            "wall_time_s": time.perf_counter() - wall0,
-            "campaign_wall_time_s": [o["wall_time_s"] for o in outcomes],
-            "final_boresight_error_deg": [o["final_boresight_error_deg"] for o in outcomes],
-            "runs_contradicted": sum(1 for o in outcomes if any(o["contradicted"])),
-            "searches": sum(sum(o["searched"]) for o in outcomes),
-            "searches_found": sum(sum(o["acquired"]) for o in outcomes),
-            "runs_searched": sum(1 for o in outcomes if any(o["searched"])),
-            "nees_per_run": [{"run": o["run"], "nees": o["nees"], "normalised_error": o["normalised_error"],
-                              "contradicted": o["contradicted"], "searched": o["searched"],
-                              "acquired": o["acquired"]} for o in outcomes]}

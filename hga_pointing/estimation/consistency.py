@@ -8,10 +8,10 @@ chi2⁻¹(1 − 1e-6; 11) = 48.9.  Per parameter, e = (ẑ − z)/σ should have
 (band ±1.96/√N) and variance 1 (band chi2(N − 1)/(N − 1)).
 
 Campaigns of one seed share that seed's random streams only through the
-run index (:func:`~hga_pointing.estimation.campaign.draw_truth`), so runs of
+run index (:func:`~hga_pointing.estimation.monte_carlo.draw_truth`), so runs of
 several seeds are independent draws and pool into one sample.
 :func:`pooled_consistency` pools the outputs of
-:func:`~hga_pointing.estimation.campaign.run_monte_carlo`.
+:func:`~hga_pointing.estimation.monte_carlo.run_monte_carlo`.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def pooled_consistency(monte_carlos: Sequence[dict[str, Any]]) -> dict[str, Any]
     """Pool Monte Carlo outputs (one per seed) into one consistency verdict.
 
     Args:
-        monte_carlos: outputs of :func:`~hga_pointing.estimation.campaign.run_monte_carlo`,
+        monte_carlos: outputs of :func:`~hga_pointing.estimation.monte_carlo.run_monte_carlo`,
             each with ``seed`` and, per run, ``nees`` and ``normalised_error`` for every calibration
             (and ``contradicted``, whether the data contradicted the prior, where known).
 

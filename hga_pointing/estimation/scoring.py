@@ -19,7 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from hga_pointing.estimation.accuracy import CalibrationAccuracy, calibration_accuracy, earth_pointed_chain
+from hga_pointing.estimation.accuracy import (
+    CalibrationAccuracy,
+    calibration_accuracy,
+    earth_pointed_chain,
+    pointing_sensitivity,
+)
 from hga_pointing.estimation.budget import BudgetGeometry, WorstCaseBudget, worst_case_budget
 from hga_pointing.model.attitude import null_offsets_rad
 from hga_pointing.model.error_model import Z11
@@ -75,6 +80,18 @@ def accuracy_at(world: WorldConfig, nav: NavRecord, solution: Solution, cov: NDA
     """Calibration accuracy (dish, cross-dish, ellipses) of ``cov`` at a geometry."""
     chain, _ = earth_pointed_chain(world.mounting, nav.earth_unit_a_array, solution)
     return calibration_accuracy(chain, nav.beta_s_rad, nav.earth_unit_a_array, cov, mean)
+
+
+def knowledge_error_at(world: WorldConfig, nav: NavRecord, solution: Solution, estimate: NDArray[np.float64],
+                       truth_si: NDArray[np.float64]) -> NDArray[np.float64]:
+    """J (z^ - z): the estimate's error mapped into (G x, G y) at a geometry, rad (Section V, Fig. 10).
+
+    The quantity whose covariance :func:`accuracy_at` gives: the Monte Carlo
+    scatter of it is what a predicted ellipse is checked against.
+    """
+    chain, _ = earth_pointed_chain(world.mounting, nav.earth_unit_a_array, solution)
+    sensitivity = pointing_sensitivity(chain, nav.beta_s_rad, nav.earth_unit_a_array, estimate)
+    return np.asarray(sensitivity @ (np.asarray(estimate, dtype=float) - np.asarray(truth_si, dtype=float)))
 
 
 def budget_at(world: WorldConfig, nav: NavRecord, solution: Solution, residual_x_rad: float,

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hga_pointing.estimation.campaign import _mc_run, run_offline
+from hga_pointing.estimation.campaign import run_offline
+from hga_pointing.estimation.monte_carlo import monte_carlo_run
 from hga_pointing.model.error_model import PARAMETER_NAMES
 from hga_pointing.sim.world import WorldConfig
 
@@ -55,7 +56,7 @@ def test_the_monte_carlo_draws_that_never_acquired_now_end_on_the_earth(seed: in
     nominal direction sees no main lobe, and the search finds it.  Seed 1 run 3: the box touches
     the main lobe, but the reduction from the prior's grid settled in a wrong basin; the second
     coarse start, through the brightest sample, finds the right one."""
-    result = _mc_run((WorldConfig.load(seed=seed), run, None, True))
+    result = monte_carlo_run((WorldConfig.load(seed=seed), None, True, None), run)
     assert len(result["nees"]) == len(WorldConfig.load(seed=seed).schedule.calibrations)
     assert result["searched"][0] is searched and result["acquired"][0] is searched
     assert result["final_boresight_error_deg"] < 0.05

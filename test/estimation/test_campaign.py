@@ -16,15 +16,8 @@ import pytest
 from scipy import stats
 
 from hga_pointing.estimation import campaign
-from hga_pointing.estimation.campaign import (
-    CampaignRun,
-    draw_truth,
-    finish_reports,
-    nees_band,
-    run_monte_carlo,
-    run_offline,
-)
-from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, Z11, to_table_units
+from hga_pointing.estimation.campaign import finish_reports, run_offline
+from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, to_table_units
 from hga_pointing.records import StatusRecord
 from hga_pointing.sequencing.actions import Phase, SequencerConfig
 from hga_pointing.sim.world import Navigation, TruthSignal, WorldConfig
@@ -167,81 +160,6 @@ def test_external_backlash_found_with_the_revised_pattern(full_run: dict[str, An
         sigma = cals[number]["external_backlash_sigma_deg"]
         assert abs(found["boom"] - boom_true) < 4.0 * sigma["boom"] + 0.01, (number, found, sigma)
         assert abs(found["dish"] - dish_true) < 4.0 * sigma["dish"] + 0.01, (number, found, sigma)
-
-
-# --- Monte Carlo helpers ------------------------------------------------------------------------
-
-
-def test_nees_band_is_the_chi_square_quantile_of_the_mean() -> None:
-    lo, hi = nees_band(50)
-    assert lo == pytest.approx(stats.chi2.ppf(0.025, 550) / 50.0, rel=1e-12)
-    assert hi == pytest.approx(stats.chi2.ppf(0.975, 550) / 50.0, rel=1e-12)
-    assert 9.0 < lo < 11.0 < hi < 13.0
-    lo99, hi99 = nees_band(50, confidence=0.99)
-    assert lo99 < lo and hi99 > hi
-
-
-def test_draw_truth_is_reproducible_per_run(world: WorldConfig) -> None:
-    a, b, c = draw_truth(world, 3), draw_truth(world, 3), draw_truth(world, 4)
-    np.testing.assert_array_equal(a.z_si, b.z_si)
-    assert a.z11_offset_dbm == b.z11_offset_dbm
-    assert not np.array_equal(a.z_si, c.z_si)
-    assert a.z_si[Z11] == 0.0
-    assert set(a.z11_offset_dbm) == set(world.schedule.numbers)
-    assert not np.array_equal(draw_truth(world.with_seed(1), 3).z_si, a.z_si)
-
-
-def test_draw_truth_has_the_prior_covariance(world: WorldConfig) -> None:
-    draws = [draw_truth(world, run) for run in range(2000)]
-    z = np.array([d.z_si[:Z11] for d in draws])
-    prior_sigma = np.sqrt(np.diag(world.prior_cov))[:Z11]
-    sample_cov = np.cov(z, rowvar=False)
-    # variances within 10% (the standard error of a variance from 2000 draws is 3.2%)
-    np.testing.assert_allclose(np.diag(sample_cov), prior_sigma**2, rtol=0.10)
-    # means within 4 standard errors (sigma / sqrt(2000)) of the prior mean
-    assert np.all(np.abs(z.mean(axis=0) - world.prior_mean[:Z11]) < 4.0 * prior_sigma / math.sqrt(2000.0))
-    # the shipped prior is diagonal: sample correlations within 0.1 of 0 (standard error 0.022)
-    corr = sample_cov / np.outer(np.sqrt(np.diag(sample_cov)), np.sqrt(np.diag(sample_cov)))
-    off = corr[~np.eye(Z11, dtype=bool)]
-    assert np.max(np.abs(off)) < 0.10
-    offsets = np.array([v for d in draws for v in d.z11_offset_dbm.values()])
-    assert float(np.std(offsets)) == pytest.approx(1.0, abs=0.03)
-    assert abs(float(np.mean(offsets))) < 0.03
-
-
-def test_run_monte_carlo_aggregates_nees_per_calibration(world: WorldConfig,
-                                                        monkeypatch: pytest.MonkeyPatch) -> None:
-    seen: list[tuple[int, bool]] = []
-
-    def fake_run_offline(w: WorldConfig, seq: SequencerConfig | None = None, *args: Any) -> CampaignRun:
-        run = w.seed - world.seed * 1000
-        seen.append((run, w.sources["truth"] == "drawn"))
-        cals = [{"number": n, "nees": 10.0 + run + k, "boresight_error_deg": 0.01 * run,
-                 "estimate": {p: 1.0 + run for p in PARAMETER_NAMES}, "truth": {p: 1.0 for p in PARAMETER_NAMES},
-                 "sigma": {p: 2.0 for p in PARAMETER_NAMES}, "contradiction": {"contradicted": run == 3},
-                 "acquisition": {"found": run == 1} if run in (1, 2) and k == 0 else None}
-                for k, n in enumerate((1, 2))]
-        return CampaignRun(w.seed, cals, {}, 0.0, 0.0)
-
-    monkeypatch.setattr(campaign, "run_offline", fake_run_offline)
-    mc = run_monte_carlo(world, 4, SHORT, draw_from_prior=True, workers=1)
-    assert sorted(seen) == [(0, True), (1, True), (2, True), (3, True)]
-    lo, hi = nees_band(4)
-    assert mc["runs"] == 4 and mc["workers"] == 1
-    assert [c["number"] for c in mc["calibrations"]] == [1, 2]
-    assert [c["mean_nees"] for c in mc["calibrations"]] == [11.5, 12.5]  # mean of 10..13 and 11..14
-    assert all(c["band_95"] == [lo, hi] for c in mc["calibrations"])
-    assert [c["in_band"] for c in mc["calibrations"]] == [lo <= 11.5 <= hi, lo <= 12.5 <= hi]
-    assert mc["final_boresight_error_deg"] == [0.0, 0.01, 0.02, 0.03]
-    assert [r["normalised_error"][1][0] for r in mc["nees_per_run"]] == [0.0, 0.5, 1.0, 1.5]
-    assert [r["contradicted"] for r in mc["nees_per_run"]] == [[False, False]] * 3 + [[True, True]]
-    assert mc["runs_contradicted"] == 1
-    assert (mc["searches"], mc["searches_found"], mc["runs_searched"]) == (2, 1, 2)
-    assert [r["acquired"] for r in mc["nees_per_run"]] == [[False, False], [True, False], [False, False],
-                                                           [False, False]]
-    seen.clear()
-    run_monte_carlo(world, 2, SHORT, draw_from_prior=False, workers=1)
-    assert seen == [(0, False), (1, False)]
 
 
 def test_finish_reports_of_nothing_is_empty(world: WorldConfig) -> None:

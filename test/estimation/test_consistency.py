@@ -7,8 +7,8 @@ import pytest
 from scipy import stats
 
 from hga_pointing.errors import HgaError
-from hga_pointing.estimation.campaign import nees_band
 from hga_pointing.estimation.consistency import pooled_consistency, tail_limit
+from hga_pointing.estimation.monte_carlo import nees_band
 from hga_pointing.model.error_model import N_PARAMS
 
 NUMBERS = [1, 2, 4]

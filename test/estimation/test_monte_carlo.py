@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from hga_pointing.estimation.campaign import nees_band, run_monte_carlo
+from hga_pointing.estimation.monte_carlo import nees_band, run_monte_carlo
 from hga_pointing.model.error_model import N_PARAMS
 from hga_pointing.sim.world import WorldConfig
 
