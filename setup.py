@@ -30,6 +30,7 @@ CONSOLE_SCRIPTS = {
     "hga-bag": "hga_pointing.cli.bag:main",
     "hga-monitor": "hga_pointing.cli.monitor:main",
     "hga-report": "hga_pointing.cli.report:main",
+    "hga-plan": "hga_pointing.cli.plan:main",
 }
 
 setup(

@@ -156,68 +156,109 @@ def _progress_bar(total: int, label: str, progress: bool | None) -> Any:
                 else not progress, dynamic_ncols=True)
 
 
+class Session:
+    """An engine held open for several batches of runs (a planner's rounds of candidates).
+
+    ``with Session(engine) as session: session.run_all(...)``: the LocalCluster (or
+    the connection to the scheduler) is made once, its workers checked once, and
+    closed at the end.  In process, nothing is started.
+    """
+
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+        self._cluster: Any = None
+        self._client: Any = None
+        self.address: str | None = None
+
+    def __enter__(self) -> Session:
+        if self.engine.in_process:
+            return self
+        from distributed import Client, LocalCluster
+
+        if self.engine.scheduler is None:
+            self._cluster = LocalCluster(n_workers=self.engine.workers, threads_per_worker=1, processes=True,
+                                         host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                                         silence_logs=logging.WARNING)
+            self.address = self._cluster.scheduler_address
+        else:
+            self.address = self.engine.scheduler
+        try:
+            try:
+                self._client = Client(self.address, timeout=CONNECT_TIMEOUT_S)
+            except (OSError, TimeoutError) as exc:
+                where = f"{self.address} (from {SCHEDULER_ENV})" if self.engine.from_env else self.address
+                raise EngineError(f"no Dask scheduler answered at {where} within {CONNECT_TIMEOUT_S:.0f} s: "
+                                  f"{exc}") from None
+            _check_workers(self._client, self.address)
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def run_all(self, fn: Callable[[Any, Any], Any], items: Sequence[Any], *, shared: Any = None,
+                label: str = "runs", progress: bool | None = None) -> list[RunOutcome]:
+        """``fn(shared, item)`` for every item; outcomes in the items' order (see :func:`run_all`)."""
+        bar = _progress_bar(len(items), label, progress)
+        try:
+            if self._client is None:
+                outcomes = []
+                for index, item in enumerate(items):
+                    outcomes.append(_guarded(fn, shared, item, index))
+                    bar.update(1)
+                return outcomes
+            return self._run_on_dask(fn, items, shared, label, bar)
+        finally:
+            bar.close()
+
+    def _run_on_dask(self, fn: Callable[[Any, Any], Any], items: Sequence[Any], shared: Any, label: str,
+                     bar: Any) -> list[RunOutcome]:
+        from distributed import as_completed
+
+        client = self._client
+        token = uuid.uuid4().hex[:8]
+        # One object under a key of its own: scattering the tuple itself would send its items
+        # apart under content-hash keys, which a second batch re-uses while the first one's are
+        # being released ("failed to acquire keys").
+        shared_future = client.scatter([shared], broadcast=True, hash=False)[0] if shared is not None else None
+        futures = {client.submit(_guarded, fn, shared_future, item, index, key=f"{label}-{token}-{index}",
+                                 pure=False): index for index, item in enumerate(items)}
+        outcomes: dict[int, RunOutcome] = {}
+        for future in as_completed(futures):
+            index = futures[future]
+            if future.status == "finished":
+                outcomes[index] = future.result()
+            elif future.status == "error":  # the task never returned: its worker died
+                failure = future.exception()
+                outcomes[index] = RunOutcome(index, None, f"{type(failure).__name__}: {failure}",
+                                             "".join(traceback.format_tb(future.traceback())))
+            else:  # cancelled (the scheduler went away, or a client cancelled it)
+                outcomes[index] = RunOutcome(index, None, f"{future.status}: the task ended without a result "
+                                             f"(key {future.key})", None)
+            bar.update(1)
+        return [outcomes[index] for index in range(len(items))]
+
+
 def run_all(fn: Callable[[Any, Any], Any], items: Sequence[Any], engine: Engine, *, shared: Any = None,
             label: str = "runs", progress: bool | None = None) -> list[RunOutcome]:
     """``fn(shared, item)`` for every item, on ``engine``; outcomes in the items' order.
 
     ``fn`` must be importable by the workers (a module-level function of
     ``hga_pointing``) and its arguments and value picklable.  ``shared`` is sent
-    to each worker once.
+    to each worker once.  One batch: :class:`Session` keeps the engine open for several.
 
     Raises:
         EngineError: the scheduler cannot be reached, or a worker runs other code.
     """
-    bar = _progress_bar(len(items), label, progress)
-    try:
-        if engine.in_process:
-            outcomes = []
-            for index, item in enumerate(items):
-                outcomes.append(_guarded(fn, shared, item, index))
-                bar.update(1)
-            return outcomes
-        return _run_on_dask(fn, items, engine, shared, label, bar)
-    finally:
-        bar.close()
-
-
-def _run_on_dask(fn: Callable[[Any, Any], Any], items: Sequence[Any], engine: Engine, shared: Any, label: str,
-                 bar: Any) -> list[RunOutcome]:
-    from distributed import Client, LocalCluster, as_completed
-
-    cluster = None
-    if engine.scheduler is None:
-        cluster = LocalCluster(n_workers=engine.workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.WARNING)
-        address = cluster.scheduler_address
-    else:
-        address = engine.scheduler
-    try:
-        try:
-            client = Client(address, timeout=CONNECT_TIMEOUT_S)
-        except (OSError, TimeoutError) as exc:
-            where = f"{address} (from {SCHEDULER_ENV})" if engine.from_env else address
-            raise EngineError(f"no Dask scheduler answered at {where} within {CONNECT_TIMEOUT_S:.0f} s: {exc}") \
-                from None
-        with client:
-            _check_workers(client, address)
-            token = uuid.uuid4().hex[:8]
-            shared_future = client.scatter(shared, broadcast=True) if shared is not None else None
-            futures = {client.submit(_guarded, fn, shared_future, item, index, key=f"{label}-{token}-{index}",
-                                     pure=False): index for index, item in enumerate(items)}
-            outcomes: dict[int, RunOutcome] = {}
-            for future in as_completed(futures):
-                index = futures[future]
-                if future.status == "finished":
-                    outcomes[index] = future.result()
-                else:  # the task never returned: its worker died, or the cluster cancelled it
-                    failure = future.exception()
-                    outcomes[index] = RunOutcome(index, None, f"{type(failure).__name__}: {failure}",
-                                                 "".join(traceback.format_tb(future.traceback())))
-                bar.update(1)
-            return [outcomes[index] for index in range(len(items))]
-    finally:
-        if cluster is not None:
-            cluster.close()
+    with Session(engine) as session:
+        return session.run_all(fn, items, shared=shared, label=label, progress=progress)
 
 
 def _check_workers(client: Any, address: str) -> None:

@@ -37,12 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     parser.add_argument("--monte-carlo", type=int, metavar="N", default=0,
                         help="N offline runs over all cores, truth drawn from the prior unless --truth is given")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="Monte Carlo: worker processes of the local Dask cluster (default: the usable cores; "
-                             "1: no cluster, in this process)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="Monte Carlo: run on the Dask cluster of this scheduler (tcp://host:8786; default: "
-                             "$DASK_SCHEDULER_ADDRESS, else a local cluster)")
+    add_engine_arguments(parser, "Monte Carlo: the runs")
     parser.add_argument("--json", type=Path, help="write the results here")
     parser.add_argument("--max-calibrations", type=int, default=None, help="stop after this many calibrations")
     parser.add_argument("--short", type=int, metavar="POINTS", default=None,
@@ -67,6 +62,16 @@ def build_parser() -> argparse.ArgumentParser:
                              "e.g. attitude_control:period_s:=2.0")
     parser.add_argument("--timeout-s", type=float, default=3600.0, help="graph: give up after this wall time")
     return parser
+
+
+def add_engine_arguments(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--workers`` and ``--scheduler``: where ``what`` go (:func:`hga_pointing.engine.resolve_engine`)."""
+    parser.add_argument("--workers", type=int, default=None,
+                        help=f"{what} go to a local Dask cluster of this many worker processes (default: the "
+                             "usable cores; 1: no cluster, in this process)")
+    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                        help=f"{what} go to the Dask cluster of this scheduler (tcp://host:8786; default: "
+                             "$DASK_SCHEDULER_ADDRESS, else a local cluster)")
 
 
 def sequencer_config(args: argparse.Namespace) -> SequencerConfig:

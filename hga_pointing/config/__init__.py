@@ -15,6 +15,8 @@ mission.yaml      :func:`load_mission`        HGA clock/cone (keys named in
                                               :mod:`hga_pointing.model.mission`)
 faults.yaml       :func:`load_faults`         injected faults in sim time
                                               (downlink outages)
+plan.yaml         :func:`load_plan_constraints`  constraints and objective
+                                              of hga-plan
 ================  ==========================  ===============================
 
 One module per file (:mod:`~hga_pointing.config.prior_truth`,
@@ -75,6 +77,7 @@ from hga_pointing.config.paths import (
     default_path,
     installed_config_dir,
 )
+from hga_pointing.config.plan import OBJECTIVES, PlanConstraints, load_plan_constraints
 from hga_pointing.config.prior_truth import (
     CORRELATION_SYMMETRY_TOLERANCE,
     PRIOR_KEYS,
@@ -114,6 +117,9 @@ __all__ = [
     "Pattern",
     "Calibration",
     "MissionEvents",
+    "OBJECTIVES",
+    "PlanConstraints",
+    "load_plan_constraints",
     "Schedule",
     "SCHEDULE_MAX_DAY",
     "load_schedule",

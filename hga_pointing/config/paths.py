@@ -19,6 +19,7 @@ SCHEDULE_FILE = "schedule.yaml"
 MODELS_FILE = "models.yaml"
 MISSION_FILE = MISSION_YAML_NAME
 FAULTS_FILE = "faults.yaml"
+PLAN_FILE = "plan.yaml"
 
 
 def default_config_dir() -> Path:

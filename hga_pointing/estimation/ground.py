@@ -102,17 +102,23 @@ class GroundSegment:
     def end(self, calibration: CalibrationPass, degraded_points: tuple[int, ...] = ()) -> PassResult:
         """Close a calibration: its posterior becomes the current knowledge."""
         result = calibration.finish(degraded_points)
-        self.mean, self.cov = result.mean.copy(), result.cov.copy()
-        if self.settings.estimate_backlash and result.samples_used > 0:
-            # The joint posterior of the gap (estimated with z), however
-            # little this pass told about it: the next pass's gap prior.
-            self.backlash_rad = result.gap_rad
-            self.backlash_sigma_rad = result.gap_sigma_rad
-        self.last_solution = calibration.plan.solution
-        self.calibrations_done += 1
-        self.samples_used_total += result.samples_used
+        self.adopt(calibration.plan.solution, result.mean, result.cov, result.gap_rad, result.gap_sigma_rad,
+                   result.samples_used)
         self.results.append(result)
         return result
+
+    def adopt(self, solution: Solution, mean: NDArray[np.float64], cov: NDArray[np.float64],
+              gap_rad: tuple[float, float], gap_sigma_rad: tuple[float, float], samples_used: int) -> None:
+        """Make a calibration's posterior (flown, or predicted by the planner) the current knowledge."""
+        self.mean, self.cov = np.array(mean, dtype=float), np.array(cov, dtype=float)
+        if self.settings.estimate_backlash and samples_used > 0:
+            # The joint posterior of the gap (estimated with z), however
+            # little this pass told about it: the next pass's gap prior.
+            self.backlash_rad = gap_rad
+            self.backlash_sigma_rad = gap_sigma_rad
+        self.last_solution = solution
+        self.calibrations_done += 1
+        self.samples_used_total += samples_used
 
     def estimate(self) -> NDArray[np.float64] | None:
         """The estimate the sequencer compensates with (None before any calibration)."""

@@ -346,9 +346,11 @@ class PassSolver:
                 axes.append(axis)
         return axes
 
-    def estimate(self) -> PassSolution:
-        """z (and the gap with it) from the pass's samples and prior, as they stand."""
-        flt, converged = self.solve()
+    def estimate(self, quick: bool = False) -> PassSolution:
+        """z (and the gap with it) from the pass's samples and prior, as they stand; ``quick``:
+        the filter stage in one round from the prior mean (:meth:`solve`), as for data that fit
+        the prior mean (the planner's prediction)."""
+        flt, converged = self.solve(quick)
         mean, cov, used = flt.x, flt.P, flt.n_accepted
         gap, gap_sigma = self.gap_prior_rad, self.gap_prior_sigma_rad
         backlash: dict[str, BacklashEstimate] = {}

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,7 +30,7 @@ from hga_pointing.model.frames import HgaMounting, frame_chain
 from hga_pointing.model.link import LinkModel
 from hga_pointing.model.pattern import BandPattern
 from hga_pointing.model.pointing import direction_in_n, nominal_solutions
-from hga_pointing.model.trajectory import Trajectory
+from hga_pointing.model.trajectory import Trajectory, TrajectoryStates
 from hga_pointing.records import NavRecord
 from hga_pointing.sequencing.transients import TransientConfig
 from hga_pointing.sim import seeds
@@ -262,6 +263,10 @@ class Navigation:
         self._trajectory = trajectory or Trajectory.default()
         self._link = world.link
         self._sequence = 0
+
+    def geometry(self, times_s: Any) -> TrajectoryStates:
+        """The trajectory's geometry at many sim times at once (no navigation product is made)."""
+        return self._trajectory.states(np.asarray(times_s, dtype=float) / SECONDS_PER_DAY)
 
     def record(self, time_s: float) -> NavRecord:
         """Navigation at ``time_s`` (s since launch); sequence increments per call."""

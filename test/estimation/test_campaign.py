@@ -252,3 +252,17 @@ def test_the_same_outage_gives_the_same_campaign(world: WorldConfig) -> None:
         payload.pop("wall_time_s")
     assert first == second
     assert first["calibrations"][0]["samples_used"] < plain["calibrations"][0]["samples_used"]
+
+
+def test_hga_plan_predicts_the_encounter_ellipses_the_offline_campaign_reports(
+        world: WorldConfig, full_run: dict[str, Any]) -> None:
+    """The planner's linearised filter on Table A1, from the prior alone, against what the flown
+    campaign (seed 0, the shipped truth) reports: within 10 % at Venus and at Mercury."""
+    from hga_pointing.planning.predict import predict_schedule
+
+    predicted = predict_schedule(world)
+    for name in ("venus", "mercury"):
+        reported = full_run["summary"]["encounters"][name]
+        assert predicted.encounters[name].from_calibration == reported["from_calibration"]
+        ratio = predicted.semimajor_3sigma_arcmin(name) / reported["ellipse_3sigma_semimajor_arcmin"]
+        assert abs(ratio - 1.0) < 0.10, (name, ratio)

@@ -1,0 +1,18 @@
+# Constraints and objective of hga-plan (hga_pointing.config.plan.load_plan_constraints).
+# Days count from launch (1973 day 307); the encounters and the flip-flop are the
+# schedule's events (config/schedule.yaml).
+
+max_calibrations: 10          # at most this many calibrations (the memo flew nine)
+min_spacing_days: 4.0         # between two calibration days; the pair at the flip-flop
+                              # (one in each solution, the same day) is exempt
+first_day: 15                 # earliest calibration day (the memo's first: 19)
+last_day: 146                 # latest calibration day (Mercury: 147)
+min_elevation_deg: 10.0       # DSS-14 elevation over the whole pass (view period)
+flip_flop_pair: true          # a calibration in each solution on the flip-flop day (Table A1: 7, 8)
+patterns: [initial_box, revised_backlash]   # allowed (Section IV, Figs. 5-7)
+objective: mercury            # mercury | venus | weighted: the 3-sigma semi-major there
+weights: {venus: 1.0, mercury: 1.0}          # objective: weighted, the sum of weight x semi-major
+search:
+  day_steps: [1, 2, 4, 8, 16, 32]   # moves of one calibration tried per sweep, days (both ways)
+  max_sweeps: 12                # coordinate-descent sweeps at most
+  insertion_stride_days: 2      # one more calibration is tried every this many days

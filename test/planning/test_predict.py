@@ -1,0 +1,101 @@
+"""The linearised prediction of a schedule (hga_pointing/planning/predict.py)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from hga_pointing.config import Calibration, Pattern
+from hga_pointing.estimation.campaign import pass_settings
+from hga_pointing.model.pointing import Solution
+from hga_pointing.planning.predict import SchedulePredictor, nominal_sample_times, predict_schedule
+from hga_pointing.sequencing.legs import build_pattern
+from hga_pointing.sim.world import WorldConfig
+
+
+@pytest.fixture(scope="module")
+def memo_prediction(world: WorldConfig):  # type: ignore[no-untyped-def]
+    return predict_schedule(world)
+
+
+def test_no_kept_sample_touches_a_padded_slew_or_leaves_its_point(world: WorldConfig) -> None:
+    settings = pass_settings(world)
+    pattern = build_pattern("revised_backlash", 1.0, 0.5)
+    start = 1000.0
+    kept = nominal_sample_times(pattern, start, settings)
+    conf = settings.transient
+    windows = [(a - conf.pre_margin_s, b + conf.post_margin_s) for a, b in pattern.nominal_slew_windows(start)]
+    slots = pattern.slot_start_times_s(start)
+    for t, slot in kept:
+        assert pattern.points[slot].index > 0
+        assert slots[slot] <= t - conf.averaging_s and t <= slots[slot] + pattern.points[slot].dwell_s + 1e-9
+        assert not any(a < t and t - conf.averaging_s < b for a, b in windows)
+    per_point = {}
+    for _, slot in kept:
+        per_point[slot] = per_point.get(slot, 0) + 1
+    # a 180-s slot holds 36 five-second averages; a slew and its 20-s margin cost a few of them
+    assert all(20 <= n <= 36 for n in per_point.values()), per_point
+
+
+def test_the_prediction_never_reads_the_truth(world: WorldConfig, memo_prediction) -> None:  # type: ignore[no-untyped-def]
+    other = world.with_truth(dataclasses.replace(world.truth, z_si=world.truth.z_si + 1.0e-3))
+    again = predict_schedule(other)
+    for a, b in zip(memo_prediction.calibrations, again.calibrations, strict=True):
+        np.testing.assert_array_equal(a.cov, b.cov)
+    assert again.to_json() == memo_prediction.to_json()
+
+
+def test_every_calibration_narrows_the_knowledge_and_the_ellipses_come_from_the_last_before(
+        memo_prediction) -> None:  # type: ignore[no-untyped-def]
+    cals = memo_prediction.calibrations
+    assert [p.calibration.number for p in cals] == [1, 2, 4, 5, 7, 8, 9, 10, 11]
+    for p in cals:
+        assert np.trace(p.cov[:10, :10]) < np.trace(p.prior_cov[:10, :10])
+        assert sum(p.samples_per_point.values()) > 200
+    assert memo_prediction.encounters["venus"].from_calibration == 5
+    assert memo_prediction.encounters["mercury"].from_calibration == 11
+    # z9 (dish null) is the best-observed offset: memo Table 3 ends it near 0.07 mrad
+    assert cals[-1].sigma_table["z9"] < 0.1
+    for e in memo_prediction.encounters.values():
+        assert 0.0 < e.ellipse_3sigma_semiminor_arcmin <= e.ellipse_3sigma_semimajor_arcmin
+
+
+def test_a_predictor_reuses_a_shared_prefix_and_gives_what_a_fresh_one_gives(world: WorldConfig) -> None:
+    cals = world.schedule.calibrations[:4]
+    moved = (*cals[:3], dataclasses.replace(cals[3], day_from_launch=80.0))
+    shared = SchedulePredictor(world)
+    first = shared.predict(cals)
+    assert shared.passes_predicted == 4
+    second = shared.predict(moved)
+    assert shared.passes_predicted == 5  # only the moved calibration is predicted again
+    fresh = SchedulePredictor(world).predict(moved)
+    assert second.to_json() == fresh.to_json()
+    assert first.to_json() != second.to_json()
+
+
+def test_a_late_calibration_in_the_secondary_solution_shrinks_the_mercury_ellipse(world: WorldConfig,
+                                                                                   memo_prediction) -> None:  # type: ignore[no-untyped-def]
+    extra = Calibration(12, 145.0, Solution.SECONDARY, Pattern.REVISED_BACKLASH)
+    more = SchedulePredictor(world).predict((*world.schedule.calibrations, extra))
+    assert more.encounters["mercury"].from_calibration == 12
+    assert more.semimajor_3sigma_arcmin("mercury") < 0.9 * memo_prediction.semimajor_3sigma_arcmin("mercury")
+    assert more.semimajor_3sigma_arcmin("venus") == memo_prediction.semimajor_3sigma_arcmin("venus")
+
+
+def test_the_shipped_planned_schedule_is_predicted_under_one_arcminute_at_mercury(world: WorldConfig) -> None:
+    """config/schedule_planned.yaml (hga-plan's output with config/plan.yaml): at most 10
+    calibrations, each in a DSS-14 view period, and a predicted 3-sigma semi-major under 1'."""
+    from hga_pointing.config import default_path, load_plan_constraints, load_schedule
+    from hga_pointing.model.trajectory import Trajectory
+    from hga_pointing.model.visibility import view_periods
+
+    planned = load_schedule(default_path("schedule_planned.yaml"))
+    constraints = load_plan_constraints()
+    assert len(planned.calibrations) <= constraints.max_calibrations
+    periods = view_periods(Trajectory.default(), 10.0, 150.0, constraints.min_elevation_deg)
+    for c in planned.calibrations:
+        assert any(p.holds(c.day_from_launch, 3600.0) for p in periods), c
+    prediction = predict_schedule(world, planned)
+    assert prediction.semimajor_3sigma_arcmin("mercury") <= 1.0
