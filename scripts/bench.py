@@ -357,6 +357,39 @@ def bench_monte_carlo_pooled(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str,
                     "variance of (estimate - truth) / sigma per parameter"}
 
 
+def bench_planning(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """hga-plan: the prediction of Table A1 (a fresh predictor each time), and (full mode) the
+    optimisation with config/plan.yaml in this process and on a 2-worker LocalCluster."""
+    from hga_pointing.config import load_plan_constraints
+    from hga_pointing.engine import Engine, Session
+    from hga_pointing.planning.optimise import Planner
+    from hga_pointing.planning.predict import SchedulePredictor
+    from hga_pointing.sim.world import WorldConfig
+
+    world = WorldConfig.load(seed=0)
+    walls = []
+    for _ in range(cfg.offline_repeats):
+        t0 = time.perf_counter()
+        prediction = SchedulePredictor(world).predict(world.schedule.calibrations)
+        walls.append(time.perf_counter() - t0)
+    out: dict[str, Any] = {
+        "predict_table_a1": {"wall_time_s": spread(walls), "calibrations": len(prediction.calibrations),
+                             "ellipse_3sigma_semimajor_arcmin": {
+                                 name: prediction.semimajor_3sigma_arcmin(name) for name in ("venus", "mercury")}}}
+    if cfg.mode == "full":
+        constraints = load_plan_constraints()
+        for label, engine in (("in_process", Engine(None, 1)), ("local_cluster_2", Engine(None, 2))):
+            t0 = time.perf_counter()
+            with Session(engine) as session:
+                result = Planner(world, constraints, session=session).optimise()
+            wall = time.perf_counter() - t0
+            out[f"optimise_{label}"] = {
+                "wall_time_s": wall, "schedules_scored": result.schedules_evaluated,
+                "passes_predicted": result.passes_predicted, "schedules_per_s": result.schedules_evaluated / wall,
+                "objective_arcmin": result.objective_arcmin, "calibrations": len(result.schedule.calibrations)}
+    return out
+
+
 # --- graph campaign --------------------------------------------------------------------------------
 
 def node_of(proc: Any) -> str | None:
@@ -786,6 +819,7 @@ SECTIONS: dict[str, Callable[[BenchConfig, dict[str, Any]], dict[str, Any]]] = {
     "offline_campaign": bench_offline,
     "monte_carlo": bench_monte_carlo,
     "monte_carlo_pooled": bench_monte_carlo_pooled,
+    "planning": bench_planning,
     "graph_campaign": bench_graph_campaign,
     "executors": bench_executors,
     "recorder": bench_recorder,
@@ -876,6 +910,15 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, A
         rows.append(("replay", "replay / indexed raw", p["replay_to_indexed_raw_ratio"], None, None, None, ""))
         rows.append(("replay", "every replay trial complete", p["all_trials_complete"], None, None,
                      len(p["trials"]), ""))
+    if "result" in sec.get("planning", {}):
+        p = sec["planning"]["result"]
+        w = p["predict_table_a1"]["wall_time_s"]
+        rows.append(("planning", "predict Table A1 s", w["median"], w["min"], w["max"], w["repeats"], ""))
+        for label in ("in_process", "local_cluster_2"):
+            if f"optimise_{label}" in p:
+                o = p[f"optimise_{label}"]
+                rows.append(("planning", f"optimise, {label}: s", o["wall_time_s"], None, None, 1, ""))
+                rows.append(("planning", f"optimise, {label}: schedules/s", o["schedules_per_s"], None, None, 1, ""))
     if "result" in sec.get("offline_reduction", {}):
         d = sec["offline_reduction"]["result"]
         add("reduction", "total s", d["total_time_s"], f"<= 2 s {met(d)}")
