@@ -92,6 +92,8 @@ class EncounterPrediction:
     sigma_cross_dish_arcmin: float
     ellipse_3sigma_semimajor_arcmin: float
     ellipse_3sigma_semiminor_arcmin: float
+    covariance_g_rad2: tuple[tuple[float, float], tuple[float, float]]
+    """The 2 x 2 pointing covariance in (G x, G y), rad^2."""
 
 
 @dataclass(frozen=True)
@@ -120,7 +122,8 @@ class SchedulePrediction:
                                   "sigma_dish_arcmin": e.sigma_dish_arcmin,
                                   "sigma_cross_dish_arcmin": e.sigma_cross_dish_arcmin,
                                   "ellipse_3sigma_semimajor_arcmin": e.ellipse_3sigma_semimajor_arcmin,
-                                  "ellipse_3sigma_semiminor_arcmin": e.ellipse_3sigma_semiminor_arcmin}
+                                  "ellipse_3sigma_semiminor_arcmin": e.ellipse_3sigma_semiminor_arcmin,
+                                  "covariance_g_rad2": [list(row) for row in e.covariance_g_rad2]}
                            for name, e in self.encounters.items()},
         }
 
@@ -251,9 +254,11 @@ class SchedulePredictor:
             ground = self._after[cals[:before[-1] + 1]][0]
             acc = accuracy_at(self.world, self.navigation.record(day * SECONDS_PER_DAY), last.calibration.solution,
                               last.cov, ground.mean)
-            encounters[name] = EncounterPrediction(name, day, last.calibration.number, acc.sigma_dish_arcmin,
-                                                   acc.sigma_cross_dish_arcmin, acc.ellipse_3sigma.semi_major_arcmin,
-                                                   acc.ellipse_3sigma.semi_minor_arcmin)
+            cov = acc.covariance_g_rad2
+            encounters[name] = EncounterPrediction(
+                name, day, last.calibration.number, acc.sigma_dish_arcmin, acc.sigma_cross_dish_arcmin,
+                acc.ellipse_3sigma.semi_major_arcmin, acc.ellipse_3sigma.semi_minor_arcmin,
+                ((float(cov[0, 0]), float(cov[0, 1])), (float(cov[1, 0]), float(cov[1, 1]))))
         return SchedulePrediction(tuple(predicted), encounters)
 
 
