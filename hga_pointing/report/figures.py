@@ -228,26 +228,36 @@ def fig10_accuracy(days: np.ndarray, sigma_dish_arcmin: np.ndarray, sigma_cross_
     return _save(fig, path)
 
 
+def ellipse_patch(cov_arcmin2: np.ndarray, n_sigma: float, **style: Any) -> Ellipse:
+    """The n-sigma ellipse of a 2 x 2 (G x, G y) covariance in arcmin^2, centred on the origin."""
+    values, vectors = np.linalg.eigh(np.asarray(cov_arcmin2, dtype=float))
+    width, height = 2.0 * n_sigma * np.sqrt(np.maximum(values[::-1], 0.0))
+    angle = float(np.degrees(np.arctan2(vectors[1, 1], vectors[0, 1])))
+    return Ellipse((0.0, 0.0), width, height, angle=angle, fill=False, **style)
+
+
+def antenna_frame_axes(ax: Any, lim: float, title: str) -> None:
+    """Square cross-dish (G x) / dish (G y) axes in arcmin, +-lim, through the origin."""
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.axhline(0, color="k", lw=0.4)
+    ax.axvline(0, color="k", lw=0.4)
+    ax.set_xlabel("cross-dish (arcmin)")
+    ax.set_ylabel("dish (arcmin)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+
+
 def fig11_ellipses(ellipses: list[tuple[str, np.ndarray, float, str]], path: Path) -> Path:
     """Fig. 11: error ellipses; each entry (label, 2x2 covariance in (G x, G y) rad^2, scale, note)."""
     fig, axes = plt.subplots(1, len(ellipses), figsize=(4.2 * len(ellipses), 4.6))
     axes = np.atleast_1d(axes)
     for ax, (label, cov, scale, note) in zip(axes, ellipses, strict=True):
-        values, vectors = np.linalg.eigh(cov)
-        width, height = (2.0 * scale * np.sqrt(np.maximum(values[::-1], 0.0)) / ARCMIN)
-        angle = float(np.degrees(np.arctan2(vectors[1, 1], vectors[0, 1])))
-        ax.add_patch(Ellipse((0, 0), width, height, angle=angle, fill=False, color="C0", lw=2))
-        lim = 0.6 * max(width, height)
-        ax.set_xlim(-lim, lim)
-        ax.set_ylim(-lim, lim)
-        ax.set_aspect("equal")
-        ax.axhline(0, color="k", lw=0.4)
-        ax.axvline(0, color="k", lw=0.4)
-        ax.set_xlabel("cross-dish (arcmin)")
-        ax.set_ylabel("dish (arcmin)")
-        ax.set_title(label, fontsize=9)
+        patch = ellipse_patch(np.asarray(cov) / ARCMIN**2, scale, color="C0", lw=2)
+        ax.add_patch(patch)
+        antenna_frame_axes(ax, 0.6 * max(patch.width, patch.height), label)
         ax.text(0.02, 0.02, note, transform=ax.transAxes, fontsize=7, va="bottom")
-        ax.grid(alpha=0.3)
     memo = MEMO_ELLIPSE_3SIGMA_SEMIMAJOR_ARCMIN
     fig.suptitle("Fig. 11 analogue: HGA pointing calibration error ellipses (memo 3-sigma semi-major axes: "
                  f"{memo['a_priori']:g} arcmin a priori, {memo['venus']:g} at Venus, {memo['mercury']:g} at Mercury)",

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from hga_pointing.constants import ARCMIN
-from hga_pointing.report.figures import Ellipse, _save, plt
+from hga_pointing.report.figures import _save, antenna_frame_axes, ellipse_patch, plt
 
 FIGURE = "monte_carlo_encounters.png"
 ENCOUNTERS = ("venus", "mercury")
@@ -27,13 +27,6 @@ ENCOUNTERS = ("venus", "mercury")
 def is_monte_carlo(document: dict[str, Any]) -> bool:
     """A JSON that ``hga-campaign --monte-carlo`` wrote."""
     return isinstance(document.get("monte_carlo"), dict)
-
-
-def _ellipse_patch(cov_arcmin2: np.ndarray, n_sigma: float, **style: Any) -> Ellipse:
-    values, vectors = np.linalg.eigh(cov_arcmin2)
-    width, height = 2.0 * n_sigma * np.sqrt(np.maximum(values[::-1], 0.0))
-    angle = float(np.degrees(np.arctan2(vectors[1, 1], vectors[0, 1])))
-    return Ellipse((0.0, 0.0), width, height, angle=angle, fill=False, **style)
 
 
 def _runs_at(mc: dict[str, Any], name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -55,25 +48,17 @@ def encounter_figure(mc: dict[str, Any], plan: dict[str, Any] | None, path: Path
         errors, cov = _runs_at(mc, name)
         moment = errors.T @ errors / len(errors)
         ax.plot(errors[:, 0], errors[:, 1], ".", color="0.4", ms=3, label=f"{len(errors)} runs: J (z^ - z)")
-        ax.add_patch(_ellipse_patch(cov, 3.0, color="C0", lw=2, label="reported 3-sigma (mean)"))
-        ax.add_patch(_ellipse_patch(moment, 3.0, color="C3", lw=1.5, ls="--", label="scatter 3-sigma"))
+        ax.add_patch(ellipse_patch(cov, 3.0, color="C0", lw=2, label="reported 3-sigma (mean)"))
+        ax.add_patch(ellipse_patch(moment, 3.0, color="C3", lw=1.5, ls="--", label="scatter 3-sigma"))
         encounter = (plan or {}).get("encounters", {}).get(name)
         if encounter is not None:
             planned = np.asarray(encounter["covariance_g_rad2"], dtype=float) / ARCMIN**2
-            ax.add_patch(_ellipse_patch(planned, 3.0, color="C2", lw=1.5, ls=":", label="hga-plan 3-sigma"))
+            ax.add_patch(ellipse_patch(planned, 3.0, color="C2", lw=1.5, ls=":", label="hga-plan 3-sigma"))
         lim = 1.15 * max(3.0 * float(np.sqrt(np.max(np.linalg.eigvalsh(cov)))),
                          float(np.max(np.abs(errors))) if errors.size else 0.0)
-        ax.set_xlim(-lim, lim)
-        ax.set_ylim(-lim, lim)
-        ax.set_aspect("equal")
-        ax.axhline(0, color="k", lw=0.4)
-        ax.axvline(0, color="k", lw=0.4)
-        ax.set_xlabel("cross-dish (arcmin)")
-        ax.set_ylabel("dish (arcmin)")
-        ax.set_title(f"{name.capitalize()}: from calibration(s) {mc['encounters'][name]['from_calibrations']}",
-                     fontsize=9)
+        antenna_frame_axes(ax, lim, f"{name.capitalize()}: from calibration(s) "
+                                    f"{mc['encounters'][name]['from_calibrations']}")
         ax.legend(fontsize=7, loc="upper right")
-        ax.grid(alpha=0.3)
     fig.suptitle("Monte Carlo knowledge error at the encounters beside the predicted ellipse (Figs. 10-11)",
                  fontsize=9)
     return _save(fig, path)
