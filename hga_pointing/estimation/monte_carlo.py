@@ -96,6 +96,17 @@ def nees_band(runs: int, dof: int = N_PARAMS, confidence: float = 0.95) -> tuple
     return float(lo), float(hi)
 
 
+def encounter_errors(outcomes: list[dict[str, Any]], name: str) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """The runs' (G x, G y) knowledge errors at encounter ``name`` (n x 2, rad), the mean of the
+    covariances they reported (2 x 2, rad^2) and the calibrations they came from."""
+    rows = [o["encounters"][name] for o in outcomes if name in o.get("encounters", {})]
+    errors = np.array([[r["knowledge_error_cross_dish_arcmin"], r["knowledge_error_dish_arcmin"]]
+                       for r in rows]).reshape(-1, 2) * ARCMIN
+    mean_cov = (np.mean([np.asarray(r["covariance_g_rad2"], dtype=float) for r in rows], axis=0) if rows
+                else np.zeros((2, 2)))
+    return errors, mean_cov, [r["from_calibration"] for r in rows]
+
+
 def encounter_scatter(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
     """Predicted ellipse beside the Monte Carlo scatter of the knowledge error, per encounter.
 
@@ -108,17 +119,14 @@ def encounter_scatter(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
     """
     out: dict[str, Any] = {}
     for name in ENCOUNTERS:
-        rows = [o["encounters"][name] for o in outcomes if name in o.get("encounters", {})]
-        if not rows:
+        errors, mean_cov, sources = encounter_errors(outcomes, name)
+        if not sources:
             continue
-        errors = np.array([[r["knowledge_error_cross_dish_arcmin"], r["knowledge_error_dish_arcmin"]]
-                           for r in rows]) * ARCMIN  # (G x, G y), rad
-        predicted = accuracy_from_covariance(np.mean([np.asarray(r["covariance_g_rad2"], dtype=float)
-                                                      for r in rows], axis=0))
-        scatter = accuracy_from_covariance(errors.T @ errors / len(rows))
+        predicted = accuracy_from_covariance(mean_cov)
+        scatter = accuracy_from_covariance(errors.T @ errors / len(sources))
         out[name] = {
-            "runs": len(rows),
-            "from_calibrations": sorted({r["from_calibration"] for r in rows}),
+            "runs": len(sources),
+            "from_calibrations": sorted(set(sources)),
             "predicted": {"sigma_dish_arcmin": predicted.sigma_dish_arcmin,
                           "sigma_cross_dish_arcmin": predicted.sigma_cross_dish_arcmin,
                           "ellipse_3sigma_semimajor_arcmin": predicted.ellipse_3sigma.semi_major_arcmin},
@@ -132,7 +140,7 @@ def encounter_scatter(outcomes: list[dict[str, Any]]) -> dict[str, Any]:
                 "cross_dish": scatter.sigma_cross_dish_rad / predicted.sigma_cross_dish_rad,
                 "ellipse_3sigma_semimajor": (scatter.ellipse_3sigma.semi_major_rad
                                              / predicted.ellipse_3sigma.semi_major_rad)},
-            "standard_error_of_ratio": 1.0 / math.sqrt(2.0 * len(rows)),
+            "standard_error_of_ratio": 1.0 / math.sqrt(2.0 * len(sources)),
         }
     return out
 

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from hga_pointing.config import Calibration, MissionEvents, Schedule
 from hga_pointing.constants import SECONDS_PER_DAY
+from hga_pointing.estimation.backlash import side_offset_rad
 from hga_pointing.estimation.campaign import make_ground, pass_settings
 from hga_pointing.estimation.ground import GroundSegment
 from hga_pointing.estimation.measurement import Observation, geometry_batch, signal_from_geometry
@@ -156,8 +157,6 @@ def _noise_free_samples(pattern: CalibrationPattern, plan: CalibrationPlan, navi
                         mean: FloatArray, settings: PassSettings, backlash_rad: dict[str, float]) -> list[PointSample]:
     """The pattern's samples with the telemetry at the commanded angles, the attitude at the
     centre of its limit cycle, and the signal the model gives at ``mean``."""
-    from hga_pointing.estimation.backlash import side_offset_rad
-
     times = nominal_sample_times(pattern, plan.start_time_s, settings)
     if not times:
         return []

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from hga_pointing.constants import ARCMIN
+from hga_pointing.estimation.monte_carlo import encounter_errors
 from hga_pointing.report.figures import _save, antenna_frame_axes, ellipse_patch, plt
 
 FIGURE = "monte_carlo_encounters.png"
@@ -29,14 +30,6 @@ def is_monte_carlo(document: dict[str, Any]) -> bool:
     return isinstance(document.get("monte_carlo"), dict)
 
 
-def _runs_at(mc: dict[str, Any], name: str) -> tuple[np.ndarray, np.ndarray]:
-    """The runs' (cross-dish, dish) errors (arcmin) and their mean reported covariance (arcmin^2)."""
-    rows = [r["encounters"][name] for r in mc.get("nees_per_run", []) if name in r.get("encounters", {})]
-    errors = np.array([[r["knowledge_error_cross_dish_arcmin"], r["knowledge_error_dish_arcmin"]] for r in rows])
-    cov = np.mean([np.asarray(r["covariance_g_rad2"], dtype=float) for r in rows], axis=0) / ARCMIN**2
-    return errors.reshape(-1, 2), cov
-
-
 def encounter_figure(mc: dict[str, Any], plan: dict[str, Any] | None, path: Path) -> Path | None:
     """Each encounter's run errors with the reported, scatter and (given) planned 3-sigma ellipses."""
     names = [n for n in ENCOUNTERS if n in mc.get("encounters", {})]
@@ -45,7 +38,8 @@ def encounter_figure(mc: dict[str, Any], plan: dict[str, Any] | None, path: Path
     fig, axes = plt.subplots(1, len(names), figsize=(5.0 * len(names), 5.0))
     axes = np.atleast_1d(axes)
     for ax, name in zip(axes, names, strict=True):
-        errors, cov = _runs_at(mc, name)
+        errors_rad, cov_rad2, _ = encounter_errors(mc.get("nees_per_run", []), name)
+        errors, cov = errors_rad / ARCMIN, cov_rad2 / ARCMIN**2
         moment = errors.T @ errors / len(errors)
         ax.plot(errors[:, 0], errors[:, 1], ".", color="0.4", ms=3, label=f"{len(errors)} runs: J (z^ - z)")
         ax.add_patch(ellipse_patch(cov, 3.0, color="C0", lw=2, label="reported 3-sigma (mean)"))
