@@ -10,6 +10,9 @@ last_day: 146                 # latest calibration day (Mercury: 147)
 min_elevation_deg: 10.0       # DSS-14 elevation over the whole pass (view period)
 flip_flop_pair: true          # a calibration in each solution on the flip-flop day (Table A1: 7, 8)
 patterns: [initial_box, revised_backlash]   # allowed (Section IV, Figs. 5-7)
+first_patterns: [initial_box] # allowed at the first calibration, which points uncompensated:
+                              # the a-priori error (Table 3) moves the revised pattern's
+                              # points off the beam, a loss the prediction cannot see
 objective: mercury            # mercury | venus | weighted: the 3-sigma semi-major there
 weights: {venus: 1.0, mercury: 1.0}          # objective: weighted, the sum of weight x semi-major
 search:

@@ -16,6 +16,7 @@ from hga_pointing.config.yaml_reading import (
     _mapping,
     _number,
     _top_level,
+    _Where,
 )
 
 OBJECTIVES = ("mercury", "venus", "weighted")
@@ -35,6 +36,11 @@ class PlanConstraints:
         min_elevation_deg: DSS-14 elevation limit over the whole pass.
         flip_flop_pair: one calibration in each solution on the flip-flop day.
         patterns: the patterns a calibration may fly.
+        first_patterns: the patterns the first calibration may fly.  It points
+            uncompensated, off the Earth by the a-priori error of Table 3 (a degree or
+            more), and the prediction, made at the ground's mean, does not see the
+            points that such an error moves off the beam and the level screens then
+            drop; the memo flew its initial box pattern there (Section IV).
         objective: ``mercury``, ``venus`` or ``weighted``.
         weight_venus, weight_mercury: the weights of ``weighted``.
         day_steps: the moves of one calibration tried per sweep, days.
@@ -49,6 +55,7 @@ class PlanConstraints:
     min_elevation_deg: float
     flip_flop_pair: bool
     patterns: tuple[Pattern, ...]
+    first_patterns: tuple[Pattern, ...]
     objective: str
     weight_venus: float
     weight_mercury: float
@@ -67,7 +74,7 @@ def load_plan_constraints(path: Path | str | None = None) -> PlanConstraints:
     plan_path = Path(path) if path is not None else default_path(PLAN_FILE)
     doc, where = _top_level(plan_path)
     _check_keys(doc, where, ("max_calibrations", "min_spacing_days", "first_day", "last_day", "min_elevation_deg",
-                             "flip_flop_pair", "patterns", "objective", "weights", "search"))
+                             "flip_flop_pair", "patterns", "first_patterns", "objective", "weights", "search"))
     count = _integer(doc["max_calibrations"], where.child("max_calibrations"), minimum=1)
     if count > MAX_PLAN_CALIBRATIONS:
         raise where.child("max_calibrations").error(f"must be <= {MAX_PLAN_CALIBRATIONS}, got {count}")
@@ -75,11 +82,12 @@ def load_plan_constraints(path: Path | str | None = None) -> PlanConstraints:
     last = _number(doc["last_day"], where.child("last_day"), minimum=0.0, maximum=SCHEDULE_MAX_DAY)
     if last <= first:
         raise where.child("last_day").error(f"must come after first_day ({first:g}), got {last:g}")
-    node = doc["patterns"]
-    if not isinstance(node, list) or not node:
-        raise where.child("patterns").error(f"must be a non-empty list, got {_describe(node)}")
-    patterns = tuple(Pattern(_choice(p, where.child("patterns").item(k), (x.value for x in Pattern)))
-                     for k, p in enumerate(node))
+    patterns = _patterns(doc["patterns"], where.child("patterns"))
+    first_patterns = _patterns(doc["first_patterns"], where.child("first_patterns"))
+    outside = [p.value for p in first_patterns if p not in patterns]
+    if outside:
+        raise where.child("first_patterns").error(f"must be among patterns {[p.value for p in patterns]}, "
+                                                  f"got {outside}")
     weights = _mapping(doc["weights"], where.child("weights"))
     _check_keys(weights, where.child("weights"), ("venus", "mercury"))
     search = _mapping(doc["search"], where.child("search"))
@@ -98,6 +106,7 @@ def load_plan_constraints(path: Path | str | None = None) -> PlanConstraints:
                                   maximum=89.0),
         flip_flop_pair=_boolean(doc["flip_flop_pair"], where.child("flip_flop_pair")),
         patterns=patterns,
+        first_patterns=first_patterns,
         objective=_choice(doc["objective"], where.child("objective"), OBJECTIVES),
         weight_venus=_number(weights["venus"], where.child("weights").child("venus"), minimum=0.0),
         weight_mercury=_number(weights["mercury"], where.child("weights").child("mercury"), minimum=0.0),
@@ -106,3 +115,10 @@ def load_plan_constraints(path: Path | str | None = None) -> PlanConstraints:
         insertion_stride_days=_integer(search["insertion_stride_days"],
                                        where.child("search").child("insertion_stride_days"), minimum=1),
     )
+
+
+def _patterns(node: object, where: _Where) -> tuple[Pattern, ...]:
+    """A non-empty list of pattern names."""
+    if not isinstance(node, list) or not node:
+        raise where.error(f"must be a non-empty list, got {_describe(node)}")
+    return tuple(Pattern(_choice(p, where.item(k), (x.value for x in Pattern))) for k, p in enumerate(node))

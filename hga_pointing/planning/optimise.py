@@ -164,12 +164,15 @@ class Planner:
         return None
 
     def feasible(self, slots: Sequence[Slot]) -> bool:
-        """Days in range and order, spaced, each with a view period that holds its pass."""
+        """Days in range and order, spaced, each with a view period that holds its pass, and the first
+        calibration flying one of ``first_patterns``."""
         c = self.constraints
         if len(slots) > c.max_calibrations:
             return False
         for k, slot in enumerate(slots):
             if not c.first_day <= slot.day <= c.last_day or self.start_day(slot.day, slot.pattern) is None:
+                return False
+            if k == 0 and slot.pattern not in c.first_patterns:
                 return False
             if k and slot.day < slots[k - 1].day:
                 return False

@@ -18,7 +18,9 @@ What it does not model, and why it is still a prediction of the flown result:
 - the knowledge error itself: a flown pattern sits off the beam centre by the
   error the ground does not know yet, which changes the slopes it samples;
   after the first calibrations that error is a small fraction of the 0.9 deg
-  half-beamwidth;
+  half-beamwidth; before it, the a priori error is not, which is why the planner
+  keeps the first calibration to the patterns made for it (``first_patterns``,
+  the initial box of Fig. 5);
 - samples lost to the data-driven transient test, the innovation gate and the
   level screens, which remove few samples of a nominal pass.
 

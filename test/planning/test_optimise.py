@@ -17,6 +17,7 @@ from hga_pointing.sim.world import WorldConfig
 
 SMALL = PlanConstraints(max_calibrations=4, min_spacing_days=4.0, first_day=15.0, last_day=146.0,
                         min_elevation_deg=10.0, flip_flop_pair=False, patterns=(Pattern.REVISED_BACKLASH,),
+                        first_patterns=(Pattern.REVISED_BACKLASH,),
                         objective="mercury", weight_venus=1.0, weight_mercury=1.0, day_steps=(16,), max_sweeps=2,
                         insertion_stride_days=10)
 
@@ -58,6 +59,15 @@ def test_infeasible_slots_are_refused(world: WorldConfig) -> None:
     pair = [Slot(flip, Pattern.REVISED_BACKLASH, Solution.PRIMARY, False),
             Slot(flip, Pattern.REVISED_BACKLASH, Solution.SECONDARY, False)]
     assert planner.feasible(pair)  # the flip-flop pair shares its day
+    both = dataclasses.replace(SMALL, patterns=(Pattern.INITIAL_BOX, Pattern.REVISED_BACKLASH),
+                               first_patterns=(Pattern.INITIAL_BOX,))
+    guarded = Planner(world, both)
+    early = next(d for d in sorted(guarded._periods) if d > 30)  # noqa: SLF001
+    first_box = [Slot(early, Pattern.INITIAL_BOX, Solution.PRIMARY), Slot(day, Pattern.REVISED_BACKLASH,
+                                                                          Solution.SECONDARY)]
+    assert guarded.feasible(first_box)
+    assert not guarded.feasible([dataclasses.replace(first_box[0], pattern=Pattern.REVISED_BACKLASH), first_box[1]])
+    assert not guarded.feasible(first_box[1:])  # the revised pattern may not come first either
 
 
 def test_hga_plan_writes_a_schedule_that_hga_campaign_loads_unchanged(tmp_path: Path) -> None:
@@ -75,6 +85,7 @@ last_day: 146
 min_elevation_deg: 10.0
 flip_flop_pair: false
 patterns: [revised_backlash]
+first_patterns: [revised_backlash]
 objective: weighted
 weights: {venus: 0.5, mercury: 1.0}
 search: {day_steps: [16], max_sweeps: 1, insertion_stride_days: 20}
@@ -105,6 +116,10 @@ def test_a_plan_file_with_a_bad_value_is_refused_naming_file_and_key(tmp_path: P
     with pytest.raises(ConfigError, match=r"last_day: must come after first_day \(15\), got 10"):
         load_plan_constraints(bad)
     assert main(["--plan", str(bad), "--out", str(tmp_path / "x.yaml"), "--quiet"]) == 2
+    bad.write_text(text.replace("patterns: [initial_box, revised_backlash]", "patterns: [revised_backlash]"))
+    with pytest.raises(ConfigError, match=r"first_patterns: must be among patterns \['revised_backlash'\], "
+                                          r"got \['initial_box'\]"):
+        load_plan_constraints(bad)
 
 
 def test_a_local_cluster_scores_the_candidates_as_this_process_does(world: WorldConfig) -> None:

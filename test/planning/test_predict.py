@@ -97,5 +97,7 @@ def test_the_shipped_planned_schedule_is_predicted_under_one_arcminute_at_mercur
     periods = view_periods(Trajectory.default(), 10.0, 150.0, constraints.min_elevation_deg)
     for c in planned.calibrations:
         assert any(p.holds(c.day_from_launch, 3600.0) for p in periods), c
+        assert c.pattern in constraints.patterns
+    assert planned.calibrations[0].pattern in constraints.first_patterns
     prediction = predict_schedule(world, planned)
     assert prediction.semimajor_3sigma_arcmin("mercury") <= 1.0
