@@ -8,6 +8,10 @@
 # pattern: initial_box (Fig. 5) for calibrations 1 and 2; the revised
 # backlash pattern (Figs. 6-7) "used beginning with the third calibration"
 # (Section IV), so for every calibration from 4 on.
+# half_size_deg (optional): the pattern's half-size, on its grid (the box in
+# 0.04-deg Incremental steps, the revised pattern in 0.125-deg Position-mode
+# steps); without it, 0.72 deg for the box (Fig. 5, "CWI 18") and 0.75 deg
+# for the revised pattern.
 #
 # Loaded strictly by hga_pointing.config.load_schedule: numbers unique, days
 # non-decreasing, solutions consistent with Section II (primary only before

@@ -2,16 +2,16 @@
 # Constraints: config/plan.yaml; start: config/schedule.yaml.
 # Each day_from_launch centres the pass in the DSS-14 view period rising that day.
 calibrations:
-  - {number: 1, day_from_launch: 15.78629, solution: primary, pattern: initial_box}
-  - {number: 2, day_from_launch: 59.64472, solution: primary, pattern: revised_backlash}
-  - {number: 3, day_from_launch: 63.62894, solution: primary, pattern: revised_backlash}
-  - {number: 4, day_from_launch: 67.61304, solution: primary, pattern: revised_backlash}
-  - {number: 5, day_from_launch: 95.51977, solution: primary, pattern: revised_backlash}
-  - {number: 6, day_from_launch: 111.50401, solution: primary, pattern: revised_backlash}
-  - {number: 7, day_from_launch: 111.50401, solution: secondary, pattern: revised_backlash}
-  - {number: 8, day_from_launch: 138.50258, solution: secondary, pattern: revised_backlash}
-  - {number: 9, day_from_launch: 142.50489, solution: secondary, pattern: revised_backlash}
-  - {number: 10, day_from_launch: 146.50772, solution: secondary, pattern: revised_backlash}
+  - {number: 1, day_from_launch: 15.78629, solution: primary, pattern: initial_box, half_size_deg: 0.72}
+  - {number: 2, day_from_launch: 59.64472, solution: primary, pattern: revised_backlash, half_size_deg: 0.75}
+  - {number: 3, day_from_launch: 63.62894, solution: primary, pattern: revised_backlash, half_size_deg: 0.75}
+  - {number: 4, day_from_launch: 67.61304, solution: primary, pattern: revised_backlash, half_size_deg: 0.75}
+  - {number: 5, day_from_launch: 95.51977, solution: primary, pattern: revised_backlash, half_size_deg: 0.75}
+  - {number: 6, day_from_launch: 111.50401, solution: primary, pattern: revised_backlash, half_size_deg: 0.75}
+  - {number: 7, day_from_launch: 111.50401, solution: secondary, pattern: revised_backlash, half_size_deg: 0.75}
+  - {number: 8, day_from_launch: 138.50258, solution: secondary, pattern: revised_backlash, half_size_deg: 0.75}
+  - {number: 9, day_from_launch: 142.50489, solution: secondary, pattern: revised_backlash, half_size_deg: 0.75}
+  - {number: 10, day_from_launch: 146.50772, solution: secondary, pattern: revised_backlash, half_size_deg: 0.75}
 
 events:
   launch: 0

@@ -35,9 +35,11 @@ from hga_pointing.constants import (
     ANTENNA_NOISE_DB,
     DEG,
     FLIP_FLOP_DAY,
+    INCREMENTAL_STEP_RAD,
     LIMIT_CYCLE_DEADBAND_RAD,
     MERCURY_ENCOUNTER_DAY,
     PATTERN_MODEL_RESIDUAL_DB,
+    POSITION_MODE_RESOLUTION_RAD,
     STRUCTURAL_BACKLASH_BOOM_RAD,
     STRUCTURAL_BACKLASH_DISH_RAD,
     VENUS_ENCOUNTER_DAY,
@@ -320,6 +322,12 @@ def _calibration(number: int, day: float, solution: str = "primary", pattern: st
         (lambda d: d["calibrations"][1].update(number=True), "calibrations[1].number", "must be an integer"),
         (lambda d: d["calibrations"][1].pop("pattern"), "calibrations[1].pattern", "missing required key"),
         (lambda d: d["calibrations"][1].update(station="DSS-14"), "calibrations[1].station", "unknown key"),
+        (lambda d: d["calibrations"][0].update(half_size_deg=0.75), "calibrations[0].half_size_deg",
+         r"must be a positive multiple of 0.04 deg for initial_box, got 0.75"),
+        (lambda d: d["calibrations"][2].update(half_size_deg=0.7), "calibrations[2].half_size_deg",
+         r"must be a positive multiple of 0.125 deg for revised_backlash, got 0.7"),
+        (lambda d: d["calibrations"][2].update(half_size_deg=2.0), "calibrations[2].half_size_deg",
+         r"must be <= 1.8"),
         (lambda d: d.update(calibrations=[]), "calibrations", "must be a non-empty list"),
         (lambda d: d["events"].pop("venus"), "events.venus", "missing required key"),
         (lambda d: d["events"].update(jupiter=600), "events.jupiter", "unknown key"),
@@ -446,3 +454,13 @@ def test_faults_refusals(tmp_path: Path, outages: object, key: str, detail: str)
     path = write(tmp_path, "faults.yaml", {"downlink_outages": outages})
     with pytest.raises(ConfigError, match=refusal(path, key, detail)):
         load_faults(path)
+
+
+def test_a_schedule_row_may_name_its_pattern_half_size_on_the_pattern_grid(tmp_path: Path) -> None:
+    document = shipped("schedule.yaml")
+    document["calibrations"][0]["half_size_deg"] = 0.6
+    document["calibrations"][2]["half_size_deg"] = 0.875
+    schedule = load_schedule(write(tmp_path, "schedule.yaml", document))
+    assert schedule.calibrations[0].half_size_rad == 15 * INCREMENTAL_STEP_RAD
+    assert schedule.calibrations[2].half_size_rad == 7 * POSITION_MODE_RESOLUTION_RAD
+    assert schedule.calibrations[1].half_size_rad is None  # the pattern's default

@@ -498,7 +498,8 @@ def result_from_message(world: WorldConfig, msg: Any, start_s: float) -> PassRes
     plan = CalibrationPlan(number=cal.number, index=world.schedule.numbers.index(cal.number) + 1,
                            total=len(world.schedule.calibrations), day_from_launch=cal.day_from_launch,
                            solution=cal.solution, pattern=cal.pattern.value, start_time_s=start_s,
-                           expected_boom_rad=math.nan, expected_dish_rad=math.nan, compensated=True)
+                           expected_boom_rad=math.nan, expected_dish_rad=math.nan, compensated=True,
+                           half_size_rad=cal.half_size_rad)
     gap = (float(msg.external_backlash_boom_rad), float(msg.external_backlash_dish_rad))
     gap_sigma = (float(msg.external_backlash_boom_sigma_rad), float(msg.external_backlash_dish_sigma_rad))
     backlash = {}

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -46,8 +47,9 @@ def schedule_yaml(schedule: Any, header: list[str]) -> str:
     lines = [f"# {line}" for line in header]
     lines.append("calibrations:")
     for c in schedule.calibrations:
+        size = "" if c.half_size_rad is None else f", half_size_deg: {math.degrees(c.half_size_rad):.6g}"
         lines.append(f"  - {{number: {c.number}, day_from_launch: {c.day_from_launch:.5f}, "
-                     f"solution: {c.solution.value}, pattern: {c.pattern.value}}}")
+                     f"solution: {c.solution.value}, pattern: {c.pattern.value}{size}}}")
     e = schedule.events
     lines += ["", "events:", f"  launch: {e.launch_day:g}", f"  venus: {e.venus_day:g}",
               f"  flip_flop: {e.flip_flop_day:g}", f"  mercury: {e.mercury_day:g}", ""]
@@ -70,11 +72,13 @@ def comparison_lines(named: list[tuple[str, Any]]) -> list[str]:
 
 
 def calibration_lines(prediction: Any) -> list[str]:
-    out = ["  cal   day       solution   pattern            samples  z7 sigma  z9 sigma (mrad)"]
+    out = ["  cal   day       solution   pattern           half-size  samples  z7 sigma  z9 sigma (mrad)"]
     for p in prediction.calibrations:
         c = p.calibration
-        out.append(f"  {c.number:>3}  {c.day_from_launch:9.4f}  {c.solution.value:<9}  {c.pattern.value:<17}  "
-                   f"{sum(p.samples_per_point.values()):>7}  {p.sigma_table['z7']:8.3f}  {p.sigma_table['z9']:8.3f}")
+        size = "default" if c.half_size_rad is None else f"{math.degrees(c.half_size_rad):.3f} deg"
+        out.append(f"  {c.number:>3}  {c.day_from_launch:9.4f}  {c.solution.value:<9}  {c.pattern.value:<17} "
+                   f"{size:>9}  {sum(p.samples_per_point.values()):>7}  {p.sigma_table['z7']:8.3f}  "
+                   f"{p.sigma_table['z9']:8.3f}")
     return out
 
 

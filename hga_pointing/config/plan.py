@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from hga_pointing.config.paths import PLAN_FILE, default_path
-from hga_pointing.config.schedule import SCHEDULE_MAX_DAY, Pattern
+from hga_pointing.config.schedule import (
+    HALF_SIZE_GRID_RAD,
+    HALF_SIZE_MAX_DEG,
+    SCHEDULE_MAX_DAY,
+    Pattern,
+    half_size_on_grid,
+)
 from hga_pointing.config.yaml_reading import (
     _boolean,
     _check_keys,
@@ -18,6 +25,7 @@ from hga_pointing.config.yaml_reading import (
     _top_level,
     _Where,
 )
+from hga_pointing.constants import DEG
 
 OBJECTIVES = ("mercury", "venus", "weighted")
 """What the planner minimises: the 3-sigma semi-major at Mercury, at Venus, or their weighted sum."""
@@ -41,6 +49,9 @@ class PlanConstraints:
             more), and the prediction, made at the ground's mean, does not see the
             points that such an error moves off the beam and the level screens then
             drop; the memo flew its initial box pattern there (Section IV).
+        half_sizes_rad: pattern -> the half-sizes it may fly (on its grid:
+            :data:`~hga_pointing.config.schedule.HALF_SIZE_GRID_RAD`); a pattern not
+            named flies its default size only.
         objective: ``mercury``, ``venus`` or ``weighted``.
         weight_venus, weight_mercury: the weights of ``weighted``.
         day_steps: the moves of one calibration tried per sweep, days.
@@ -62,6 +73,7 @@ class PlanConstraints:
     day_steps: tuple[int, ...]
     max_sweeps: int
     insertion_stride_days: int
+    half_sizes_rad: Mapping[Pattern, tuple[float, ...]] = field(default_factory=dict)
 
 
 def load_plan_constraints(path: Path | str | None = None) -> PlanConstraints:
@@ -74,7 +86,8 @@ def load_plan_constraints(path: Path | str | None = None) -> PlanConstraints:
     plan_path = Path(path) if path is not None else default_path(PLAN_FILE)
     doc, where = _top_level(plan_path)
     _check_keys(doc, where, ("max_calibrations", "min_spacing_days", "first_day", "last_day", "min_elevation_deg",
-                             "flip_flop_pair", "patterns", "first_patterns", "objective", "weights", "search"))
+                             "flip_flop_pair", "patterns", "first_patterns", "objective", "weights", "search"),
+                ("half_sizes_deg",))
     count = _integer(doc["max_calibrations"], where.child("max_calibrations"), minimum=1)
     if count > MAX_PLAN_CALIBRATIONS:
         raise where.child("max_calibrations").error(f"must be <= {MAX_PLAN_CALIBRATIONS}, got {count}")
@@ -88,6 +101,7 @@ def load_plan_constraints(path: Path | str | None = None) -> PlanConstraints:
     if outside:
         raise where.child("first_patterns").error(f"must be among patterns {[p.value for p in patterns]}, "
                                                   f"got {outside}")
+    half_sizes = _half_sizes(doc.get("half_sizes_deg", {}), where.child("half_sizes_deg"), patterns)
     weights = _mapping(doc["weights"], where.child("weights"))
     _check_keys(weights, where.child("weights"), ("venus", "mercury"))
     search = _mapping(doc["search"], where.child("search"))
@@ -114,6 +128,7 @@ def load_plan_constraints(path: Path | str | None = None) -> PlanConstraints:
         max_sweeps=_integer(search["max_sweeps"], where.child("search").child("max_sweeps"), minimum=0),
         insertion_stride_days=_integer(search["insertion_stride_days"],
                                        where.child("search").child("insertion_stride_days"), minimum=1),
+        half_sizes_rad=half_sizes,
     )
 
 
@@ -122,3 +137,24 @@ def _patterns(node: object, where: _Where) -> tuple[Pattern, ...]:
     if not isinstance(node, list) or not node:
         raise where.error(f"must be a non-empty list, got {_describe(node)}")
     return tuple(Pattern(_choice(p, where.item(k), (x.value for x in Pattern))) for k, p in enumerate(node))
+
+
+def _half_sizes(node: object, where: _Where, patterns: tuple[Pattern, ...]) -> dict[Pattern, tuple[float, ...]]:
+    """pattern name -> a non-empty list of half-sizes, deg, each on the pattern's grid."""
+    entry = _mapping(node, where)
+    _check_keys(entry, where, (), [p.value for p in patterns])
+    out: dict[Pattern, tuple[float, ...]] = {}
+    for name, sizes in entry.items():
+        pattern = Pattern(name)
+        if not isinstance(sizes, list) or not sizes:
+            raise where.child(name).error(f"must be a non-empty list, got {_describe(sizes)}")
+        values = []
+        for k, value in enumerate(sizes):
+            deg = _number(value, where.child(name).item(k), minimum=0.0, maximum=HALF_SIZE_MAX_DEG)
+            rad = half_size_on_grid(pattern, deg)
+            if rad is None:
+                raise where.child(name).item(k).error(
+                    f"must be a positive multiple of {HALF_SIZE_GRID_RAD[pattern] / DEG:g} deg, got {deg:g}")
+            values.append(rad)
+        out[pattern] = tuple(sorted(set(values)))
+    return out

@@ -18,7 +18,14 @@ from hga_pointing.config.yaml_reading import (
     _top_level,
     _Where,
 )
-from hga_pointing.constants import PRIMARY_ONLY_UNTIL_DAY, SECONDARY_ONLY_FROM_DAY, SECONDS_PER_DAY
+from hga_pointing.constants import (
+    DEG,
+    INCREMENTAL_STEP_RAD,
+    POSITION_MODE_RESOLUTION_RAD,
+    PRIMARY_ONLY_UNTIL_DAY,
+    SECONDARY_ONLY_FROM_DAY,
+    SECONDS_PER_DAY,
+)
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.pointing import Solution
 
@@ -41,12 +48,15 @@ class Calibration:
         day_from_launch: days from launch (1973 day 307).
         solution: gimbal solution used.
         pattern: slew pattern.
+        half_size_rad: the pattern's half-size (its amplitude), or None for the
+            default: 0.72 deg for the box (Fig. 5), 0.75 deg for the revised pattern.
     """
 
     number: int
     day_from_launch: float
     solution: Solution
     pattern: Pattern
+    half_size_rad: float | None = None
 
     @property
     def time_from_launch_s(self) -> float:
@@ -92,6 +102,21 @@ SCHEDULE_MAX_DAY = 1000.0
 """Latest day accepted (the memo's mission ends at Mercury, day 147)."""
 _EVENT_KEYS = ("launch", "venus", "flip_flop", "mercury")
 _CALIBRATION_KEYS = ("number", "day_from_launch", "solution", "pattern")
+HALF_SIZE_GRID_RAD = {Pattern.INITIAL_BOX: INCREMENTAL_STEP_RAD, Pattern.REVISED_BACKLASH: POSITION_MODE_RESOLUTION_RAD}
+"""The grid of a pattern's half-size: the box is slewed in Incremental steps (0.04 deg), the
+revised pattern in Position mode (0.125 deg) (Section II)."""
+HALF_SIZE_MAX_DEG = 1.8
+"""Largest half-size accepted, deg: twice the 0.9-deg half-beamwidth, beyond which the
+pattern's corner points sit outside the main lobe."""
+
+
+def half_size_on_grid(pattern: Pattern, half_size_deg: float) -> float | None:
+    """``half_size_deg`` in rad when it is a positive multiple of the pattern's grid, else None."""
+    step = HALF_SIZE_GRID_RAD[pattern]
+    count = round(half_size_deg * DEG / step)
+    if count < 1 or abs(count * step - half_size_deg * DEG) > 1e-9 * step:
+        return None
+    return count * step
 
 
 def load_schedule(path: Path | str | None = None) -> Schedule:
@@ -129,7 +154,7 @@ def load_schedule(path: Path | str | None = None) -> Schedule:
 
 def _calibration(node: Any, where: _Where) -> Calibration:
     entry = _mapping(node, where)
-    _check_keys(entry, where, _CALIBRATION_KEYS)
+    _check_keys(entry, where, _CALIBRATION_KEYS, ("half_size_deg",))
     number = _integer(entry["number"], where.child("number"), minimum=1)
     day = _number(entry["day_from_launch"], where.child("day_from_launch"), minimum=0.0, maximum=SCHEDULE_MAX_DAY)
     solution = Solution(_choice(entry["solution"], where.child("solution"), (s.value for s in Solution)))
@@ -144,7 +169,17 @@ def _calibration(node: Any, where: _Where) -> Calibration:
             f"only the secondary solution is possible after day {SECONDARY_ONLY_FROM_DAY:g}, "
             f"got {solution.value} on day {day:g}"
         )
-    return Calibration(number=number, day_from_launch=day, solution=solution, pattern=pattern)
+    half_size_rad = None
+    if "half_size_deg" in entry:
+        half_size_deg = _number(entry["half_size_deg"], where.child("half_size_deg"), minimum=0.0,
+                                maximum=HALF_SIZE_MAX_DEG)
+        half_size_rad = half_size_on_grid(pattern, half_size_deg)
+        if half_size_rad is None:
+            raise where.child("half_size_deg").error(
+                f"must be a positive multiple of {HALF_SIZE_GRID_RAD[pattern] / DEG:g} deg for {pattern.value}, "
+                f"got {half_size_deg:g}")
+    return Calibration(number=number, day_from_launch=day, solution=solution, pattern=pattern,
+                       half_size_rad=half_size_rad)
 
 
 def _events(node: Any, where: _Where) -> MissionEvents:

@@ -46,6 +46,7 @@ from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.records import AttitudeRecord, GimbalRecord, NavRecord, on_the_wire, wire_time_s
 from hga_pointing.sequencing.acquisition import AcquisitionResult
 from hga_pointing.sequencing.actions import IssueCommand, RequestJump, SequencerConfig
+from hga_pointing.sequencing.patterns import DEFAULT_HALF_SIZE_RAD
 from hga_pointing.sim.clock import MissionClock, campaign_end_days, campaign_start_days
 from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.station import Dss14Station
@@ -92,6 +93,8 @@ def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: Pa
         "day": plan.day_from_launch,
         "solution": plan.solution.value,
         "pattern": plan.pattern,
+        "half_size_deg": math.degrees(DEFAULT_HALF_SIZE_RAD[plan.pattern] if plan.half_size_rad is None
+                                      else plan.half_size_rad),
         "start_time_s": plan.start_time_s,
         "estimate": _table(result.mean),
         "sigma": _table(sigma),

@@ -90,7 +90,8 @@ class CalibrationPass:
                                                                  settings.backlash_allowance_rad)
         self.backlash_rad = {"boom": self.gap_prior_rad[0], "dish": self.gap_prior_rad[1]}
         self.backlash_sigma_rad = {"boom": self.gap_prior_sigma_rad[0], "dish": self.gap_prior_sigma_rad[1]}
-        self.points: dict[int, PatternPoint] = pattern_points(plan.pattern, settings.sequencer)
+        self.points: dict[int, PatternPoint] = pattern_points(plan.pattern, settings.sequencer,
+                                                                     plan.half_size_rad)
         self.rejector = TransientRejector(settings.transient)
         self.monitors = {name: StreamMonitor(name) for name in ("attitude", "gimbal", "agc_x", "status", "nav")}
         self._attitude: deque[AttitudeRecord] = deque()

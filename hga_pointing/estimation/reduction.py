@@ -208,7 +208,8 @@ class BagReduction:
         return CalibrationPlan(number=cal.number, index=self.world.schedule.numbers.index(number) + 1,
                                total=len(self.world.schedule.calibrations), day_from_launch=cal.day_from_launch,
                                solution=cal.solution, pattern=cal.pattern.value, start_time_s=start_s,
-                               expected_boom_rad=math.nan, expected_dish_rad=math.nan, compensated=True)
+                               expected_boom_rad=math.nan, expected_dish_rad=math.nan, compensated=True,
+                               half_size_rad=cal.half_size_rad)
 
     def feed(self, topic: str, msg: Any) -> None:
         """One recorded message."""

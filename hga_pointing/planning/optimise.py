@@ -44,6 +44,7 @@ from hga_pointing.model.visibility import ViewPeriod, view_periods
 from hga_pointing.planning.predict import SchedulePrediction, SchedulePredictor
 from hga_pointing.sequencing.actions import SequencerConfig
 from hga_pointing.sequencing.legs import build_pattern
+from hga_pointing.sequencing.patterns import DEFAULT_HALF_SIZE_RAD
 from hga_pointing.sim.world import WorldConfig
 
 DAY_DECIMALS = 5
@@ -56,12 +57,14 @@ SETUP_MARGIN_S = 600.0
 
 @dataclass(frozen=True)
 class Slot:
-    """One planned calibration: its day (whole days from launch), pattern and solution."""
+    """One planned calibration: its day (whole days from launch), pattern, solution and the
+    pattern's half-size (None: the pattern's default)."""
 
     day: int
     pattern: Pattern
     solution: Solution
     movable: bool = True
+    half_size_rad: float | None = None
 
 
 def objective_arcmin(prediction: SchedulePrediction, constraints: PlanConstraints) -> float:
@@ -141,16 +144,37 @@ class Planner:
             day = math.floor(period.rise_day)
             if constraints.first_day <= day <= constraints.last_day and day not in self._periods:
                 self._periods[day] = period
-        self._duration_s = {p: build_pattern(p.value, 1.0, 0.5, self.predictor.sequencer).duration_s
-                            + SETUP_MARGIN_S for p in Pattern}
+        self._duration_s: dict[tuple[Pattern, float | None], float] = {}
+
+    # --- patterns and their sizes ----------------------------------------------------
+    def half_sizes(self, pattern: Pattern) -> tuple[float, ...]:
+        """The half-sizes ``pattern`` may fly (rad): the plan's, or its default alone."""
+        return self.constraints.half_sizes_rad.get(pattern) or (DEFAULT_HALF_SIZE_RAD[pattern.value],)
+
+    def sized(self, slot: Slot, pattern: Pattern | None = None) -> Slot:
+        """``slot`` flying ``pattern`` (default: its own) at the allowed half-size nearest its
+        current one, or the pattern's default when it has none."""
+        pattern = pattern or slot.pattern
+        target = DEFAULT_HALF_SIZE_RAD[pattern.value] if slot.half_size_rad is None or pattern is not slot.pattern \
+            else slot.half_size_rad
+        return replace(slot, pattern=pattern, half_size_rad=min(self.half_sizes(pattern),
+                                                                key=lambda h: (abs(h - target), h)))
+
+    def duration_s(self, pattern: Pattern, half_size_rad: float | None) -> float:
+        """The pass's length: the pattern and the set-up margin, s."""
+        key = (pattern, half_size_rad)
+        if key not in self._duration_s:
+            self._duration_s[key] = build_pattern(pattern.value, 1.0, 0.5, self.predictor.sequencer,
+                                                  half_size_rad).duration_s + SETUP_MARGIN_S
+        return self._duration_s[key]
 
     # --- days and times ---------------------------------------------------------
-    def start_day(self, day: int, pattern: Pattern) -> float | None:
+    def start_day(self, day: int, pattern: Pattern, half_size_rad: float | None = None) -> float | None:
         """The calibration time on ``day``: its pass centred in the view period rising that day."""
         period = self._periods.get(day)
         if period is None:
             return None
-        duration = self._duration_s[pattern]
+        duration = self.duration_s(pattern, half_size_rad)
         start = 0.5 * (period.rise_day + period.set_day) - 0.5 * duration / 86400.0
         return round(start, DAY_DECIMALS) if period.holds(start, duration) else None
 
@@ -164,13 +188,16 @@ class Planner:
         return None
 
     def feasible(self, slots: Sequence[Slot]) -> bool:
-        """Days in range and order, spaced, each with a view period that holds its pass, and the first
-        calibration flying one of ``first_patterns``."""
+        """Days in range and order, spaced, each with a view period that holds its pass, the first
+        calibration flying one of ``first_patterns``, and every half-size allowed."""
         c = self.constraints
         if len(slots) > c.max_calibrations:
             return False
         for k, slot in enumerate(slots):
-            if not c.first_day <= slot.day <= c.last_day or self.start_day(slot.day, slot.pattern) is None:
+            if slot.half_size_rad is not None and slot.half_size_rad not in self.half_sizes(slot.pattern):
+                return False
+            if not c.first_day <= slot.day <= c.last_day or \
+                    self.start_day(slot.day, slot.pattern, slot.half_size_rad) is None:
                 return False
             if k == 0 and slot.pattern not in c.first_patterns:
                 return False
@@ -187,9 +214,9 @@ class Planner:
     def schedule(self, slots: Sequence[Slot]) -> Schedule:
         cals = []
         for number, slot in enumerate(slots, start=1):
-            start = self.start_day(slot.day, slot.pattern)
+            start = self.start_day(slot.day, slot.pattern, slot.half_size_rad)
             assert start is not None
-            cals.append(Calibration(number, start, slot.solution, slot.pattern))
+            cals.append(Calibration(number, start, slot.solution, slot.pattern, slot.half_size_rad))
         return Schedule(tuple(cals), self.events)
 
     def evaluate_all(self, candidates: Sequence[Sequence[Slot]]) -> list[float]:
@@ -228,19 +255,21 @@ class Planner:
         for cal in schedule.calibrations:
             day = int(round(cal.day_from_launch))
             pattern = cal.pattern if cal.pattern in self.constraints.patterns else self.constraints.patterns[-1]
+            size = self.sized(Slot(day, cal.pattern, cal.solution, half_size_rad=cal.half_size_rad), pattern)
             if day == pair_day:
-                slots.append(Slot(day, pattern, cal.solution, movable=False))
+                slots.append(replace(size, movable=False))
                 continue
             for delta in sorted(range(-20, 21), key=abs):
                 candidate = day + delta
                 solution = self.solution_on(candidate)
-                if candidate != pair_day and solution is not None and self.start_day(candidate, pattern) is not None:
-                    slots.append(Slot(candidate, pattern, solution))
+                if candidate != pair_day and solution is not None and \
+                        self.start_day(candidate, pattern, size.half_size_rad) is not None:
+                    slots.append(replace(size, day=candidate, solution=solution))
                     break
         if pair_day is not None and not any(not s.movable for s in slots):
             pattern = self.constraints.patterns[-1]
-            slots += [Slot(pair_day, pattern, Solution.PRIMARY, False), Slot(pair_day, pattern, Solution.SECONDARY,
-                                                                              False)]
+            slots += [self.sized(Slot(pair_day, pattern, Solution.PRIMARY, False)),
+                      self.sized(Slot(pair_day, pattern, Solution.SECONDARY, False))]
         slots.sort(key=lambda s: (s.day, s.solution is Solution.SECONDARY))
         while len(slots) > self.constraints.max_calibrations:
             slots.remove(next(s for s in slots if s.movable))
@@ -277,7 +306,12 @@ class Planner:
                     moves.append(candidate)
         for pattern in self.constraints.patterns:
             if pattern is not slot.pattern:
-                candidate = [*slots[:k], replace(slot, pattern=pattern), *slots[k + 1:]]
+                candidate = [*slots[:k], self.sized(slot, pattern), *slots[k + 1:]]
+                if self.feasible(candidate):
+                    moves.append(candidate)
+        for size in self.half_sizes(slot.pattern):
+            if size != slot.half_size_rad:
+                candidate = [*slots[:k], replace(slot, half_size_rad=size), *slots[k + 1:]]
                 if self.feasible(candidate):
                     moves.append(candidate)
         return moves
@@ -291,7 +325,7 @@ class Planner:
             if solution is None:
                 continue
             for pattern in self.constraints.patterns:
-                candidate = sorted([*slots, Slot(day, pattern, solution)],
+                candidate = sorted([*slots, self.sized(Slot(day, pattern, solution))],
                                    key=lambda s: (s.day, s.solution is Solution.SECONDARY))
                 if self.feasible(candidate):
                     out.append(candidate)

@@ -52,7 +52,7 @@ from hga_pointing.estimation.pass_types import PassSettings, PointSample, gap_pr
 from hga_pointing.estimation.scoring import accuracy_at
 from hga_pointing.model.error_model import PARAMETER_NAMES, covariance_to_table_units
 from hga_pointing.sequencing.actions import CalibrationPlan, SequencerConfig
-from hga_pointing.sequencing.legs import build_pattern, expected_direction
+from hga_pointing.sequencing.legs import expected_direction, plan_pattern
 from hga_pointing.sequencing.patterns import CalibrationPattern
 from hga_pointing.sim.world import NAVIGATION_PERIOD_S, Navigation, WorldConfig
 
@@ -115,6 +115,8 @@ class SchedulePrediction:
         return {
             "calibrations": [{"number": p.calibration.number, "day": p.calibration.day_from_launch,
                               "solution": p.calibration.solution.value, "pattern": p.calibration.pattern.value,
+                              "half_size_deg": None if p.calibration.half_size_rad is None
+                              else math.degrees(p.calibration.half_size_rad),
                               "samples": sum(p.samples_per_point.values()),
                               "samples_per_point": {str(k): v for k, v in sorted(p.samples_per_point.items())},
                               "sigma": p.sigma_table,
@@ -188,11 +190,12 @@ def predict_calibration(ground: GroundSegment, calibration: Calibration, index: 
     boom, dish, compensated = expected_direction(settings.mounting, nav, calibration.solution, ground.estimate(),
                                                  *ground.backlash_rad)
     plan = CalibrationPlan(calibration.number, index, total, calibration.day_from_launch, calibration.solution,
-                           calibration.pattern.value, calibration.time_from_launch_s, boom, dish, compensated)
+                           calibration.pattern.value, calibration.time_from_launch_s, boom, dish, compensated,
+                           calibration.half_size_rad)
     prior_mean, prior_cov = ground.pass_prior(plan, nav)
     gap_mean, gap_sigma = gap_prior(ground.backlash_rad, ground.backlash_sigma_rad, settings.backlash_allowance_rad)
     backlash = {"boom": gap_mean[0], "dish": gap_mean[1]}
-    pattern = build_pattern(plan.pattern, boom, dish, settings.sequencer)
+    pattern = plan_pattern(plan, settings.sequencer)
     samples = _noise_free_samples(pattern, plan, navigation, prior_mean, settings, backlash)
     points = {p.index: p for p in pattern.points if p.index > 0}
     solver = PassSolver(plan, points, samples, prior_mean, prior_cov, settings, backlash_rad=backlash,

@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 
 from hga_pointing import topics
 from hga_pointing.bag.reader import BagReader
+from hga_pointing.config.schedule import Pattern, half_size_on_grid
 from hga_pointing.errors import CommandError, HgaError
 from hga_pointing.model.error_model import PARAMETER_NAMES, from_table_units
 from hga_pointing.model.pointing import Solution
@@ -203,7 +204,10 @@ def simulate_pass(world: WorldConfig, calibration: dict[str, Any], navigation: N
     if use_estimate:
         estimate = from_table_units(np.array([calibration["estimate"][n] for n in PARAMETER_NAMES]))
     boom_e, dish_e, _ = expected_direction(world.mounting, nav, solution, estimate)
-    pattern = build_pattern(calibration["pattern"], boom_e, dish_e)
+    half_size_deg = calibration.get("half_size_deg")
+    pattern = build_pattern(calibration["pattern"], boom_e, dish_e,
+                            half_size_rad=None if half_size_deg is None
+                            else half_size_on_grid(Pattern(calibration["pattern"]), float(half_size_deg)))
     z = world.truth.z_si
     # Start with the true shaft where the pots read the expected direction.
     aps = make_aps(world, boom_e + float(z[6]), dish_e + float(z[8]), t0)

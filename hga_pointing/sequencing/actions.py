@@ -79,6 +79,8 @@ class CalibrationPlan:
     expected_boom_rad: float
     expected_dish_rad: float
     compensated: bool
+    half_size_rad: float | None = None
+    """The pattern's half-size, or None for the memo's (:attr:`Calibration.half_size_rad`)."""
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution, direction_in_n, nominal_solutions
 from hga_pointing.records import GimbalRecord, NavRecord
 from hga_pointing.sequencing.acquisition import on_position_grid
-from hga_pointing.sequencing.actions import SequencerConfig
+from hga_pointing.sequencing.actions import CalibrationPlan, SequencerConfig
 from hga_pointing.sequencing.patterns import (
     COMMAND_MARGIN_S,
     PRELOAD_RAD,
@@ -42,13 +42,15 @@ from hga_pointing.sequencing.patterns import (
 
 
 def build_pattern(pattern: str, expected_boom_rad: float, expected_dish_rad: float,
-                  config: SequencerConfig | None = None) -> CalibrationPattern:
-    """The pattern a calibration flies around the expected Earth direction."""
+                  config: SequencerConfig | None = None, half_size_rad: float | None = None) -> CalibrationPattern:
+    """The pattern a calibration flies around the expected Earth direction (half-size: the memo's
+    unless given)."""
     conf = config or SequencerConfig()
+    size = {} if half_size_rad is None else {"half_size_rad": half_size_rad}
     if pattern == Pattern.INITIAL_BOX.value:
-        built = initial_box_pattern(expected_boom_rad, expected_dish_rad)
+        built = initial_box_pattern(expected_boom_rad, expected_dish_rad, **size)
     elif pattern == Pattern.REVISED_BACKLASH.value:
-        built = revised_backlash_pattern(expected_boom_rad, expected_dish_rad)
+        built = revised_backlash_pattern(expected_boom_rad, expected_dish_rad, **size)
     else:
         raise ValueError(f"unknown pattern {pattern!r}")
     if conf.shortened_points is not None:
@@ -56,14 +58,20 @@ def build_pattern(pattern: str, expected_boom_rad: float, expected_dish_rad: flo
     return built
 
 
-def pattern_points(pattern: str, config: SequencerConfig | None = None) -> dict[int, PatternPoint]:
+def pattern_points(pattern: str, config: SequencerConfig | None = None,
+                   half_size_rad: float | None = None) -> dict[int, PatternPoint]:
     """Point index -> point (use, approach sides, backlash axis) of a pattern.
 
     These do not depend on the expected direction, so a bag reduction can
-    rebuild them from the pattern name alone.
+    rebuild them from the pattern's name and half-size alone.
     """
-    built = build_pattern(pattern, 1.0, 0.5, config)
+    built = build_pattern(pattern, 1.0, 0.5, config, half_size_rad)
     return {p.index: p for p in built.points if p.index > 0}
+
+
+def plan_pattern(plan: CalibrationPlan, config: SequencerConfig | None = None) -> CalibrationPattern:
+    """The pattern ``plan`` flies: its name and half-size about its expected direction."""
+    return build_pattern(plan.pattern, plan.expected_boom_rad, plan.expected_dish_rad, config, plan.half_size_rad)
 
 
 def expected_direction(

@@ -38,6 +38,9 @@ INITIAL_HALF_SIZE_STEPS = 18
 """Initial box half-size: "CWI 18" = 0.72 deg (Fig. 5)."""
 REVISED_HALF_SIZE_RAD = 6 * POSITION_MODE_RESOLUTION_RAD
 """Revised pattern half-size, 0.75 deg (our choice near the box's 0.72 deg)."""
+DEFAULT_HALF_SIZE_RAD = {"initial_box": INITIAL_HALF_SIZE_STEPS * INCREMENTAL_STEP_RAD,
+                         "revised_backlash": REVISED_HALF_SIZE_RAD}
+"""The half-size a pattern flies when its calibration names none."""
 PRELOAD_RAD = 4 * POSITION_MODE_RESOLUTION_RAD
 """Preload excursion, 0.5 deg: more than internal + structural backlash (0.41 deg boom)."""
 COMMAND_MARGIN_S = 2.0

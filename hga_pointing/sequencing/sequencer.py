@@ -53,7 +53,7 @@ from hga_pointing.sequencing.actions import (
     RequestJump,
     SequencerConfig,
 )
-from hga_pointing.sequencing.legs import _axis_angle, build_pattern, expected_direction, slew_bound_s
+from hga_pointing.sequencing.legs import _axis_angle, expected_direction, plan_pattern, slew_bound_s
 from hga_pointing.sequencing.link import LinkWatch
 from hga_pointing.sequencing.patterns import CalibrationPattern, TimedCommand
 from hga_pointing.sequencing.recovery import (
@@ -266,8 +266,7 @@ class CalibrationSequencer:
                 return actions
             if not self._in_flight and gimbal is not None and not gimbal.moving:
                 assert self.plan is not None
-                self.pattern = build_pattern(self.plan.pattern, self.plan.expected_boom_rad,
-                                             self.plan.expected_dish_rad, self.config)
+                self.pattern = plan_pattern(self.plan, self.config)
                 self.pattern_start_s = float(math.ceil(time_s))
                 self._pending = deque(self.pattern.timed_commands(self.pattern_start_s))
                 self._slots = _Slot(self.pattern.slot_start_times_s(self.pattern_start_s), self.pattern.points)
@@ -325,6 +324,7 @@ class CalibrationSequencer:
             number=cal.number, index=self.index + 1, total=len(self.calibrations),
             day_from_launch=cal.day_from_launch, solution=cal.solution, pattern=cal.pattern.value,
             start_time_s=time_s, expected_boom_rad=boom, expected_dish_rad=dish, compensated=compensated,
+            half_size_rad=cal.half_size_rad,
         )
         actions: list[Action] = [CalibrationStarted(self.plan)]
         if not in_range(boom, dish):

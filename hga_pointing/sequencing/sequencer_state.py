@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from hga_pointing.model.pointing import Solution
 from hga_pointing.sequencing.actions import CalibrationPlan, Phase
-from hga_pointing.sequencing.legs import build_pattern
+from hga_pointing.sequencing.legs import plan_pattern
 from hga_pointing.sequencing.recovery import _Flight, _Recovery, pause_if_lost
 from hga_pointing.sequencing.slots import _Slot
 
@@ -59,7 +59,7 @@ def to_state_dict(seq: CalibrationSequencer) -> dict[str, Any]:
             "day_from_launch": seq.plan.day_from_launch, "solution": seq.plan.solution.value,
             "pattern": seq.plan.pattern, "start_time_s": seq.plan.start_time_s,
             "expected_boom_rad": seq.plan.expected_boom_rad, "expected_dish_rad": seq.plan.expected_dish_rad,
-            "compensated": seq.plan.compensated,
+            "compensated": seq.plan.compensated, "half_size_rad": seq.plan.half_size_rad,
         },
         "pattern_start_s": seq.pattern_start_s,
         "pending": _pending_indices(seq),
@@ -114,6 +114,7 @@ def restore(seq: CalibrationSequencer, state: dict[str, Any], time_s: float) -> 
         pattern=str(plan["pattern"]), start_time_s=float(plan["start_time_s"]),
         expected_boom_rad=float(plan["expected_boom_rad"]), expected_dish_rad=float(plan["expected_dish_rad"]),
         compensated=bool(plan["compensated"]),
+        half_size_rad=None if plan.get("half_size_rad") is None else float(plan["half_size_rad"]),
     )
     if seq.phase in (Phase.SETUP, Phase.ACQUIRING) or state["pattern_start_s"] is None:
         # Start the calibration again: the set-up slews re-establish a
@@ -122,8 +123,7 @@ def restore(seq: CalibrationSequencer, state: dict[str, Any], time_s: float) -> 
         seq.plan = None
         pause_if_lost(seq)
         return
-    seq.pattern = build_pattern(seq.plan.pattern, seq.plan.expected_boom_rad, seq.plan.expected_dish_rad,
-                                seq.config)
+    seq.pattern = plan_pattern(seq.plan, seq.config)
     seq.pattern_start_s = float(state["pattern_start_s"])
     seq._slots = _Slot(seq.pattern.slot_start_times_s(seq.pattern_start_s), seq.pattern.points)
     timed = seq.pattern.timed_commands(seq.pattern_start_s)

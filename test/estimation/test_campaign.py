@@ -7,6 +7,7 @@ two-calibration campaigns with shortened patterns (6 points, 150-s dwell).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from typing import Any
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from hga_pointing.constants import INCREMENTAL_STEP_RAD
 from hga_pointing.estimation import campaign
 from hga_pointing.estimation.campaign import finish_reports, run_offline
 from hga_pointing.model.error_model import N_PARAMS, PARAMETER_NAMES, to_table_units
@@ -73,6 +75,19 @@ def test_short_campaign_reports(short_seed_0: dict[str, Any]) -> None:
         assert cal["samples_used"] > 30 and cal["converged"]
     assert short_seed_0["calibrations"][-1]["residual_evaluated_at"] == "mercury"
     assert short_seed_0["calibrations"][0]["residual_evaluated_at"] == 2
+
+
+def test_a_campaign_flies_and_reports_the_half_size_its_schedule_names(world: WorldConfig,
+                                                                      short_seed_0: dict[str, Any]) -> None:
+    """Calibration 1's box at 15 Incremental steps (0.60 deg) in place of Fig. 5's 18: reported,
+    and a different pass (other slopes sampled), from the same seed."""
+    first = dataclasses.replace(world.schedule.calibrations[0], half_size_rad=15 * INCREMENTAL_STEP_RAD)
+    smaller = dataclasses.replace(world, schedule=dataclasses.replace(
+        world.schedule, calibrations=(first, *world.schedule.calibrations[1:])))
+    run = run_offline(smaller.with_seed(0), SHORT, max_calibrations=1).to_json()
+    assert run["calibrations"][0]["half_size_deg"] == pytest.approx(0.60, abs=1e-12)
+    assert short_seed_0["calibrations"][0]["half_size_deg"] == pytest.approx(0.72, abs=1e-12)
+    assert run["calibrations"][0]["estimate"] != short_seed_0["calibrations"][0]["estimate"]
 
 
 # --- the memo's must-show results (default campaign) ---------------------------------------------

@@ -10,6 +10,7 @@ import pytest
 
 from hga_pointing.cli.plan import main
 from hga_pointing.config import Pattern, PlanConstraints, load_plan_constraints, load_schedule
+from hga_pointing.constants import DEG, POSITION_MODE_RESOLUTION_RAD
 from hga_pointing.errors import ConfigError
 from hga_pointing.model.pointing import Solution
 from hga_pointing.planning.optimise import Planner, Slot
@@ -40,7 +41,7 @@ def test_the_planner_keeps_every_constraint_and_never_ends_worse_than_it_starts(
     for c in cals:
         whole_day = int(c.day_from_launch)
         period = planner._periods[whole_day]  # noqa: SLF001 - the view period the planner placed it in
-        assert period.holds(c.day_from_launch, planner._duration_s[c.pattern])  # noqa: SLF001
+        assert period.holds(c.day_from_launch, planner.duration_s(c.pattern, c.half_size_rad))
         assert c.solution is (Solution.PRIMARY if whole_day < world.schedule.events.flip_flop_day
                               else Solution.SECONDARY)
         assert c.pattern is Pattern.REVISED_BACKLASH
@@ -68,6 +69,23 @@ def test_infeasible_slots_are_refused(world: WorldConfig) -> None:
     assert guarded.feasible(first_box)
     assert not guarded.feasible([dataclasses.replace(first_box[0], pattern=Pattern.REVISED_BACKLASH), first_box[1]])
     assert not guarded.feasible(first_box[1:])  # the revised pattern may not come first either
+
+
+def test_the_planner_moves_half_sizes_on_the_allowed_grid_only(world: WorldConfig) -> None:
+    """Half-sizes are decision variables: every slot flies an allowed one, a move to another
+    allowed one is a candidate, an off-list one is refused; the schedule carries them."""
+    sizes = (5 * POSITION_MODE_RESOLUTION_RAD, 6 * POSITION_MODE_RESOLUTION_RAD, 7 * POSITION_MODE_RESOLUTION_RAD)
+    sized = dataclasses.replace(SMALL, max_calibrations=3, max_sweeps=1,
+                                half_sizes_rad={Pattern.REVISED_BACKLASH: sizes})
+    planner = Planner(three_calibrations(world), sized)
+    slots = planner.from_schedule(three_calibrations(world).schedule)
+    assert all(s.half_size_rad == 6 * POSITION_MODE_RESOLUTION_RAD for s in slots)  # nearest the default 0.75 deg
+    moves = planner._moves(slots, len(slots) - 1)  # noqa: SLF001
+    assert {m[-1].half_size_rad for m in moves if m[-1].day == slots[-1].day} == set(sizes) - {slots[-1].half_size_rad}
+    assert not planner.feasible([*slots[:-1], dataclasses.replace(slots[-1], half_size_rad=0.9 * DEG)])
+    result = planner.optimise()
+    assert all(c.half_size_rad in sizes for c in result.schedule.calibrations)
+    assert result.objective_arcmin <= result.start_objective_arcmin
 
 
 def test_hga_plan_writes_a_schedule_that_hga_campaign_loads_unchanged(tmp_path: Path) -> None:
@@ -116,6 +134,13 @@ def test_a_plan_file_with_a_bad_value_is_refused_naming_file_and_key(tmp_path: P
     with pytest.raises(ConfigError, match=r"last_day: must come after first_day \(15\), got 10"):
         load_plan_constraints(bad)
     assert main(["--plan", str(bad), "--out", str(tmp_path / "x.yaml"), "--quiet"]) == 2
+    bad.write_text(text.replace("revised_backlash: [0.75]", "revised_backlash: [0.55]"))
+    with pytest.raises(ConfigError, match=r"half_sizes_deg\.revised_backlash\[0\]: must be a positive multiple of "
+                                          r"0\.125 deg, got 0\.55"):
+        load_plan_constraints(bad)
+    bad.write_text(text.replace("revised_backlash: [0.75]", "spiral: [0.75]"))
+    with pytest.raises(ConfigError, match=r"half_sizes_deg\.spiral: unknown key"):
+        load_plan_constraints(bad)
     bad.write_text(text.replace("patterns: [initial_box, revised_backlash]", "patterns: [revised_backlash]"))
     with pytest.raises(ConfigError, match=r"first_patterns: must be among patterns \['revised_backlash'\], "
                                           r"got \['initial_box'\]"):

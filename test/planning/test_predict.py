@@ -7,7 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hga_pointing.config import Calibration, Pattern
+from hga_pointing.config import Calibration, Pattern, Schedule
+from hga_pointing.constants import POSITION_MODE_RESOLUTION_RAD
 from hga_pointing.estimation.campaign import pass_settings
 from hga_pointing.model.pointing import Solution
 from hga_pointing.planning.predict import SchedulePredictor, nominal_sample_times, predict_schedule
@@ -101,3 +102,21 @@ def test_the_shipped_planned_schedule_is_predicted_under_one_arcminute_at_mercur
     assert planned.calibrations[0].pattern in constraints.first_patterns
     prediction = predict_schedule(world, planned)
     assert prediction.semimajor_3sigma_arcmin("mercury") <= 1.0
+
+
+def test_the_half_size_is_flown_in_the_prediction_and_the_default_is_the_explicit_default(world: WorldConfig) -> None:
+    """Table A1 with its revised passes at 0.5 deg predicts a different Mercury ellipse (the slopes
+    sampled change); naming the default 0.75 deg predicts the very same bits as naming none."""
+    from hga_pointing.sequencing.patterns import REVISED_HALF_SIZE_RAD
+
+    def sized(half_size_rad: float) -> Schedule:
+        return dataclasses.replace(world.schedule, calibrations=tuple(
+            dataclasses.replace(c, half_size_rad=half_size_rad) if c.pattern is Pattern.REVISED_BACKLASH else c
+            for c in world.schedule.calibrations))
+
+    default = predict_schedule(world, world.schedule)
+    explicit = predict_schedule(world, sized(REVISED_HALF_SIZE_RAD))
+    assert explicit.semimajor_3sigma_arcmin("mercury") == default.semimajor_3sigma_arcmin("mercury")
+    assert np.array_equal(explicit.calibrations[-1].cov, default.calibrations[-1].cov)
+    small = predict_schedule(world, sized(4 * POSITION_MODE_RESOLUTION_RAD))
+    assert abs(small.semimajor_3sigma_arcmin("mercury") / default.semimajor_3sigma_arcmin("mercury") - 1.0) > 0.1

@@ -36,6 +36,7 @@ from hga_pointing.sequencing.actions import (
 )
 from hga_pointing.sequencing.legs import approach_legs, build_pattern, expected_direction, legs_duration_s, slew_bound_s
 from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
+from hga_pointing.sequencing.patterns import CalibrationPattern
 from hga_pointing.sequencing.sequencer import CalibrationSequencer
 from hga_pointing.sim.world import Navigation, WorldConfig
 
@@ -793,3 +794,29 @@ def test_a_recovery_still_waiting_at_the_end_of_the_pattern_ends_the_calibration
     assert len(finished) == 1 and finished[0].degraded_points == (11,)
     assert seq.phase is Phase.WAITING and not seq.axis_busy("boom") and not seq.axis_busy("dish")  # next calibration
     assert any(isinstance(a, Notice) and "pattern ended while recovering" in a.message for a in craft.others)
+
+
+def test_a_calibration_flies_the_half_size_its_schedule_row_names_and_restores_it(nav_first: NavRecord) -> None:
+    """A schedule row's half_size_deg reaches the plan, the commanded box and the saved state."""
+    box_steps = 15  # 0.60 deg on the box's 0.04-deg Incremental grid, against the default 18
+    first = replace(SCHEDULE.calibrations[0], half_size_rad=box_steps * 0.04 * DEG)
+    seq = CalibrationSequencer(replace(SCHEDULE, calibrations=(first, *SCHEDULE.calibrations[1:])), MOUNTING,
+                               SequencerConfig(), True)
+    _, start = start_first(seq, nav_first)
+    default = sequencer()
+    start_first(default, nav_first)
+    assert seq.plan is not None and seq.plan.half_size_rad == first.half_size_rad
+    assert default.plan is not None and default.plan.half_size_rad is None
+
+    def boom_span(pattern: CalibrationPattern) -> float:
+        booms = [pattern.commanded_angles_rad(p)[0] for p in pattern.points if p.index > 0]
+        return max(booms) - min(booms)
+
+    assert boom_span(seq.pattern) == pytest.approx(2 * box_steps * 0.04 * DEG, abs=1e-12)
+    assert boom_span(default.pattern) == pytest.approx(2 * 18 * 0.04 * DEG, abs=1e-12)
+    saved_at = start + 2 * 180.0 + 90.0
+    fly(seq, nav_first, start, saved_at)
+    restored = sequencer()
+    restored.restore(json.loads(json.dumps(seq.to_state_dict())), saved_at)
+    assert restored.plan == seq.plan
+    assert restored.pattern.timed_commands(start) == seq.pattern.timed_commands(start)
