@@ -93,8 +93,8 @@ def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: Pa
         "day": plan.day_from_launch,
         "solution": plan.solution.value,
         "pattern": plan.pattern,
-        "half_size_deg": math.degrees(DEFAULT_HALF_SIZE_RAD[plan.pattern] if plan.half_size_rad is None
-                                      else plan.half_size_rad),
+        "half_size_deg": round(math.degrees(DEFAULT_HALF_SIZE_RAD[plan.pattern] if plan.half_size_rad is None
+                                            else plan.half_size_rad), 9),  # on a 0.04 or 0.125 deg grid
         "start_time_s": plan.start_time_s,
         "estimate": _table(result.mean),
         "sigma": _table(sigma),

@@ -116,7 +116,7 @@ class SchedulePrediction:
             "calibrations": [{"number": p.calibration.number, "day": p.calibration.day_from_launch,
                               "solution": p.calibration.solution.value, "pattern": p.calibration.pattern.value,
                               "half_size_deg": None if p.calibration.half_size_rad is None
-                              else math.degrees(p.calibration.half_size_rad),
+                              else round(math.degrees(p.calibration.half_size_rad), 9),
                               "samples": sum(p.samples_per_point.values()),
                               "samples_per_point": {str(k): v for k, v in sorted(p.samples_per_point.items())},
                               "sigma": p.sigma_table,
