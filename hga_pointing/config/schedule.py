@@ -106,8 +106,9 @@ HALF_SIZE_GRID_RAD = {Pattern.INITIAL_BOX: INCREMENTAL_STEP_RAD, Pattern.REVISED
 """The grid of a pattern's half-size: the box is slewed in Incremental steps (0.04 deg), the
 revised pattern in Position mode (0.125 deg) (Section II)."""
 HALF_SIZE_MAX_DEG = 1.8
-"""Largest half-size accepted, deg: twice the 0.9-deg half-beamwidth, beyond which the
-pattern's corner points sit outside the main lobe."""
+"""Largest half-size accepted, deg: twice the 0.9-deg X-band half-beamwidth (3 dB).  The
+pattern's corners then lie 2.5 deg off its centre, past the main lobe's first null (about
+2 deg from boresight)."""
 
 
 def half_size_on_grid(pattern: Pattern, half_size_deg: float) -> float | None:

@@ -1,7 +1,8 @@
 """A calibration schedule that minimises the predicted encounter ellipse, under the plan's constraints.
 
-The decision variables are the calibration days, the pattern of each, and how
-many calibrations there are (up to ``max_calibrations``).  What a day allows
+The decision variables are the calibration days, the pattern of each and its
+half-size (among ``half_sizes_deg``), and how many calibrations there are (up to
+``max_calibrations``).  The first calibration flies one of ``first_patterns``.  What a day allows
 follows from the mission:
 
 - the gimbal solution: primary before the flip-flop day, secondary after it
@@ -273,6 +274,8 @@ class Planner:
         slots.sort(key=lambda s: (s.day, s.solution is Solution.SECONDARY))
         while len(slots) > self.constraints.max_calibrations:
             slots.remove(next(s for s in slots if s.movable))
+        if slots and slots[0].pattern not in self.constraints.first_patterns:
+            slots[0] = self.sized(slots[0], self.constraints.first_patterns[0])
         return self._repair(slots)
 
     def _repair(self, slots: list[Slot]) -> list[Slot]:

@@ -69,6 +69,9 @@ def test_infeasible_slots_are_refused(world: WorldConfig) -> None:
     assert guarded.feasible(first_box)
     assert not guarded.feasible([dataclasses.replace(first_box[0], pattern=Pattern.REVISED_BACKLASH), first_box[1]])
     assert not guarded.feasible(first_box[1:])  # the revised pattern may not come first either
+    revised_first = dataclasses.replace(world.schedule, calibrations=world.schedule.calibrations[2:])
+    start = guarded.from_schedule(revised_first)
+    assert start[0].pattern is Pattern.INITIAL_BOX and guarded.feasible(start)
 
 
 def test_the_planner_moves_half_sizes_on_the_allowed_grid_only(world: WorldConfig) -> None:
