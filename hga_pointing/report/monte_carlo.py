@@ -44,11 +44,14 @@ def encounter_figure(mc: dict[str, Any], plan: dict[str, Any] | None, path: Path
         ax.plot(errors[:, 0], errors[:, 1], ".", color="0.4", ms=3, label=f"{len(errors)} runs: J (z^ - z)")
         ax.add_patch(ellipse_patch(cov, 3.0, color="C0", lw=2, label="reported 3-sigma (mean)"))
         ax.add_patch(ellipse_patch(moment, 3.0, color="C3", lw=1.5, ls="--", label="scatter 3-sigma"))
+        drawn = [cov, moment]
         encounter = (plan or {}).get("encounters", {}).get(name)
         if encounter is not None:
             planned = np.asarray(encounter["covariance_g_rad2"], dtype=float) / ARCMIN**2
             ax.add_patch(ellipse_patch(planned, 3.0, color="C2", lw=1.5, ls=":", label="hga-plan 3-sigma"))
-        lim = 1.15 * max(3.0 * float(np.sqrt(np.max(np.linalg.eigvalsh(cov)))),
+            drawn.append(planned)
+        # every ellipse drawn and every run's point inside the axes
+        lim = 1.15 * max(max(3.0 * float(np.sqrt(np.max(np.linalg.eigvalsh(c)))) for c in drawn),
                          float(np.max(np.abs(errors))) if errors.size else 0.0)
         antenna_frame_axes(ax, lim, f"{name.capitalize()}: from calibration(s) "
                                     f"{mc['encounters'][name]['from_calibrations']}")
