@@ -19,7 +19,7 @@ half_sizes_deg:               # the half-sizes each pattern may fly, on its grid
   revised_backlash: [0.75]    # 0.125-deg Position-mode grid.  With [0.5, 0.625, 0.75, 0.875,
                               # 1.0] the search ends 1 % lower at Mercury (0.762' against
                               # 0.771', inside the prediction's fidelity) on another schedule
-                              # with Venus at 8.28'; 0.75 is the best single size (README)
+                              # with Venus at 8.28'; 0.75 is the best single size on the grid (README)
 objective: mercury            # mercury | venus | weighted: the 3-sigma semi-major there
 weights: {venus: 1.0, mercury: 1.0}          # objective: weighted, the sum of weight x semi-major
 search:
