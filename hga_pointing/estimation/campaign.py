@@ -46,7 +46,7 @@ from hga_pointing.model.trajectory import Trajectory
 from hga_pointing.records import AttitudeRecord, GimbalRecord, NavRecord, on_the_wire, wire_time_s
 from hga_pointing.sequencing.acquisition import AcquisitionResult
 from hga_pointing.sequencing.actions import IssueCommand, RequestJump, SequencerConfig
-from hga_pointing.sequencing.patterns import DEFAULT_HALF_SIZE_RAD
+from hga_pointing.sequencing.patterns import half_size_of
 from hga_pointing.sim.clock import MissionClock, campaign_end_days, campaign_start_days
 from hga_pointing.sim.lockstep import bin_start_due
 from hga_pointing.sim.station import Dss14Station
@@ -93,8 +93,7 @@ def calibration_report(world: WorldConfig, truth_signal: TruthSignal, result: Pa
         "day": plan.day_from_launch,
         "solution": plan.solution.value,
         "pattern": plan.pattern,
-        "half_size_deg": round(math.degrees(DEFAULT_HALF_SIZE_RAD[plan.pattern] if plan.half_size_rad is None
-                                            else plan.half_size_rad), 9),  # on a 0.04 or 0.125 deg grid
+        "half_size_deg": round(math.degrees(half_size_of(plan.pattern, plan.half_size_rad)), 9),  # on its grid
         "start_time_s": plan.start_time_s,
         "estimate": _table(result.mean),
         "sigma": _table(sigma),

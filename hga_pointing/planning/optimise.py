@@ -45,7 +45,7 @@ from hga_pointing.model.visibility import ViewPeriod, view_periods
 from hga_pointing.planning.predict import SchedulePrediction, SchedulePredictor
 from hga_pointing.sequencing.actions import SequencerConfig
 from hga_pointing.sequencing.legs import build_pattern
-from hga_pointing.sequencing.patterns import DEFAULT_HALF_SIZE_RAD
+from hga_pointing.sequencing.patterns import half_size_of
 from hga_pointing.sim.world import WorldConfig
 
 DAY_DECIMALS = 5
@@ -150,14 +150,13 @@ class Planner:
     # --- patterns and their sizes ----------------------------------------------------
     def half_sizes(self, pattern: Pattern) -> tuple[float, ...]:
         """The half-sizes ``pattern`` may fly (rad): the plan's, or its default alone."""
-        return self.constraints.half_sizes_rad.get(pattern) or (DEFAULT_HALF_SIZE_RAD[pattern.value],)
+        return self.constraints.half_sizes_rad.get(pattern) or (half_size_of(pattern.value, None),)
 
     def sized(self, slot: Slot, pattern: Pattern | None = None) -> Slot:
         """``slot`` flying ``pattern`` (default: its own) at the allowed half-size nearest its
         current one, or the pattern's default when it has none."""
         pattern = pattern or slot.pattern
-        target = DEFAULT_HALF_SIZE_RAD[pattern.value] if slot.half_size_rad is None or pattern is not slot.pattern \
-            else slot.half_size_rad
+        target = half_size_of(pattern.value, slot.half_size_rad if pattern is slot.pattern else None)
         return replace(slot, pattern=pattern, half_size_rad=min(self.half_sizes(pattern),
                                                                 key=lambda h: (abs(h - target), h)))
 

@@ -35,6 +35,7 @@ from hga_pointing.sequencing.patterns import (
     PRELOAD_RAD,
     CalibrationPattern,
     PatternPoint,
+    half_size_of,
     initial_box_pattern,
     revised_backlash_pattern,
     shortened,
@@ -46,11 +47,10 @@ def build_pattern(pattern: str, expected_boom_rad: float, expected_dish_rad: flo
     """The pattern a calibration flies around the expected Earth direction (half-size: the memo's
     unless given)."""
     conf = config or SequencerConfig()
-    size = {} if half_size_rad is None else {"half_size_rad": half_size_rad}
     if pattern == Pattern.INITIAL_BOX.value:
-        built = initial_box_pattern(expected_boom_rad, expected_dish_rad, **size)
+        built = initial_box_pattern(expected_boom_rad, expected_dish_rad, half_size_of(pattern, half_size_rad))
     elif pattern == Pattern.REVISED_BACKLASH.value:
-        built = revised_backlash_pattern(expected_boom_rad, expected_dish_rad, **size)
+        built = revised_backlash_pattern(expected_boom_rad, expected_dish_rad, half_size_of(pattern, half_size_rad))
     else:
         raise ValueError(f"unknown pattern {pattern!r}")
     if conf.shortened_points is not None:

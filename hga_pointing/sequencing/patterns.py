@@ -41,6 +41,11 @@ REVISED_HALF_SIZE_RAD = 6 * POSITION_MODE_RESOLUTION_RAD
 DEFAULT_HALF_SIZE_RAD = {"initial_box": INITIAL_HALF_SIZE_STEPS * INCREMENTAL_STEP_RAD,
                          "revised_backlash": REVISED_HALF_SIZE_RAD}
 """The half-size a pattern flies when its calibration names none."""
+
+
+def half_size_of(pattern: str, half_size_rad: float | None) -> float:
+    """The half-size ``pattern`` flies: ``half_size_rad``, or its default when None."""
+    return DEFAULT_HALF_SIZE_RAD[pattern] if half_size_rad is None else half_size_rad
 PRELOAD_RAD = 4 * POSITION_MODE_RESOLUTION_RAD
 """Preload excursion, 0.5 deg: more than internal + structural backlash (0.41 deg boom)."""
 COMMAND_MARGIN_S = 2.0
