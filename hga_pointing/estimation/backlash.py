@@ -46,12 +46,9 @@ from hga_pointing.model.frames import HgaMounting
 
 FloatArray = NDArray[np.float64]
 
-AXES: tuple[str, str] = ("boom", "dish")
 GAP = slice(N_PARAMS, N_PARAMS + 2)
 """The state is z1..z11, g_boom, g_dish, then one pot-resolution error per
 group of samples read at one phase of the fine-pot grid, boom groups first."""
-BIAS_JITTER = 1.0e-6
-"""Relative jitter added to a correlated pot-error prior (see :func:`solve_joint`)."""
 FD_STEP_RAD = 1.0e-6
 """Central-difference step for dS/d(angle), rad."""
 MAX_ITERATIONS = 20
@@ -232,7 +229,6 @@ def solve_joint(
     *,
     gate_sigma: float,
     telemetry_bias_sigma_rad: Sequence[float] = (0.0, 0.0),
-    telemetry_bias_cov: tuple[FloatArray, FloatArray] | None = None,
 ) -> JointSolution:
     """MAP estimate of (z, g) over one pass's samples, with its covariance.
 
@@ -250,11 +246,6 @@ def solve_joint(
             ``dish_group``); 0 = none.  The data see that error only beside
             the nulls z7 and z9, so estimating it with z keeps z7's and z9's
             covariance honest about the nulls themselves.
-        telemetry_bias_cov: (boom, dish) prior covariance of the groups'
-            errors, when they are correlated (one grid phase behind all of a
-            pass's targets, :func:`quantisation_covariance`); replaces the
-            diagonal of ``telemetry_bias_sigma_rad`` for an axis whose sigma
-            is > 0.
 
     Raises:
         MeasurementError: no samples, or a non-positive prior sigma.
@@ -286,17 +277,7 @@ def solve_joint(
         if not counts[k]:
             continue
         block = slice(layout.offsets[k], layout.offsets[k] + counts[k])
-        if telemetry_bias_cov is not None:
-            given = np.asarray(telemetry_bias_cov[k], dtype=float)
-            if given.shape != (counts[k], counts[k]):
-                raise MeasurementError(f"solve_joint: {AXES[k]} bias covariance must be {counts[k]}x{counts[k]}, "
-                                       f"got {given.shape}")
-            # A quantiser's errors can be exactly dependent (positions whole
-            # quanta apart): a tiny jitter keeps such a combination known
-            # rather than, through a pseudo-inverse, unconstrained.
-            prior_joint_cov[block, block] = given + BIAS_JITTER * float(np.max(np.diag(given))) * np.eye(counts[k])
-        else:
-            prior_joint_cov[block, block] = np.eye(counts[k]) * sigma_q[k] ** 2
+        prior_joint_cov[block, block] = np.eye(counts[k]) * sigma_q[k] ** 2
     active = np.diag(prior_joint_cov) > 0.0
     prior_info = np.zeros((size, size))
     prior_info[np.ix_(active, active)] = np.linalg.pinv(prior_joint_cov[np.ix_(active, active)], hermitian=True)
@@ -338,17 +319,3 @@ def solve_joint(
         gap_cov=cov[GAP, GAP].copy(), cross_cov=cov[:N_PARAMS, GAP].copy(),
         accepted=accepted, iterations=iterations, converged=converged,
     )
-
-
-def quantisation_covariance(positions_rad: Sequence[float], quantum_rad: float) -> FloatArray:
-    """Covariance of the rounding errors of a quantiser read at the given positions.
-
-    With one unknown grid phase behind every position (uniform over a
-    quantum), the error at x is the sawtooth round(x) - x; two positions a
-    fraction f of a quantum apart (f = frac(d / quantum)) have
-    cov = (quantum^2 / 12) (1 - 6 f + 6 f^2): fully correlated for whole
-    quanta apart, -1/2 for half a quantum.
-    """
-    x = np.asarray(positions_rad, dtype=float) / quantum_rad
-    fraction = np.mod(x[:, None] - x[None, :], 1.0)
-    return quantum_rad**2 / 12.0 * (1.0 - 6.0 * fraction + 6.0 * fraction**2)

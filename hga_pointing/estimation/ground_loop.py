@@ -38,6 +38,7 @@ from hga_pointing.estimation.ground import GroundSegment, compensation_reset
 from hga_pointing.estimation.pass_types import PassResult, PassSettings
 from hga_pointing.estimation.pipeline import CalibrationPass
 from hga_pointing.estimation.reduction import PassInputs
+from hga_pointing.model.agc import ramp_lag_s
 from hga_pointing.model.compensation import gimbal_compensation
 from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import Solution
@@ -60,7 +61,7 @@ from hga_pointing.sequencing.actions import (
 from hga_pointing.sequencing.link import AGC_STREAM, GIMBAL_STREAM, LinkLost, LinkRestored
 from hga_pointing.sequencing.sequencer import CalibrationSequencer
 from hga_pointing.sequencing.streams import USABLE, StreamMonitor
-from hga_pointing.sim.world import transient_config
+from hga_pointing.sim.world import agc_config, transient_config
 
 TELEMETRY_PERIOD_S = 1.0
 """Sim-time period of the spacecraft telemetry the ground reduces (1 s)."""
@@ -104,6 +105,7 @@ class GroundKnowledge:
             transient=transient_config(self.models), sequencer=sequencer or SequencerConfig(),
             telemetry_period_s=TELEMETRY_PERIOD_S,
             backlash_allowance_rad=(f.backlash_allowance_boom_rad, f.backlash_allowance_dish_rad),
+            agc_lag_s=ramp_lag_s(agc_config(self.models)),
         )
 
     def ground_segment(self, sequencer: SequencerConfig | None = None) -> GroundSegment:

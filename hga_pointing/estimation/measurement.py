@@ -36,8 +36,9 @@ from typing import cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hga_pointing.constants import ALPHA_X_RAD, ANTENNA_NOISE_DB, PATTERN_MODEL_RESIDUAL_DB
+from hga_pointing.constants import ALPHA_X_RAD, ANTENNA_NOISE_DB, FINE_POT_RESOLUTION_RAD, PATTERN_MODEL_RESIDUAL_DB
 from hga_pointing.errors import MeasurementError
+from hga_pointing.model.actuator import quantise
 from hga_pointing.model.error_model import N_GEOMETRIC, N_PARAMS, Z10, Z11, epsilon_matrix, error_vector_matrices
 from hga_pointing.model.frames import HgaMounting, frame_chain, rot
 from hga_pointing.model.pattern import (
@@ -355,6 +356,30 @@ def signal_map_dbm(z: ArrayLike, mounting: HgaMounting, earth_unit_a: ArrayLike,
                     for b, d in zip(boom.ravel(), dish.ravel(), strict=True)]
     flat = signal_from_geometry(z, geometry_batch(observations, mounting))
     return np.asarray(flat, dtype=float).reshape(boom.shape)
+
+
+def pot_frame_angle(readings_rad: Sequence[float], targets_rad: Sequence[float]) -> float | None:
+    """The pot-frame angle (shaft minus pot null) of an axis at rest, from its fine-pot readings
+    and its commanded target, or None without one finite target in the window.
+
+    The fine pot telemeters the pot-frame angle rounded to 0.04 deg (Section II).  At rest the
+    axis sits at its target's phase of that grid: in Position Mode the servo drives the shaft
+    until the analog pot reads the target on the 0.125 deg grid, and the initial box's
+    Incremental steps move it whole 0.04 deg steps from such a target, the four extra steps at
+    each reversal taking up the 0.16 deg internal backlash (Section IV, Fig. 5).  So the
+    reading's rounding is the rounding of the target, which the ground knows from the target it
+    commanded (the telemetry's ``target_rad``): the pot-frame angle is the reading minus it.
+    That leaves no pot resolution error for z7 and z9 to absorb (Section III's "telemetry data
+    resolution error").
+    """
+    targets = {float(t) for t in targets_rad}
+    if len(targets) != 1 or not readings_rad:
+        return None
+    target = targets.pop()
+    if not math.isfinite(target):
+        return None
+    rounding = quantise(target, FINE_POT_RESOLUTION_RAD) - target
+    return float(np.mean(np.asarray(readings_rad, dtype=float))) - rounding
 
 
 def screen_sample(

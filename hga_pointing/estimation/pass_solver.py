@@ -2,10 +2,11 @@
 
 :class:`PassSolver` is built from a pass's plan, pattern points, accepted samples, prior and gap
 prior, and changes none of them.  The Eq. 13 Kalman filter is run to convergence over the pointing
-samples (Section III), the attitude telemetry resolution noise mapped into the signal and the
-fine-pot resolution error absorbed by z7/z9 (Section III, "telemetry data resolution"), from the best
-point of a coarse z7 x z9 grid; from that solution the gap is estimated jointly with z over every
-accepted sample (Sections IV-V, :mod:`hga_pointing.estimation.backlash`).
+samples (Section III), the attitude telemetry resolution noise mapped into the signal, from the best
+point of a coarse z7 x z9 grid (the gimbal angles are paired at their pot-frame values, which carry
+no pot resolution error: :func:`~hga_pointing.estimation.measurement.pot_frame_angle`); from that
+solution the gap is estimated jointly with z over every accepted sample (Sections IV-V,
+:mod:`hga_pointing.estimation.backlash`).
 """
 
 from __future__ import annotations
@@ -19,12 +20,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hga_pointing.constants import FINE_POT_RESOLUTION_RAD, POSITION_MODE_RESOLUTION_RAD
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.backlash import (
     JointSolution,
     SidedObservation,
-    quantisation_covariance,
     side_offset_rad,
     solve_joint,
 )
@@ -36,7 +35,6 @@ from hga_pointing.estimation.measurement import (
     signal_from_geometry,
 )
 from hga_pointing.estimation.pass_types import (
-    POT_SIGMA_RAD,
     TELEMETRY_SIGMA_RAD,
     BacklashEstimate,
     PassSettings,
@@ -107,7 +105,7 @@ class PassSolver:
         self.gap_prior_sigma_rad = gap_prior_sigma_rad
 
     def _filter(self) -> CalibrationFilter:
-        return CalibrationFilter(self.settings.mounting, self.prior_mean, self._filter_prior_cov(),
+        return CalibrationFilter(self.settings.mounting, self.prior_mean, self.prior_cov,
                                  noise_sigma_db=self.settings.noise_sigma_db, gate_sigma=self.settings.gate_sigma)
 
     def pointing(self) -> list[PointSample]:
@@ -118,22 +116,12 @@ class PassSolver:
         """Pointing observations with the backlash correction and the telemetry
         resolution noise mapped into the signal (Section III).
 
-        The fine-pot quantisation error of a commanded position is common to
-        every sample taken there, and the pattern's positions differ by whole
-        steps (box) or a fixed grid (revised), so most of it is common to the
-        calibration: it is absorbed by z7/z9 ("telemetry data resolution
-        error", Section III) and re-drawn at every calibration, which the
-        filter stage models by widening z7 and z9 of the pass's prior by the
-        quantisation variance (:meth:`_filter_prior_cov`) and the joint solve
-        as a bias common to the samples read at one pot value
-        (:meth:`_pot_groups`).  The revised pattern's Position-mode
-        targets sit at different phases of the fine-pot grid, which adds a
-        per-point error (an equivalent white variance n_point x
-        (dS/dpsi)^2 sigma_q^2, the same information on the point as the
-        correlated error).  What varies from sample to sample is
-        the attitude telemetry resolution (the attitude drifts through several
-        quanta during a point), mapped per sample through dS/dz1..z3 at
-        ``reference``.
+        The gimbal angles carry no pot resolution error: the pipeline pairs
+        each sample at its pot-frame angle, the reading less its target's known
+        rounding (:func:`~hga_pointing.estimation.measurement.pot_frame_angle`).
+        What varies from sample to sample is the attitude telemetry resolution
+        (the attitude drifts through several quanta during a point), mapped per
+        sample through dS/dz1..z3 at ``reference``.
         """
         observations = [replace(s.observation,
                                 backlash_offset_boom_rad=side_offset_rad(s.boom_side, self.backlash_rad["boom"]),
@@ -145,11 +133,6 @@ class PassSolver:
         extra = np.zeros(len(observations))
         per_point = Counter(s.point_index for s in samples)
         counts = np.array([per_point[s.point_index] for s in samples], dtype=float)
-        if filter_stage and self.plan.pattern == "revised_backlash":
-            # Position-mode targets on the 0.125 deg grid fall on different
-            # phases of the 0.04 deg fine-pot grid: a resolution error of its
-            # own at every point, common to the point's samples.
-            extra = extra + counts * (jac[:, 6] ** 2 + jac[:, 8] ** 2) * POT_SIGMA_RAD**2
         if filter_stage:
             # The gap error is the same for every sample of a point: an
             # equivalent white variance n_point x (dS/dpsi x side x sigma_g / 2)^2.
@@ -281,59 +264,11 @@ class PassSolver:
         """The joint (z, gap) solution over every accepted sample, from ``start``."""
         reference = start
         observations = self._corrected(self.samples, reference, filter_stage=False)
-        (boom_groups, dish_groups), bias_cov = self._pot_groups(observations)
-        sided = [SidedObservation(o, s.boom_side, s.dish_side, gb, gd)
-                 for o, s, gb, gd in zip(observations, self.samples, boom_groups, dish_groups, strict=True)]
+        sided = [SidedObservation(o, s.boom_side, s.dish_side) for o, s in zip(observations, self.samples, strict=True)]
         variances = [self.settings.noise_sigma_db**2 + o.extra_variance_db2 for o in observations]
         return solve_joint(sided, variances, self.prior_mean, self.prior_cov, self.gap_prior_rad,
                            self.gap_prior_sigma_rad, self.settings.mounting, start_mean=reference,
-                           gate_sigma=self.settings.gate_sigma,
-                           telemetry_bias_sigma_rad=(POT_SIGMA_RAD, POT_SIGMA_RAD), telemetry_bias_cov=bias_cov)
-
-    def _pot_groups(self, observations: list[Observation]
-                    ) -> tuple[tuple[list[int], list[int]], tuple[NDArray[np.float64], NDArray[np.float64]]]:
-        """Which samples share one fine-pot resolution error (Section III,
-        "telemetry data resolution"), per axis, and the errors' covariance.
-
-        A Position-mode target is reached where the unquantised pot reads it,
-        so the telemetry error at a target is the 0.04 deg rounding error of
-        the target in the pot frame: a sawtooth of one grid phase that is
-        unknown (it depends on the null) but common to the pass.  Samples
-        read at one pot value share one error; errors at targets a fraction
-        f of a quantum apart have the sawtooth's covariance
-        (:func:`~hga_pointing.estimation.backlash.quantisation_covariance`).
-        The initial box (Fig. 5) moves in whole 0.04 deg Incremental steps
-        from one Position-mode centre: every point at the same phase, one
-        error per axis.  The revised pattern's targets lie on the 0.125 deg
-        Position-mode grid, so the target spacing between two groups is the
-        multiple of 0.125 deg nearest their reading difference.  Between
-        calibrations the targets move, so the errors are drawn anew while
-        the nulls z7, z9 stay constant.
-        """
-        if self.plan.pattern != "revised_backlash":
-            one = np.full((1, 1), POT_SIGMA_RAD**2)
-            return ([0] * len(observations), [0] * len(observations)), (one, one.copy())
-        groups: list[list[int]] = []
-        covariances: list[NDArray[np.float64]] = []
-        for attribute in ("boom_rad", "dish_rad"):
-            keys: dict[int, int] = {}
-            groups.append([keys.setdefault(int(round(getattr(o, attribute) / FINE_POT_RESOLUTION_RAD)), len(keys))
-                           for o in observations])
-            readings = np.array(sorted(keys, key=keys.__getitem__), dtype=float) * FINE_POT_RESOLUTION_RAD
-            targets = readings[0] + np.round((readings - readings[0]) / POSITION_MODE_RESOLUTION_RAD) \
-                * POSITION_MODE_RESOLUTION_RAD
-            covariances.append(quantisation_covariance(targets, FINE_POT_RESOLUTION_RAD))
-        return (groups[0], groups[1]), (covariances[0], covariances[1])
-
-    def _filter_prior_cov(self) -> NDArray[np.float64]:
-        """The prior of the filter stage, which sees z7 and z9 with the pass's
-        pot-resolution error in them (box; the revised pattern's per-point
-        errors are in the sample variances instead, :meth:`_corrected`)."""
-        cov = self.prior_cov.copy()
-        if self.plan.pattern != "revised_backlash":
-            cov[6, 6] += POT_SIGMA_RAD**2
-            cov[8, 8] += POT_SIGMA_RAD**2
-        return cov
+                           gate_sigma=self.settings.gate_sigma)
 
     def _measured_axes(self) -> list[str]:
         """Axes whose backlash pair (both sides, enough samples at both points) was flown."""

@@ -60,6 +60,10 @@ class PassSettings:
         backlash_allowance_rad: (boom, dish) external backlash the ground
             expects before it has measured it: the gap prior is
             N(allowance, allowance^2) until a calibration has estimated it.
+        agc_lag_s: how late the AGC's samples report the pointing
+            (:func:`~hga_pointing.model.agc.ramp_lag_s`): a sample is paired
+            with the telemetry of its window moved back by this, to the
+            telemetry period.
     """
 
     mounting: HgaMounting
@@ -72,6 +76,7 @@ class PassSettings:
     estimate_backlash: bool = True
     backlash_allowance_rad: tuple[float, float] = (0.0, 0.0)
     adapt_to_contradiction: bool = True
+    agc_lag_s: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,13 @@ from hga_pointing.estimation.contradiction import (
     widened_prior,
 )
 from hga_pointing.estimation.filter import CalibrationFilter
-from hga_pointing.estimation.measurement import Observation, geometry_batch, screen_sample, signal_from_geometry
+from hga_pointing.estimation.measurement import (
+    Observation,
+    geometry_batch,
+    pot_frame_angle,
+    screen_sample,
+    signal_from_geometry,
+)
 from hga_pointing.estimation.pass_solver import PassSolution, PassSolver
 from hga_pointing.estimation.pass_state import pass_state_dict, restore_pass
 from hga_pointing.estimation.pass_types import (
@@ -338,29 +344,37 @@ class CalibrationPass:
         return self.points.get(indices.pop())
 
     def _pair(self, rec: AgcRecord, point: PatternPoint, count: bool = True) -> Observation | None:
-        """The sample with the telemetry of its 5-s window, or None (counted as a
-        rejection when ``count``)."""
-        start = rec.time_s - self.settings.transient.averaging_s
-        att = [a for a in self._attitude if start < a.time_s <= rec.time_s]
-        gim = [g for g in self._gimbal if start < g.time_s <= rec.time_s]
-        needed = max(1, int(round(self.settings.transient.averaging_s / self.settings.telemetry_period_s)) - 1)
+        """The sample with the telemetry of its 5-s window moved back by the AGC's lag
+        (:attr:`~hga_pointing.estimation.pass_types.PassSettings.agc_lag_s`: the pointing the
+        sample measured), or None (counted as a rejection when ``count``); a slew anywhere from
+        the window's start to the sample rejects it."""
+        period = self.settings.telemetry_period_s
+        # The sample reports the level agc_lag_s before its window's centre; the telemetry
+        # records of the window (t - 5, t] are centred half a period after it.
+        end = rec.time_s - round((self.settings.agc_lag_s + 0.5 * period) / period) * period
+        start = end - self.settings.transient.averaging_s
+        att = [a for a in self._attitude if start < a.time_s <= end]
+        gim = [g for g in self._gimbal if start < g.time_s <= end]
+        needed = max(1, int(round(self.settings.transient.averaging_s / period)) - 1)
         reason = ""
         if len(att) < needed or len(gim) < needed:
             reason = "stale telemetry"
-        elif any(g.moving for g in gim):
+        elif any(g.moving for g in self._gimbal if start < g.time_s <= rec.time_s):
             reason = "slew"
+        boom_rad, dish_rad = self._gimbal_angles(gim) if not reason else (None, None)
+        if not reason and (boom_rad is None or dish_rad is None):
+            reason = "no commanded target in the telemetry"
         nav = self._nav_at(rec.time_s) if not reason else None
         if not reason and nav is None:
             reason = "no navigation"
-        if reason or nav is None:
+        if reason or nav is None or boom_rad is None or dish_rad is None:
             if count:
                 self.rejections[reason] += 1
             return None
         try:
             return Observation(
                 time_s=rec.time_s, signal_dbm=rec.signal_dbm,
-                boom_rad=float(np.mean([g.boom_rad for g in gim])),
-                dish_rad=float(np.mean([g.dish_rad for g in gim])),
+                boom_rad=boom_rad, dish_rad=dish_rad,
                 pitch_rad=float(np.mean([a.pitch_rad for a in att])),
                 yaw_rad=float(np.mean([a.yaw_rad for a in att])),
                 roll_rad=float(np.mean([a.roll_rad for a in att])),
@@ -372,6 +386,15 @@ class CalibrationPass:
             if count:
                 self.rejections[f"bad observation: {exc}"] += 1
             return None
+
+    @staticmethod
+    def _gimbal_angles(gim: list[GimbalRecord]) -> tuple[float | None, float | None]:
+        """The boom and dish pot-frame angles of a sample's window: the mean pot readings
+        less their targets' known rounding
+        (:func:`~hga_pointing.estimation.measurement.pot_frame_angle`; None for an axis
+        without one telemetered target in the window)."""
+        return (pot_frame_angle([g.boom_rad for g in gim], [g.boom_target_rad for g in gim]),
+                pot_frame_angle([g.dish_rad for g in gim], [g.dish_target_rad for g in gim]))
 
     def _nav_at(self, time_s: float) -> NavRecord | None:
         best = None

@@ -188,6 +188,28 @@ def transient_metrics(config: AgcConfig) -> TransientMetrics:
     )
 
 
+def ramp_lag_s(config: AgcConfig) -> float:
+    """How late the receiver's samples report a level that changes at a constant rate, s.
+
+    A slowly drifting level (the attitude limit cycle moves the pointing at a steady rate,
+    Section II) comes out of the receiver late by a fixed time: a 5-s sample reports the level
+    this long before the centre of its window.  That is the pure delay plus the second-order
+    electronics' ramp lag, 2 zeta / wn.  Computed on the receiver's own discrete model
+    (:func:`_discretise`, the level held over each internal step), so it is the lag of
+    :class:`AgcReceiver` itself.
+    """
+    phi, gamma = _discretise(config)
+    step = config.step_s
+    delay = config.delay_steps
+    n = int(math.ceil(40.0 / (config.damping_ratio * config.natural_frequency_rad_per_s) / step)) + delay + 1
+    state = np.array([0.0, 0.0])
+    for k in range(n):
+        state = phi @ state + gamma * max(k - delay, 0) * step
+    # The output at the end of step n reports the level at n * step - lag_out; the window's
+    # samples are the outputs at its steps' ends, half a step after the steps' centres.
+    return n * step - float(state[0]) - 0.5 * step
+
+
 def _discretise(config: AgcConfig) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Exact zero-order-hold discretisation of y'' + 2 zeta wn y' + wn^2 y = wn^2 u."""
     zeta = config.damping_ratio

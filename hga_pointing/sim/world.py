@@ -115,15 +115,7 @@ class WorldConfig:
 
     @property
     def agc_config(self) -> AgcConfig:
-        a = self.models.agc
-        noise = self.models.measurement_noise
-        return AgcConfig(
-            step_s=a.step_s, averaging_s=a.averaging_s, delay_s=a.delay_s, damping_ratio=a.damping_ratio,
-            overshoot_duration_s=a.overshoot_duration_s, antenna_noise_db=noise.antenna_noise_db,
-            pattern_residual_db=noise.pattern_residual_db, scale_factor_ratio=a.scale_factor_ratio,
-            scale_reference_dbm=a.scale_reference_dbm, quantisation_step_db=a.quantisation_step_db,
-            threshold_dbm=a.threshold_dbm,
-        )
+        return agc_config(self.models)
 
     @property
     def transient_config(self) -> TransientConfig:
@@ -144,6 +136,19 @@ class WorldConfig:
     @property
     def noise_sigma_db(self) -> float:
         return self.models.measurement_noise.total_db
+
+
+def agc_config(models: cfg.Models) -> AgcConfig:
+    """The DSS-14 AGC receiver's settings from models.yaml (the station's own, known to the ground)."""
+    a = models.agc
+    noise = models.measurement_noise
+    return AgcConfig(
+        step_s=a.step_s, averaging_s=a.averaging_s, delay_s=a.delay_s, damping_ratio=a.damping_ratio,
+        overshoot_duration_s=a.overshoot_duration_s, antenna_noise_db=noise.antenna_noise_db,
+        pattern_residual_db=noise.pattern_residual_db, scale_factor_ratio=a.scale_factor_ratio,
+        scale_reference_dbm=a.scale_reference_dbm, quantisation_step_db=a.quantisation_step_db,
+        threshold_dbm=a.threshold_dbm,
+    )
 
 
 def transient_config(models: cfg.Models) -> TransientConfig:

@@ -136,20 +136,3 @@ def test_bad_inputs_are_refused() -> None:
         solve(samples, gap_sigma=(0.0, 1e-3))
     with pytest.raises(MeasurementError, match="telemetry bias sigmas"):
         solve(samples, telemetry_bias_sigma_rad=(-1.0, 0.0))
-
-
-def test_quantisation_covariance_is_the_sawtooth_autocovariance() -> None:
-    """Errors of round(x) - x with one uniform phase: Monte Carlo agrees with the formula."""
-    from hga_pointing.estimation.backlash import quantisation_covariance
-
-    quantum = math.radians(0.04)
-    positions = np.radians([0.0, 0.75, -0.75, 0.125, 1.0])
-    formula = quantisation_covariance(positions, quantum)
-    rng = np.random.default_rng(8)
-    phase = rng.uniform(0.0, quantum, 200_000)
-    x = positions[None, :] + phase[:, None]
-    errors = np.round(x / quantum) * quantum - x
-    np.testing.assert_allclose(np.cov(errors.T), formula, atol=0.01 * quantum**2 / 12.0)
-    assert formula[0, 0] == pytest.approx(quantum**2 / 12.0, rel=1e-12)
-    assert formula[0, 4] == pytest.approx(quantum**2 / 12.0, rel=1e-9)  # 1.0 deg = 25 quanta: same phase
-    assert np.all(np.linalg.eigvalsh(formula) > -1e-20)  # positive semi-definite

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from hga_pointing.errors import MeasurementError
@@ -250,3 +250,55 @@ def test_screen_sample_flags_what_no_pointing_can_give_and_keeps_earlier_verdict
     assert screen_sample(locked_out, -150.0, sigma) is locked_out
     with pytest.raises(MeasurementError, match="expected_boresight_dbm"):
         screen_sample(ok, float("nan"), sigma)
+
+
+@settings(max_examples=200, deadline=None)
+@given(null_deg=st.floats(-3.0, 3.0), start_deg=st.floats(-4.0, 184.0), target_deg=st.floats(-2.0, 182.0),
+       internal_offset=st.floats(-0.5, 0.5),
+       legs=st.lists(st.tuples(st.integers(1, 30), st.sampled_from(["cw", "ccw"])), max_size=6))
+def test_the_pot_frame_angle_is_the_reading_less_its_targets_rounding(
+        null_deg: float, start_deg: float, target_deg: float, internal_offset: float,
+        legs: list[tuple[int, str]]) -> None:
+    """A Position Mode slew, then Incremental legs as the initial box flies them (four extra steps
+    at each reversal, Fig. 5): at rest after every command the reading less the rounding of the
+    telemetered target is the analog pot-frame angle (shaft - null), whatever the null and start."""
+    from hga_pointing.constants import FINE_POT_RESOLUTION_RAD, REVERSAL_EXTRA_STEPS
+    from hga_pointing.estimation.measurement import pot_frame_angle
+    from hga_pointing.model.actuator import ApsAxis, ApsCommand, CommandError
+
+    assume(abs(target_deg - start_deg) > 0.2)  # the approach moves, so its side of the gears is engaged
+    axis = ApsAxis("dish", pot_null_offset_rad=math.radians(null_deg),
+                   initial_shaft_rad=math.radians(start_deg + null_deg),
+                   internal_offset_rad=internal_offset * math.radians(0.16))
+    commands = [ApsCommand.position("dish", math.radians(target_deg))]
+    last = None
+    for steps, direction in legs:
+        extra = REVERSAL_EXTRA_STEPS if last is not None and direction != last else 0
+        commands.append(ApsCommand.incremental("dish", steps + extra, direction))
+        last = direction
+    for command in commands:
+        try:
+            duration = axis.command(command)
+        except CommandError:
+            return  # out of range: the rest is not flown
+        axis.advance_to(axis.time_s + duration + 1.0)
+        reading = axis.pot_angle_rad()
+        sensed = axis.sensed_shaft_rad()
+        assert abs(reading - sensed) <= 0.5 * FINE_POT_RESOLUTION_RAD + 1e-12
+        angle = pot_frame_angle([reading] * 5, [axis.telemetered_target_rad] * 5)
+        assert angle == pytest.approx(sensed, abs=1e-12)
+
+
+def test_pot_frame_angle_needs_one_telemetered_target() -> None:
+    """The reading less the target's rounding; no angle without one finite target in the window."""
+    from hga_pointing.constants import FINE_POT_RESOLUTION_RAD, POSITION_MODE_RESOLUTION_RAD
+    from hga_pointing.estimation.measurement import pot_frame_angle
+
+    target = 13 * POSITION_MODE_RESOLUTION_RAD            # 1.625 deg reads 1.64 deg
+    reading = 41 * FINE_POT_RESOLUTION_RAD
+    assert pot_frame_angle([reading] * 3, [target] * 3) == pytest.approx(target, abs=1e-15)
+    assert pot_frame_angle([reading - 4 * FINE_POT_RESOLUTION_RAD] * 3, [target] * 3) == pytest.approx(
+        target - 4 * FINE_POT_RESOLUTION_RAD, abs=1e-15)
+    assert pot_frame_angle([reading] * 3, [math.nan] * 3) is None
+    assert pot_frame_angle([reading] * 3, [target, target, target + POSITION_MODE_RESOLUTION_RAD]) is None
+    assert pot_frame_angle([], []) is None

@@ -19,11 +19,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from hga_pointing.constants import DEG, MAIN_LOBE_CALIBRATION_DB
+from hga_pointing.constants import DEG, FINE_POT_RESOLUTION_RAD, MAIN_LOBE_CALIBRATION_DB
 from hga_pointing.estimation.campaign import pass_settings
 from hga_pointing.estimation.measurement import Observation, expected_signal_dbm_batch
 from hga_pointing.estimation.pass_types import PassSettings
 from hga_pointing.estimation.pipeline import CalibrationPass
+from hga_pointing.model.actuator import quantise
 from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.error_model import Z11
 from hga_pointing.model.pointing import Solution
@@ -73,8 +74,9 @@ class Synthetic:
 
 
 def _axis_track(start_rad: float,
-                commands: list[tuple[float, float, float]]) -> Callable[[float], tuple[float, bool]]:
-    """Shaft angle and motion flag at time t for a sequence of (time, target, rate) Position commands."""
+                commands: list[tuple[float, float, float]]) -> Callable[[float], tuple[float, bool, float]]:
+    """Shaft angle (pot frame), motion flag and telemetered target (NaN before the first command)
+    at time t for a sequence of (time, target, rate) Position commands."""
     legs = []
     angle = start_rad
     for t_cmd, target, rate in commands:
@@ -82,15 +84,15 @@ def _axis_track(start_rad: float,
         legs.append((t_cmd, t_cmd + duration, angle, target))
         angle = target
 
-    def at(t: float) -> tuple[float, bool]:
-        value = start_rad
+    def at(t: float) -> tuple[float, bool, float]:
+        value, target = start_rad, math.nan
         for t0, t1, a0, a1 in legs:
             if t < t0:
                 break
             if t < t1:
-                return a0 + (a1 - a0) * (t - t0) / (t1 - t0), True
-            value = a1
-        return value, False
+                return a0 + (a1 - a0) * (t - t0) / (t1 - t0), True, a1
+            value = target = a1
+        return value, False, target
 
     return at
 
@@ -128,15 +130,18 @@ def make_synthetic(seed: int = 7) -> Synthetic:
         if k % 10 == 0:
             navs.append(navigation.record(float(t)))
             records.append(navs[-1])
-        boom, boom_moving = tracks["boom"](t)
-        dish, dish_moving = tracks["dish"](t)
+        boom, boom_moving, boom_target = tracks["boom"](t)
+        dish, dish_moving, dish_target = tracks["dish"](t)
         pitch = 0.2e-3 * math.sin(2.0 * math.pi * (t - t0) / 300.0)
         yaw = 0.15e-3 * math.cos(2.0 * math.pi * (t - t0) / 420.0)
         roll = 0.05e-3
         gimbal_states.append((boom, dish))
         attitude_states.append((pitch, yaw, roll))
         records.append(AttitudeRecord(float(t), k + 1, pitch, yaw, roll))
-        records.append(GimbalRecord(float(t), k + 1, boom, dish, boom_moving, dish_moving))
+        # The pots telemeter the shaft angle rounded to 0.04 deg (Section II).
+        records.append(GimbalRecord(float(t), k + 1, quantise(boom, FINE_POT_RESOLUTION_RAD),
+                                    quantise(dish, FINE_POT_RESOLUTION_RAD), boom_moving, dish_moving,
+                                    boom_target, dish_target))
         in_pattern = start <= t < end
         point = pattern.points[int(np.searchsorted(slot_starts, t, side="right")) - 1].index if in_pattern else 0
         phase = Phase.PATTERN if in_pattern else (Phase.SETUP if t < start else Phase.REDUCING)
@@ -154,7 +159,9 @@ def make_synthetic(seed: int = 7) -> Synthetic:
     records.sort(key=lambda r: (r.time_s, RANK[type(r)]))
     prior_mean = np.array(world.prior_mean, dtype=float)
     prior_mean[Z11] = nav0.predicted_x_level_dbm
-    return Synthetic(plan, prior_mean, np.array(world.prior_cov, dtype=float), pass_settings(world, SEQUENCER),
+    # The synthetic station averages the level of the telemetry's own window: no receiver lag.
+    settings = replace(pass_settings(world, SEQUENCER), agc_lag_s=0.0)
+    return Synthetic(plan, prior_mean, np.array(world.prior_cov, dtype=float), settings,
                      z_true, records, start, end, pattern)
 
 
@@ -313,6 +320,23 @@ def test_sample_while_the_gimbal_moves_is_rejected_as_slew(synthetic: Synthetic,
     assert t in lost
     assert _accepted_times(other) <= _accepted_times(baseline)
     assert other.rejections["slew"] - baseline.rejections["slew"] == len(lost)
+
+
+def test_samples_are_paired_at_their_position_mode_targets(synthetic: Synthetic, baseline: CalibrationPass) -> None:
+    """The revised pattern is flown in Position Mode, so a sample's angles are the commanded targets
+    (on the 0.125 deg grid), not the 0.04-deg pot readings; a window without its telemetered target
+    is rejected, by name, and nothing else changes."""
+    grid = math.radians(0.125)
+    for sample in baseline.samples:
+        for angle in (sample.observation.boom_rad, sample.observation.dish_rad):
+            assert angle / grid == pytest.approx(round(angle / grid), abs=1e-9)
+    t = synthetic.still_agc_times(3)[4]
+    assert t in _accepted_times(baseline)
+    records = [replace(r, boom_target_rad=math.nan) if isinstance(r, GimbalRecord) and r.time_s == t - 1.0 else r
+               for r in synthetic.records]
+    other = feed(synthetic.new_pass(), records)
+    assert _accepted_times(other) == _accepted_times(baseline) - {t}
+    assert other.rejections["no commanded target in the telemetry"] == 1
 
 
 def test_sample_with_missing_telemetry_is_rejected_as_stale(synthetic: Synthetic, baseline: CalibrationPass) -> None:

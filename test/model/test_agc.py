@@ -143,3 +143,23 @@ def test_config_errors() -> None:
         replace(FINE, averaging_s=5.2)
     with pytest.raises(ConfigError, match="band"):
         AgcReceiver("K", np.random.default_rng(0), SHIPPED)
+
+
+@pytest.mark.parametrize("config", [SHIPPED, FINE], ids=["shipped", "0.5-s step"])
+def test_a_drifting_level_comes_out_late_by_the_ramp_lag(config: AgcConfig) -> None:
+    """Fed a level that rises at a constant rate, every 5-s sample reports the level ramp_lag_s
+    before the centre of its window: the delay and 2 zeta / wn of the electronics, whatever the
+    internal step."""
+    from hga_pointing.model.agc import ramp_lag_s
+
+    lag = ramp_lag_s(config)
+    continuous = config.delay_s + 2.0 * config.damping_ratio / config.natural_frequency_rad_per_s
+    assert lag == pytest.approx(continuous, abs=1e-3)
+    rate_db_per_s = 0.01
+    quiet = replace(config, antenna_noise_db=0.0, pattern_residual_db=0.0, quantisation_step_db=0.0)
+    receiver = AgcReceiver("X", np.random.default_rng(0), quiet)
+    samples = [s for s in receiver.advance_to(600.0, lambda t: -130.0 + rate_db_per_s * t) if s.time_s > 200.0]
+    assert len(samples) > 50
+    for sample in samples:
+        reported_at_s = sample.time_s - 0.5 * config.averaging_s - lag
+        assert sample.signal_dbm == pytest.approx(-130.0 + rate_db_per_s * reported_at_s, abs=1e-9)
