@@ -106,6 +106,7 @@ class GroundKnowledge:
             telemetry_period_s=TELEMETRY_PERIOD_S,
             backlash_allowance_rad=(f.backlash_allowance_boom_rad, f.backlash_allowance_dish_rad),
             agc_lag_s=ramp_lag_s(agc_config(self.models)),
+            attitude_accel_rad_per_s2=float(np.max(np.abs(self.models.limit_cycle.disturbance_rad_per_s2.as_array()))),
         )
 
     def ground_segment(self, sequencer: SequencerConfig | None = None) -> GroundSegment:

@@ -36,7 +36,14 @@ from typing import cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hga_pointing.constants import ALPHA_X_RAD, ANTENNA_NOISE_DB, FINE_POT_RESOLUTION_RAD, PATTERN_MODEL_RESIDUAL_DB
+from hga_pointing.constants import (
+    ALPHA_X_RAD,
+    ANTENNA_NOISE_DB,
+    FINE_POT_RESOLUTION_RAD,
+    PATTERN_MODEL_RESIDUAL_DB,
+    PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
+    ROLL_TELEMETRY_RESOLUTION_RAD,
+)
 from hga_pointing.errors import MeasurementError
 from hga_pointing.model.actuator import quantise
 from hga_pointing.model.error_model import N_GEOMETRIC, N_PARAMS, Z10, Z11, epsilon_matrix, error_vector_matrices
@@ -71,6 +78,10 @@ class Observation:
         backlash_offset_boom_rad: known correction added to the telemetered
             boom angle (estimated external backlash, signed by approach side).
         backlash_offset_dish_rad: same for the dish.
+        pitch_sigma_rad, yaw_sigma_rad, roll_sigma_rad: 1-sigma error of the
+            attitude angles (default: the telemetry quantum / sqrt(12); less
+            where :mod:`~hga_pointing.estimation.attitude_telemetry` recovered
+            the angle between quanta).
         extra_variance_db2: variance added to R for this sample, dB^2: the
             attitude and actuator telemetry noise mapped into the expected
             signal (Section III: "Random noise ... in attitude and actuator
@@ -94,12 +105,16 @@ class Observation:
     backlash_offset_boom_rad: float = 0.0
     backlash_offset_dish_rad: float = 0.0
     extra_variance_db2: float = 0.0
+    pitch_sigma_rad: float = PITCH_YAW_TELEMETRY_RESOLUTION_RAD / math.sqrt(12.0)
+    yaw_sigma_rad: float = PITCH_YAW_TELEMETRY_RESOLUTION_RAD / math.sqrt(12.0)
+    roll_sigma_rad: float = ROLL_TELEMETRY_RESOLUTION_RAD / math.sqrt(12.0)
 
     def __post_init__(self) -> None:
         """Check every field and store earth_unit_a as a normalised tuple."""
         for name in (
             "time_s", "signal_dbm", "boom_rad", "dish_rad", "pitch_rad", "yaw_rad", "roll_rad",
             "beta_s_rad", "backlash_offset_boom_rad", "backlash_offset_dish_rad", "extra_variance_db2",
+            "pitch_sigma_rad", "yaw_sigma_rad", "roll_sigma_rad",
         ):
             value = getattr(self, name)
             if not math.isfinite(value):

@@ -35,7 +35,6 @@ from hga_pointing.estimation.measurement import (
     signal_from_geometry,
 )
 from hga_pointing.estimation.pass_types import (
-    TELEMETRY_SIGMA_RAD,
     BacklashEstimate,
     PassSettings,
     PointSample,
@@ -138,8 +137,9 @@ class PassSolver:
             # equivalent white variance n_point x (dS/dpsi x side x sigma_g / 2)^2.
             for column, axis in ((6, "boom"), (8, "dish")):
                 extra = extra + counts * (jac[:, column] * 0.5 * self.backlash_sigma_rad[axis]) ** 2
-        for k in range(3):
-            extra = extra + jac[:, k] ** 2 * TELEMETRY_SIGMA_RAD[k] ** 2
+        for k, name in enumerate(("pitch_sigma_rad", "yaw_sigma_rad", "roll_sigma_rad")):
+            sigma = np.array([getattr(o, name) for o in observations], dtype=float)
+            extra = extra + jac[:, k] ** 2 * sigma**2
         return [replace(o, extra_variance_db2=float(v)) for o, v in zip(observations, extra, strict=True)]
 
     def solve(self, quick: bool = False) -> tuple[CalibrationFilter, bool]:

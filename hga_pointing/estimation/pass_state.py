@@ -56,6 +56,7 @@ def pass_state_dict(calibration: CalibrationPass) -> dict[str, Any]:
         "was_moving": calibration._was_moving, "last_still_s": calibration._last_still_s,
         "monitors": {name: monitor.to_state_dict() for name, monitor in calibration.monitors.items()},
         "attitude": [flat_dict(r) for r in calibration._attitude],
+        "attitude_extremes": [None if e is None else list(e) for e in calibration._attitude_extremes],
         "gimbal": [flat_dict(r) for r in calibration._gimbal],
         "status": [flat_dict(r) for r in calibration._status],
         "nav": [{**flat_dict(r), "earth_unit_a": list(r.earth_unit_a)} for r in calibration._nav_history],
@@ -96,6 +97,8 @@ def restore_pass(calibration: CalibrationPass, state: dict[str, Any]) -> None:
                                           "dish": calibration.gap_prior_sigma_rad[1]}
     # The telemetry of the last HISTORY_S, for pairing; the slew windows it shows.
     calibration._attitude = deque(AttitudeRecord(**r) for r in state.get("attitude", []))
+    calibration._attitude_extremes = [None if e is None else (float(e[0]), float(e[1]))
+                                      for e in state.get("attitude_extremes", [None, None, None])]
     calibration._status = deque(StatusRecord(**r) for r in state.get("status", []))
     calibration._nav_history = deque((NavRecord(**{**r, "earth_unit_a": tuple(r["earth_unit_a"])})
                                       for r in state.get("nav", [])), maxlen=calibration._nav_history.maxlen)

@@ -32,6 +32,9 @@ MIN_GAP_SIGMA_RAD = 1.0e-4
 """Floor of a gap prior sigma, rad (a zero allowance is not a certainty)."""
 QUANTISATION_SIGMA = 1.0 / math.sqrt(12.0)
 """1-sigma of a uniform quantisation error, in quanta."""
+TELEMETRY_QUANTUM_RAD = (PITCH_YAW_TELEMETRY_RESOLUTION_RAD, PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
+                         ROLL_TELEMETRY_RESOLUTION_RAD)
+"""Attitude telemetry quanta (pitch, yaw, roll), rad."""
 TELEMETRY_SIGMA_RAD = (
     PITCH_YAW_TELEMETRY_RESOLUTION_RAD * QUANTISATION_SIGMA,
     PITCH_YAW_TELEMETRY_RESOLUTION_RAD * QUANTISATION_SIGMA,
@@ -64,6 +67,9 @@ class PassSettings:
             (:func:`~hga_pointing.model.agc.ramp_lag_s`): a sample is paired
             with the telemetry of its window moved back by this, to the
             telemetry period.
+        attitude_accel_rad_per_s2: the largest angular acceleration of the
+            limit cycle's drift (its disturbance), which bounds the error of the
+            attitude recovered between telemetry quanta.
     """
 
     mounting: HgaMounting
@@ -77,6 +83,7 @@ class PassSettings:
     backlash_allowance_rad: tuple[float, float] = (0.0, 0.0)
     adapt_to_contradiction: bool = True
     agc_lag_s: float = 0.0
+    attitude_accel_rad_per_s2: float = 0.0
 
 
 @dataclass(frozen=True)

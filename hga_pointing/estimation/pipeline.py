@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from hga_pointing.constants import MAIN_LOBE_CALIBRATION_DB
 from hga_pointing.errors import MeasurementError
+from hga_pointing.estimation.attitude_telemetry import dequantised
 from hga_pointing.estimation.backlash import side_offset_rad
 from hga_pointing.estimation.contradiction import (
     INFLATION_LADDER,
@@ -47,6 +48,7 @@ from hga_pointing.estimation.measurement import (
 from hga_pointing.estimation.pass_solver import PassSolution, PassSolver
 from hga_pointing.estimation.pass_state import pass_state_dict, restore_pass
 from hga_pointing.estimation.pass_types import (
+    TELEMETRY_QUANTUM_RAD,
     PassResult,
     PassSettings,
     PointSample,
@@ -63,6 +65,10 @@ from hga_pointing.sequencing.transients import TransientRejector
 
 HISTORY_S = 120.0
 """Telemetry kept for pairing, s."""
+ATTITUDE_NAMES = ("pitch_rad", "yaw_rad", "roll_rad")
+ATTITUDE_LOOKBACK_S = 110.0
+"""Attitude telemetry before a sample's window searched for quantum crossings, s (within
+:data:`HISTORY_S` of it, so the same records whatever the arrival order)."""
 RESCREENS = 3
 """Level re-screenings of a contradicted pass's solution (until its samples stay the same)."""
 REASON_ABOVE_LEVEL = "above boresight level"
@@ -101,6 +107,8 @@ class CalibrationPass:
         self.rejector = TransientRejector(settings.transient)
         self.monitors = {name: StreamMonitor(name) for name in ("attitude", "gimbal", "agc_x", "status", "nav")}
         self._attitude: deque[AttitudeRecord] = deque()
+        self._attitude_extremes: list[tuple[float, float] | None] = [None, None, None]
+        """(least, greatest) pitch, yaw, roll of the attitude records pruned so far."""
         self._gimbal: deque[GimbalRecord] = deque()
         self._status: deque[StatusRecord] = deque()
         self._nav: NavRecord | None = None
@@ -150,7 +158,12 @@ class CalibrationPass:
             if self._covered_past_end(self._attitude):
                 return
             self._attitude.append(rec)
+            before = len(self._attitude)
+            kept = list(self._attitude)
             self._prune(self._attitude, rec.time_s)
+            for gone in kept[:before - len(self._attitude)]:
+                self._attitude_extremes = [_widened(extreme, getattr(gone, name)) for extreme, name
+                                           in zip(self._attitude_extremes, ATTITUDE_NAMES, strict=True)]
             self._drain()
 
     def on_gimbal(self, rec: GimbalRecord) -> None:
@@ -371,13 +384,13 @@ class CalibrationPass:
             if count:
                 self.rejections[reason] += 1
             return None
+        attitude = self._attitude_angles(start, end)
         try:
             return Observation(
                 time_s=rec.time_s, signal_dbm=rec.signal_dbm,
                 boom_rad=boom_rad, dish_rad=dish_rad,
-                pitch_rad=float(np.mean([a.pitch_rad for a in att])),
-                yaw_rad=float(np.mean([a.yaw_rad for a in att])),
-                roll_rad=float(np.mean([a.roll_rad for a in att])),
+                pitch_rad=attitude[0][0], yaw_rad=attitude[1][0], roll_rad=attitude[2][0],
+                pitch_sigma_rad=attitude[0][1], yaw_sigma_rad=attitude[1][1], roll_sigma_rad=attitude[2][1],
                 earth_unit_a=nav.earth_unit_a, beta_s_rad=nav.beta_s_rad,
                 backlash_offset_boom_rad=side_offset_rad(point.boom_side, self.backlash_rad["boom"]),
                 backlash_offset_dish_rad=side_offset_rad(point.dish_side, self.backlash_rad["dish"]),
@@ -386,6 +399,27 @@ class CalibrationPass:
             if count:
                 self.rejections[f"bad observation: {exc}"] += 1
             return None
+
+    def _attitude_angles(self, start: float, end: float) -> list[tuple[float, float]]:
+        """(angle, 1-sigma) of pitch, yaw and roll over a sample's window (start, end]: the
+        mean of its records' angles recovered between quanta from the telemetry of the
+        :data:`ATTITUDE_LOOKBACK_S` before it
+        (:func:`~hga_pointing.estimation.attitude_telemetry.dequantised`), and the mean of
+        their sigmas (one error, nearly common to the window's records)."""
+        history = [a for a in self._attitude if end - ATTITUDE_LOOKBACK_S < a.time_s <= end]
+        times = [a.time_s for a in history]
+        window = [k for k, t in enumerate(times) if t > start]
+        out = []
+        for axis, (name, quantum) in enumerate(zip(ATTITUDE_NAMES, TELEMETRY_QUANTUM_RAD, strict=True)):
+            values = [getattr(a, name) for a in history]
+            extremes = self._attitude_extremes[axis]
+            for a in self._attitude:
+                if a.time_s <= end:
+                    extremes = _widened(extremes, getattr(a, name))
+            angles = dequantised(times, values, quantum, window, self.settings.attitude_accel_rad_per_s2,
+                                 extremes)
+            out.append((float(np.mean([a for a, _ in angles])), float(np.mean([s for _, s in angles]))))
+        return out
 
     @staticmethod
     def _gimbal_angles(gim: list[GimbalRecord]) -> tuple[float | None, float | None]:
@@ -536,6 +570,11 @@ class CalibrationPass:
         """Continue from a saved state (:func:`~hga_pointing.estimation.pass_state.restore_pass`)."""
         restore_pass(self, state)
 
+
+
+def _widened(extremes: tuple[float, float] | None, value: float) -> tuple[float, float]:
+    """(least, greatest) with ``value``."""
+    return (value, value) if extremes is None else (min(extremes[0], value), max(extremes[1], value))
 
 __all__ = [
     "CalibrationPass",
