@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hga_pointing.constants import PITCH_YAW_TELEMETRY_RESOLUTION_RAD
@@ -14,9 +14,24 @@ from hga_pointing.model.actuator import quantise
 
 Q = PITCH_YAW_TELEMETRY_RESOLUTION_RAD
 BOUND = math.sqrt(3.0) * math.sqrt(2.0)
-"""Largest |error| / sigma of the two-crossing line when the drift is straight: each crossing
-time is uniform in its gap (at most sqrt(3) sigma), the two combine as |1 + u| + |u| against
-sqrt((1 + u)^2 + u^2), at most sqrt(2) times."""
+"""Largest |error| / sigma of the two-crossing line when the drift is straight, to first order
+in the crossing-time errors (the estimated rate taken as the true one): each crossing time is
+uniform in its gap (at most sqrt(3) sigma), the two combine as |1 + u| + |u| against
+sqrt((1 + u)^2 + u^2), at most sqrt(2) times.  :func:`line_bound` is the exact bound."""
+
+
+def line_bound(time_s: float, c1, c2, true_crossing_s: float, true_period_s: float) -> float:  # noqa: ANN001
+    """Largest |error| / sigma of the two-crossing line at ``time_s`` when the drift is straight.
+
+    With the true crossing times T1, T2 (D = T2 - T1, one quantum's drift time), the estimated
+    ones t1 = T1 + e1, t2 = T2 + e2 (d = t2 - t1) and r^ = q / d, the line's error is exactly
+    r^ (U (e1 - e2) - e2) with U = (t - T2) / D, and its sigma r^ g sqrt((1 + u)^2 + u^2) / sqrt(12)
+    with u = (t - t2) / d.  Each e is uniform within its record gap g (|e| <= g / 2), so the
+    ratio is at most sqrt(3) (|U| + |1 + U|) / sqrt((1 + u)^2 + u^2): sqrt(6) far out when
+    U = u, a little more when the estimated rate r^ is below the true one (d > D)."""
+    u = (time_s - c2.time_s) / (c2.time_s - c1.time_s)
+    big_u = (time_s - true_crossing_s) / true_period_s
+    return math.sqrt(3.0) * (abs(big_u) + abs(1.0 + big_u)) / math.sqrt((1.0 + u) ** 2 + u**2)
 
 
 def telemetry(truth: np.ndarray) -> list[float]:
@@ -26,6 +41,8 @@ def telemetry(truth: np.ndarray) -> list[float]:
 @settings(max_examples=60, deadline=None)
 @given(rate_urad_per_s=st.floats(3.0, 40.0), sign=st.sampled_from([-1.0, 1.0]),
        phase=st.floats(0.0, 1.0), t0=st.floats(0.0, 1.0))
+# Where the estimated rate is below the true one the error passes sqrt(6) sigma (2.4505 here).
+@example(rate_urad_per_s=26.828125, sign=1.0, phase=0.375, t0=0.0)
 def test_a_straight_drift_is_recovered_within_its_sigma_far_below_the_quantum(
         rate_urad_per_s: float, sign: float, phase: float, t0: float) -> None:
     times = np.arange(0.0, 600.0) + t0
@@ -40,9 +57,13 @@ def test_a_straight_drift_is_recovered_within_its_sigma_far_below_the_quantum(
     after = [k for k in range(len(times)) if times[k] > chain[1].time_s]
     assert set(recovered) <= set(after)
     assert len(recovered) >= len(after) - len(chain)
+    rate = sign * rate_urad_per_s * 1e-6
     for k in recovered:
         angle, sigma = result[k]
-        assert abs(angle - truth[k]) <= BOUND * sigma + 1e-12
+        c1, c2 = [c for c in chain if c.time_s < times[k]][-2:]
+        true_crossing_s = (c2.boundary_rad - phase * Q) / rate
+        bound = line_bound(float(times[k]), c1, c2, true_crossing_s, Q / abs(rate))
+        assert abs(angle - truth[k]) <= bound * sigma + 1e-12
         # The rate times one record gap, against q / sqrt(12) = 100 microradians.
         assert sigma <= 3.0 * rate_urad_per_s * 1e-6
     for k in set(range(len(times))) - set(recovered):

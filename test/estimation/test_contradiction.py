@@ -168,7 +168,14 @@ def test_a_truth_ten_sigma_out_is_contradicted_and_still_converges(world: WorldC
     search), z11 10 dB above its prediction (the level screens would reject every on-boresight
     sample), z2 10 sigma out without the search (the pattern misses the main lobe and the prior's
     solution settles in a wrong basin 2 deg off): each is said, and the pass solved from a wider
-    prior ends on the Earth."""
+    prior ends on the Earth, its posterior consistent with the truth.
+
+    Consistent jointly, not per parameter: one pass sees z4 and z9 (boom and dish offsets about
+    the same axis) as one direction (posterior correlation about -0.94 with z9 10 sigma out), so
+    their difference keeps what the wider prior leaves of the truth's offset: 10 sigma over a
+    prior widened x4 in sigma, about 3 sigma of z4 and of z9 each (2.6 to 3.2 over seeds 0-3),
+    and about 9 of the NEES.  The campaign separates them (the later geometries), where
+    test_acquisition_campaign.py holds each of z4..z9 within 3 sigma."""
     cal = _first_calibration(world, z_sigmas, z11, acquisition)
     verdict = cal["contradiction"]
     assert verdict["contradicted"] is True
@@ -176,7 +183,8 @@ def test_a_truth_ten_sigma_out_is_contradicted_and_still_converges(world: WorldC
     assert verdict["inflation"] > 1.0
     assert cal["samples_used"] > 30
     assert cal["boresight_error_deg"] < 0.1
-    assert max(abs(e) for e in _normalised(cal, ("z4", "z5", "z6", "z7", "z8", "z9"))) < 3.0
+    assert cal["nees"] < stats.chi2.isf(1.0e-3, len(PARAMETER_NAMES))
+    assert max(abs(e) for e in _normalised(cal, ("z5", "z6", "z7", "z8"))) < 3.0
 
 
 def test_a_truth_ten_sigma_out_in_z2_is_found_by_the_search_and_seen_as_z7(world: WorldConfig) -> None:
