@@ -7,11 +7,11 @@ per calibration with the right prior, and closes it:
 - the a posteriori of one calibration is the a priori of the next, except
   z11, whose mean is re-centred at the predicted link level for the new
   range, its variance reset to 1.0 dBm^2 and its correlations zeroed;
-- the fine-pot resolution error, which the data see as part of z7 and z9,
-  changes with the commanded positions, i.e. from calibration to
-  calibration; each pass models it as its own error beside the constant
-  nulls (:meth:`~hga_pointing.estimation.pass_solver.PassSolver._pot_groups`),
-  so no process noise is added to z7 and z9 here;
+- the fine-pot resolution error changes with the commanded positions, i.e.
+  from calibration to calibration, but it is known: at rest the pot-frame
+  angle sits at its commanded target, so each pass takes the reading less the
+  target's rounding (:func:`~hga_pointing.estimation.measurement.pot_frame_angle`),
+  and no process noise is added to z7 and z9 here;
 - the external backlash gap (boom, dish) is carried with its sigma: the
   joint (z, gap) posterior of one pass is the gap prior of the next
   (:mod:`hga_pointing.estimation.backlash`);

@@ -8,7 +8,7 @@ samples that the slew windows and their margins leave (the rule of
 the ground's model predicts at the ground's current mean: data that fit the mean
 exactly.  The pass solver of the ground segment then reduces them, with the same
 prior (flip-flop policy, z11 reset: :meth:`GroundSegment.pass_prior`), noise,
-attitude-telemetry and pot-resolution errors and joint backlash solve as a
+attitude-telemetry errors, pot-frame angles and joint backlash solve as a
 flown pass.  Its estimate stays at the mean, and its covariance is that of the
 filter linearised there: the covariance a flight would report, in expectation,
 if the truth were the ground's mean.
