@@ -10,12 +10,13 @@ hga_campaign_index:
     end_days_from_launch: 19.0
     start_log_time_ns: 0
     end_log_time_ns: 1641600000000000
-    message_count: 879
+    message_count: 881
     topics:
-      /clock: 129
-      /diagnostics: 41
+      /clock: 107
+      /diagnostics: 65
       /ground/agc/s_band: 24
       /ground/agc/x_band: 24
+      /ground/calibration/acquisition: 0
       /ground/calibration/correction: 0
       /ground/calibration/estimate: 1
       /ground/calibration/status: 120
@@ -34,25 +35,26 @@ hga_campaign_index:
     kind: pass
     calibration_number: 1
     start_days_from_launch: 19.0
-    end_days_from_launch: 19.014351851851853
-    start_log_time_ns: 1641601000000000
-    end_log_time_ns: 1642840000000000
-    message_count: 8199
+    end_days_from_launch: 19.014131944444443
+    start_log_time_ns: 1641600000000000
+    end_log_time_ns: 1642821000000000
+    message_count: 8187
     topics:
-      /clock: 1240
-      /diagnostics: 145
-      /ground/agc/s_band: 248
-      /ground/agc/x_band: 248
+      /clock: 1221
+      /diagnostics: 236
+      /ground/agc/s_band: 244
+      /ground/agc/x_band: 244
+      /ground/calibration/acquisition: 0
       /ground/calibration/correction: 1
       /ground/calibration/estimate: 8
-      /ground/calibration/status: 1220
-      /ground/navigation: 125
+      /ground/calibration/status: 1222
+      /ground/navigation: 123
       /parameter_events: 0
       /rosout: 3
-      /spacecraft/aps/telemetry: 1240
-      /spacecraft/attitude/telemetry: 1240
-      /truth/aps: 1240
-      /truth/attitude: 1240
+      /spacecraft/aps/telemetry: 1221
+      /spacecraft/attitude/telemetry: 1221
+      /truth/aps: 1221
+      /truth/attitude: 1221
       /truth/parameters: 1
     repeated_latched:
       /ground/calibration/estimate: 1
@@ -63,26 +65,27 @@ hga_campaign_index:
   - name: cruise_day019_after_cal01
     kind: cruise
     calibration_number: 1
-    start_days_from_launch: 19.01412037037037
-    end_days_from_launch: 35.00001157407407
-    start_log_time_ns: 1642840000000000
-    end_log_time_ns: 3024001000000000
-    message_count: 837
+    start_days_from_launch: 19.01414351851852
+    end_days_from_launch: 35.0
+    start_log_time_ns: 1642822000000000
+    end_log_time_ns: 3024000000000000
+    message_count: 826
     topics:
       /clock: 123
-      /diagnostics: 14
+      /diagnostics: 21
       /ground/agc/s_band: 24
       /ground/agc/x_band: 24
+      /ground/calibration/acquisition: 0
       /ground/calibration/correction: 1
       /ground/calibration/estimate: 2
-      /ground/calibration/status: 141
+      /ground/calibration/status: 122
       /ground/navigation: 14
       /parameter_events: 0
       /rosout: 2
       /spacecraft/aps/telemetry: 123
-      /spacecraft/attitude/telemetry: 122
-      /truth/aps: 123
-      /truth/attitude: 122
+      /spacecraft/attitude/telemetry: 123
+      /truth/aps: 122
+      /truth/attitude: 123
       /truth/parameters: 2
     repeated_latched:
       /ground/calibration/correction: 1
@@ -95,25 +98,26 @@ hga_campaign_index:
     kind: pass
     calibration_number: 2
     start_days_from_launch: 35.0
-    end_days_from_launch: 35.01430555555555
-    start_log_time_ns: 3024001000000000
-    end_log_time_ns: 3025236000000000
-    message_count: 8168
+    end_days_from_launch: 35.014143518518516
+    start_log_time_ns: 3024000000000000
+    end_log_time_ns: 3025222000000000
+    message_count: 8187
     topics:
-      /clock: 1235
-      /diagnostics: 143
-      /ground/agc/s_band: 247
-      /ground/agc/x_band: 247
+      /clock: 1221
+      /diagnostics: 234
+      /ground/agc/s_band: 244
+      /ground/agc/x_band: 244
+      /ground/calibration/acquisition: 0
       /ground/calibration/correction: 2
       /ground/calibration/estimate: 8
-      /ground/calibration/status: 1220
-      /ground/navigation: 124
+      /ground/calibration/status: 1222
+      /ground/navigation: 123
       /parameter_events: 0
       /rosout: 3
-      /spacecraft/aps/telemetry: 1234
-      /spacecraft/attitude/telemetry: 1235
-      /truth/aps: 1234
-      /truth/attitude: 1235
+      /spacecraft/aps/telemetry: 1221
+      /spacecraft/attitude/telemetry: 1221
+      /truth/aps: 1222
+      /truth/attitude: 1221
       /truth/parameters: 1
     repeated_latched:
       /ground/calibration/correction: 1
@@ -125,26 +129,27 @@ hga_campaign_index:
   - name: cruise_day035_after_cal02
     kind: cruise
     calibration_number: 2
-    start_days_from_launch: 35.01412037037037
-    end_days_from_launch: 35.0152662037037
-    start_log_time_ns: 3025236000000000
-    end_log_time_ns: 3025319000000000
-    message_count: 576
+    start_days_from_launch: 35.014143518518516
+    end_days_from_launch: 35.01475694444444
+    start_log_time_ns: 3025222000000000
+    end_log_time_ns: 3025275000000000
+    message_count: 366
     topics:
-      /clock: 83
+      /clock: 54
       /diagnostics: 11
-      /ground/agc/s_band: 17
-      /ground/agc/x_band: 17
+      /ground/agc/s_band: 11
+      /ground/agc/x_band: 11
+      /ground/calibration/acquisition: 0
       /ground/calibration/correction: 1
       /ground/calibration/estimate: 1
-      /ground/calibration/status: 100
-      /ground/navigation: 9
+      /ground/calibration/status: 54
+      /ground/navigation: 6
       /parameter_events: 0
       /rosout: 0
-      /spacecraft/aps/telemetry: 84
-      /spacecraft/attitude/telemetry: 84
-      /truth/aps: 84
-      /truth/attitude: 84
+      /spacecraft/aps/telemetry: 54
+      /spacecraft/attitude/telemetry: 54
+      /truth/aps: 54
+      /truth/attitude: 54
       /truth/parameters: 1
     repeated_latched:
       /ground/calibration/correction: 1

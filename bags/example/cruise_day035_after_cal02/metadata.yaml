@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 83000000000
+    nanoseconds: 53000000000
   starting_time:
-    nanoseconds_since_epoch: 3025236000000000
-  message_count: 576
+    nanoseconds_since_epoch: 3025222000000000
+  message_count: 366
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -74,14 +74,14 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_e28ce254ca8abc06abf92773b74602cdbf116ed34fbaf294fb9f81da9f318eac
     message_count: 0
   - topic_metadata:
-      name: /spacecraft/aps/telemetry
-      type: hga_msgs/msg/GimbalTelemetry
+      name: /ground/navigation
+      type: hga_msgs/msg/Navigation
       serialization_format: cdr
       offered_qos_profiles:
       - history: unknown
         depth: 0
         reliability: reliable
-        durability: volatile
+        durability: transient_local
         deadline:
           sec: 9223372036
           nsec: 854775807
@@ -93,30 +93,8 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_caef1390f429806d77d476c3419f3bd72889517e1dead8ca902aa66951a8cace
-    message_count: 84
-  - topic_metadata:
-      name: /truth/aps
-      type: hga_msgs/msg/GimbalTruth
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_7235920da338fc3a878d66eba78bce9518a7cf8f8f13c4e43d4b1116810e29da
-    message_count: 84
+      type_description_hash: RIHS01_398295dea4494e067c0e71e23ad1db4ebc3422056c84259bdfefc2f8cd2ef7bd
+    message_count: 6
   - topic_metadata:
       name: /ground/agc/s_band
       type: hga_msgs/msg/AgcMeasurement
@@ -138,7 +116,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_c668ec5374724dc702801309a05be3b7a54155b377e340f735a12f7b892025dd
-    message_count: 17
+    message_count: 11
   - topic_metadata:
       name: /ground/agc/x_band
       type: hga_msgs/msg/AgcMeasurement
@@ -160,7 +138,29 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_c668ec5374724dc702801309a05be3b7a54155b377e340f735a12f7b892025dd
-    message_count: 17
+    message_count: 11
+  - topic_metadata:
+      name: /ground/calibration/acquisition
+      type: hga_msgs/msg/AcquisitionSearch
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_1d294bbfface2528b7abc7700f2ef8130e48ba162ef3f548314f8c8c79618b55
+    message_count: 0
   - topic_metadata:
       name: /ground/calibration/correction
       type: hga_msgs/msg/PointingCorrection
@@ -203,7 +203,7 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_1fef4af5c19b0c4d59c7cec5b698684f5773d12620ecc4acf63e9248ebef713d
+      type_description_hash: RIHS01_00513d6a549f58618f0c67b273baa1ca08c696c77af91b86de9d636577bf0654
     message_count: 1
   - topic_metadata:
       name: /ground/calibration/status
@@ -226,7 +226,29 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_653c26925b7424b1f071f46597051e42c0f83ece4883b954a1287d38bc6e3662
-    message_count: 100
+    message_count: 54
+  - topic_metadata:
+      name: /spacecraft/aps/telemetry
+      type: hga_msgs/msg/GimbalTelemetry
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_caef1390f429806d77d476c3419f3bd72889517e1dead8ca902aa66951a8cace
+    message_count: 54
   - topic_metadata:
       name: /spacecraft/attitude/telemetry
       type: hga_msgs/msg/AttitudeTelemetry
@@ -248,7 +270,29 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_aedd8a0837e18aa2174345dfdce78123871a6d514bf9a9f8a5fc3009146fa3b7
-    message_count: 84
+    message_count: 54
+  - topic_metadata:
+      name: /truth/aps
+      type: hga_msgs/msg/GimbalTruth
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_7235920da338fc3a878d66eba78bce9518a7cf8f8f13c4e43d4b1116810e29da
+    message_count: 54
   - topic_metadata:
       name: /truth/attitude
       type: hga_msgs/msg/AttitudeTruth
@@ -270,7 +314,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_a10dcdbf3023e83a7bed8e83ced38948be8c220cd59a8b2ea1415a1469277413
-    message_count: 84
+    message_count: 54
   - topic_metadata:
       name: /truth/parameters
       type: hga_msgs/msg/TruthParameters
@@ -294,28 +338,6 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_4d9814725de58a78a022eb65f933c69e204d1e7be4a152120ba65932c0ad5626
     message_count: 1
   - topic_metadata:
-      name: /ground/navigation
-      type: hga_msgs/msg/Navigation
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: transient_local
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_398295dea4494e067c0e71e23ad1db4ebc3422056c84259bdfefc2f8cd2ef7bd
-    message_count: 9
-  - topic_metadata:
       name: /clock
       type: rosgraph_msgs/msg/Clock
       serialization_format: cdr
@@ -336,7 +358,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 83
+    message_count: 54
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -344,10 +366,10 @@ rosbag2_bagfile_information:
   files:
   - path: cruise_day035_after_cal02_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 3025236000000000
+      nanoseconds_since_epoch: 3025222000000000
     duration:
-      nanoseconds: 83000000000
-    message_count: 576
+      nanoseconds: 53000000000
+    message_count: 366
   custom_data:
     hga_log_time_base: sim
     hga_repeated_latched: /ground/calibration/correction=1,/ground/calibration/estimate=1,/ground/navigation=1,/truth/parameters=1
