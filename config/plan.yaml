@@ -16,10 +16,11 @@ first_patterns: [initial_box] # allowed at the first calibration, which points u
 half_sizes_deg:               # the half-sizes each pattern may fly, on its grid
   initial_box: [0.72]         # 0.04-deg Incremental steps; kept at Fig. 5's 18 steps, sized
                               # for the a-priori error that the prediction cannot see
-  revised_backlash: [0.75]    # 0.125-deg Position-mode grid.  With [0.5, 0.625, 0.75, 0.875,
-                              # 1.0] the search ends 1 % lower at Mercury (0.762' against
-                              # 0.771', inside the prediction's fidelity) on another schedule
-                              # with Venus at 8.28'; 0.75 is the best single size on the grid (README)
+  revised_backlash: [0.75]    # 0.125-deg Position-mode grid, kept at 0.75.  The prediction improves
+                              # with the size (README: 0.29' at 0.75, 0.21' at 1.0, 0.18' at 1.125
+                              # on the planned schedule), but it is made at the ground's mean and
+                              # cannot see corner points that a knowledge error moves below the
+                              # main lobe; larger sizes wait for a Monte Carlo that flies them
 objective: mercury            # mercury | venus | weighted: the 3-sigma semi-major there
 weights: {venus: 1.0, mercury: 1.0}          # objective: weighted, the sum of weight x semi-major
 search:
