@@ -1,12 +1,18 @@
-"""Monte Carlo consistency of the whole ground segment: over 50 Monte Carlo runs
-the mean NEES at every calibration lies in its 95 % band.
+"""Monte Carlo consistency of the whole ground segment on one seed: over 50 Monte Carlo runs
+the mean NEES at every calibration lies in its band, no run diverges, every run ends on the Earth.
 
 Fifty offline campaigns of the memo's schedule (Table A1), truth drawn from the
 Table 3 prior, z11 offsets N(0, 1 dBm) per calibration, on every core.  The
 result is deterministic for the seed, so the test either holds or fails for a
-given code, never by chance between runs.  It is the slowest test of the suite
-(about 5 minutes of CPU on two cores); its wall time goes to the benchmarks,
-not into an assertion.
+given code, never by chance between runs.
+
+One seed cannot carry nine 95 % bands: a perfect filter holds them all on about two seeds in
+three.  So this test holds each calibration to the band whose nine together a perfect filter
+passes on 99 % of seeds (Bonferroni: 1 - 0.01 / 9 each), a check chance does not decide.  The
+95 % bands are the pooled check's, 200 runs over seeds 0-3 (``make bench``, section
+``monte_carlo_pooled``; README, "Is the filter honest about its accuracy?").  It is the slowest
+test of the suite (10-15 minutes on two cores); its wall time goes to the benchmarks, not into
+an assertion.
 """
 
 from __future__ import annotations
@@ -20,6 +26,9 @@ from hga_pointing.model.error_model import N_PARAMS
 from hga_pointing.sim.world import WorldConfig
 
 RUNS = 50
+FAMILY_CONFIDENCE = 0.99
+"""Chance that a perfect filter holds every calibration's band on one seed."""
+CALIBRATIONS = (1, 2, 4, 5, 7, 8, 9, 10, 11)
 
 
 @pytest.fixture(scope="module")
@@ -36,12 +45,14 @@ def test_band_is_the_chi_square_band_of_the_mean_of_50_runs() -> None:
 
 @pytest.mark.slow
 @pytest.mark.timeout(2400)
-def test_mean_nees_of_every_calibration_lies_in_its_95_percent_band(monte_carlo: dict) -> None:
+def test_mean_nees_of_every_calibration_lies_in_its_family_band(monte_carlo: dict) -> None:
     assert monte_carlo["runs"] == RUNS
     numbers = [c["number"] for c in monte_carlo["calibrations"]]
-    assert numbers == [1, 2, 4, 5, 7, 8, 9, 10, 11]
-    out = {c["number"]: round(c["mean_nees"], 2) for c in monte_carlo["calibrations"] if not c["in_band"]}
-    assert not out, f"mean NEES outside {monte_carlo['calibrations'][0]['band_95']}: {out}"
+    assert numbers == list(CALIBRATIONS)
+    lo, hi = nees_band(RUNS, confidence=1.0 - (1.0 - FAMILY_CONFIDENCE) / len(CALIBRATIONS))
+    assert lo < monte_carlo["calibrations"][0]["band_95"][0] and hi > monte_carlo["calibrations"][0]["band_95"][1]
+    out = {c["number"]: round(c["mean_nees"], 2) for c in monte_carlo["calibrations"] if not lo <= c["mean_nees"] <= hi}
+    assert not out, f"mean NEES outside [{lo:.2f}, {hi:.2f}]: {out}"
 
 
 @pytest.mark.slow
