@@ -18,6 +18,9 @@ SECONDS_PER_DAY = 86400.0
 DEG = math.pi / 180.0
 """One degree in radians."""
 
+QUANTISATION_SIGMA = 1.0 / math.sqrt(12.0)
+"""1-sigma of a uniform error over one quantum (a telemetry resolution), in quanta."""
+
 MRAD = 1.0e-3
 """One milliradian in radians."""
 

@@ -29,8 +29,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-UNIFORM_SIGMA = 1.0 / math.sqrt(12.0)
-"""1-sigma of a uniform error over a unit interval."""
+from hga_pointing.constants import QUANTISATION_SIGMA
 
 
 @dataclass(frozen=True)
@@ -76,7 +75,7 @@ def dequantised(times_s: Sequence[float], values_rad: Sequence[float], quantum_r
     angle leaves the record's quantum, the record's own value and q / sqrt(12).
     """
     out: list[tuple[float, float]] = []
-    fallback_sigma = quantum_rad * UNIFORM_SIGMA
+    fallback_sigma = quantum_rad * QUANTISATION_SIGMA
     chain = crossings(times_s, values_rad, quantum_rad)
 
     def inside(value: float) -> bool:
@@ -97,8 +96,8 @@ def dequantised(times_s: Sequence[float], values_rad: Sequence[float], quantum_r
                 estimate = c2.boundary_rad + rate * (time - c2.time_s)
                 if abs(estimate - value) <= 0.5 * quantum_rad:
                     u = (time - c2.time_s) / (c2.time_s - c1.time_s)
-                    timing = rate**2 * ((1.0 + u) ** 2 * (c2.gap_s * UNIFORM_SIGMA) ** 2
-                                        + u**2 * (c1.gap_s * UNIFORM_SIGMA) ** 2)
+                    timing = rate**2 * ((1.0 + u) ** 2 * (c2.gap_s * QUANTISATION_SIGMA) ** 2
+                                        + u**2 * (c1.gap_s * QUANTISATION_SIGMA) ** 2)
                     curvature = 0.5 * abs(accel_rad_per_s2) * (time - c1.time_s) * (time - c2.time_s)
                     result = (estimate, math.sqrt(timing + curvature**2))
         out.append(result)

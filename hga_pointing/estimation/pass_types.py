@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from hga_pointing.constants import (
     FINE_POT_RESOLUTION_RAD,
     PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
+    QUANTISATION_SIGMA,
     ROLL_TELEMETRY_RESOLUTION_RAD,
 )
 from hga_pointing.errors import MeasurementError
@@ -30,17 +31,9 @@ from hga_pointing.sequencing.transients import TransientConfig
 
 MIN_GAP_SIGMA_RAD = 1.0e-4
 """Floor of a gap prior sigma, rad (a zero allowance is not a certainty)."""
-QUANTISATION_SIGMA = 1.0 / math.sqrt(12.0)
-"""1-sigma of a uniform quantisation error, in quanta."""
 TELEMETRY_QUANTUM_RAD = (PITCH_YAW_TELEMETRY_RESOLUTION_RAD, PITCH_YAW_TELEMETRY_RESOLUTION_RAD,
                          ROLL_TELEMETRY_RESOLUTION_RAD)
 """Attitude telemetry quanta (pitch, yaw, roll), rad."""
-TELEMETRY_SIGMA_RAD = (
-    PITCH_YAW_TELEMETRY_RESOLUTION_RAD * QUANTISATION_SIGMA,
-    PITCH_YAW_TELEMETRY_RESOLUTION_RAD * QUANTISATION_SIGMA,
-    ROLL_TELEMETRY_RESOLUTION_RAD * QUANTISATION_SIGMA,
-)
-"""Attitude telemetry resolution noise (pitch, yaw, roll), rad."""
 POT_SIGMA_RAD = FINE_POT_RESOLUTION_RAD * QUANTISATION_SIGMA
 """Fine-pot resolution noise, rad."""
 
@@ -170,6 +163,5 @@ __all__ = [
     "PointSample",
     "QUANTISATION_SIGMA",
     "ScreenedSample",
-    "TELEMETRY_SIGMA_RAD",
     "gap_prior",
 ]

@@ -158,10 +158,7 @@ class CalibrationPass:
             if self._covered_past_end(self._attitude):
                 return
             self._attitude.append(rec)
-            before = len(self._attitude)
-            kept = list(self._attitude)
-            self._prune(self._attitude, rec.time_s)
-            for gone in kept[:before - len(self._attitude)]:
+            for gone in self._prune(self._attitude, rec.time_s):
                 self._attitude_extremes = [_widened(extreme, getattr(gone, name)) for extreme, name
                                            in zip(self._attitude_extremes, ATTITUDE_NAMES, strict=True)]
             self._drain()
@@ -233,8 +230,8 @@ class CalibrationPass:
         return self.end_s is not None and bool(buffer) and buffer[-1].time_s >= self.end_s + HISTORY_S
 
     # --- processing ---------------------------------------------------------------
-    def _prune(self, buffer: deque[_Telemetry], now_s: float, keep: float = HISTORY_S) -> None:
-        """Forget records no undecided AGC sample can need.
+    def _prune(self, buffer: deque[_Telemetry], now_s: float, keep: float = HISTORY_S) -> list[_Telemetry]:
+        """Forget records no undecided AGC sample can need; returns them, oldest first.
 
         The horizon follows the AGC stream, not the newest record: when the
         AGC lags the telemetry (a fast clock, a loaded machine), the telemetry
@@ -247,8 +244,10 @@ class CalibrationPass:
             # Processed samples still waiting for the transient decision.
             frontier = min(frontier, min(self._awaiting))
         horizon = min(now_s, frontier) - keep
+        gone = []
         while buffer and buffer[0].time_s < horizon:
-            buffer.popleft()
+            gone.append(buffer.popleft())
+        return gone
 
     def _covered_until_s(self) -> float:
         """Samples up to this time can be decided: every input stream has passed it."""

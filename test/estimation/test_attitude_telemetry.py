@@ -8,8 +8,8 @@ import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from hga_pointing.constants import PITCH_YAW_TELEMETRY_RESOLUTION_RAD
-from hga_pointing.estimation.attitude_telemetry import UNIFORM_SIGMA, crossings, dequantised
+from hga_pointing.constants import PITCH_YAW_TELEMETRY_RESOLUTION_RAD, QUANTISATION_SIGMA
+from hga_pointing.estimation.attitude_telemetry import crossings, dequantised
 from hga_pointing.model.actuator import quantise
 
 Q = PITCH_YAW_TELEMETRY_RESOLUTION_RAD
@@ -49,7 +49,7 @@ def test_a_straight_drift_is_recovered_within_its_sigma_far_below_the_quantum(
     truth = sign * rate_urad_per_s * 1e-6 * times + phase * Q
     values = telemetry(truth)
     result = dequantised(list(times), values, Q, list(range(len(times))), 0.0)
-    recovered = [k for k, (_, s) in enumerate(result) if s < Q * UNIFORM_SIGMA]
+    recovered = [k for k, (_, s) in enumerate(result) if s < Q * QUANTISATION_SIGMA]
     # The records after the first two crossings are recovered (but for one that the line
     # puts a rounding's width outside its quantum, at a crossing).
     chain = crossings(list(times), values, Q)
@@ -67,7 +67,7 @@ def test_a_straight_drift_is_recovered_within_its_sigma_far_below_the_quantum(
         # The rate times one record gap, against q / sqrt(12) = 100 microradians.
         assert sigma <= 3.0 * rate_urad_per_s * 1e-6
     for k in set(range(len(times))) - set(recovered):
-        assert result[k] == (values[k], Q * UNIFORM_SIGMA)
+        assert result[k] == (values[k], Q * QUANTISATION_SIGMA)
 
 
 def test_a_reversal_inside_a_quantum_is_held_to_the_quantum_and_then_recovered() -> None:
@@ -82,13 +82,13 @@ def test_a_reversal_inside_a_quantum_is_held_to_the_quantum_and_then_recovered()
     down = [c for c in crossings(list(times), values, Q) if c.direction < 0]
     for k, (angle, sigma) in enumerate(result):
         assert abs(angle - values[k]) <= 0.5 * Q + 1e-15
-        if sigma >= Q * UNIFORM_SIGMA:
+        if sigma >= Q * QUANTISATION_SIGMA:
             assert angle == values[k]
         elif times[k] < 300.0 or times[k] > down[1].time_s:
             assert abs(angle - truth[k]) <= BOUND * sigma + 1e-12, times[k]
     # Between the first two downward crossings the chain has turned: the telemetered value stands.
     turned = [k for k in range(len(times)) if down[0].time_s < times[k] < down[1].time_s]
-    assert turned and all(result[k] == (values[k], Q * UNIFORM_SIGMA) for k in turned)
+    assert turned and all(result[k] == (values[k], Q * QUANTISATION_SIGMA) for k in turned)
 
 
 def test_a_curved_drift_stays_within_the_curvature_term() -> None:
@@ -97,7 +97,7 @@ def test_a_curved_drift_stays_within_the_curvature_term() -> None:
     truth = 2e-6 * times + 0.5 * accel * times**2
     values = telemetry(truth)
     result = dequantised(list(times), values, Q, list(range(len(times))), accel)
-    recovered = [k for k, (_, s) in enumerate(result) if s < Q * UNIFORM_SIGMA]
+    recovered = [k for k, (_, s) in enumerate(result) if s < Q * QUANTISATION_SIGMA]
     assert len(recovered) > 600
     for k in recovered:
         angle, sigma = result[k]
@@ -116,7 +116,7 @@ def test_a_jump_of_two_quanta_breaks_the_chain() -> None:
     after = [c for c in chain if c.time_s > 119.5]
     for k, (angle, sigma) in zip(range(120, 200), result, strict=True):
         if len(after) < 2 or times[k] <= after[1].time_s:
-            assert (angle, sigma) == (values[k], Q * UNIFORM_SIGMA)
+            assert (angle, sigma) == (values[k], Q * QUANTISATION_SIGMA)
 
 
 def test_a_records_angle_does_not_depend_on_later_records() -> None:
