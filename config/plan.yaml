@@ -12,7 +12,8 @@ flip_flop_pair: true          # a calibration in each solution on the flip-flop 
 patterns: [initial_box, revised_backlash]   # allowed (Section IV, Figs. 5-7)
 first_patterns: [initial_box] # allowed at the first calibration, which points uncompensated:
                               # the a-priori error (Table 3) moves the revised pattern's
-                              # points off the beam, a loss the prediction cannot see
+                              # points off the beam, and the prediction averages over the
+                              # a-priori offsets, so this is a choice, not a blind spot
 half_sizes_deg:               # the half-sizes each pattern may fly, on its grid
   initial_box: [0.72]         # 0.04-deg Incremental steps; kept at Fig. 5's 18 steps, sized
                               # for the a-priori error that the prediction cannot see

@@ -77,6 +77,24 @@ _Telemetry = TypeVar("_Telemetry", AttitudeRecord, GimbalRecord, NavRecord, Stat
 """A record kept in one of a pass's time-ordered input buffers."""
 
 
+def level_screen(signal_dbm: float, quantisation_step_db: float, level_dbm: float, level_sigma_dbm: float,
+                 settings: PassSettings) -> str:
+    """Why a sample's level is unusable against a boresight level z11 (N(level, sigma^2)), '' if usable.
+
+    Above z11 + 3 sigma plus the noise margin no pointing can take the
+    signal (:func:`~hga_pointing.estimation.measurement.screen_sample`); below z11 - 10 dB
+    it is outside the main lobe, the only part calibrated and modelled
+    (Section II).  The pass applies it to the flown samples, the planner to
+    the samples it predicts.
+    """
+    limit = level_dbm + 3.0 * level_sigma_dbm
+    if signal_dbm > limit + settings.validity_k_sigma * settings.noise_sigma_db + 0.5 * quantisation_step_db:
+        return REASON_ABOVE_LEVEL
+    if signal_dbm < level_dbm + MAIN_LOBE_CALIBRATION_DB:
+        return REASON_BELOW_MAIN_LOBE
+    return ""
+
+
 class CalibrationPass:
     """The reduction of one calibration (see the module docstring).
 
@@ -293,23 +311,6 @@ class CalibrationPass:
         (a finished pass that stops advancing it has lost a stream)."""
         return min(self._covered_until_s(), -math.inf if last_agc_s is None else last_agc_s)
 
-    def _level_screen(self, signal_dbm: float, quantisation_step_db: float, level_dbm: float,
-                      level_sigma_dbm: float) -> str:
-        """Why a sample's level is unusable against a boresight level z11 (N(level, sigma^2)), '' if usable.
-
-        Above z11 + 3 sigma plus the noise margin no pointing can take the
-        signal (:func:`~hga_pointing.estimation.measurement.screen_sample`); below z11 - 10 dB
-        it is outside the main lobe, the only part calibrated and modelled
-        (Section II).
-        """
-        limit = level_dbm + 3.0 * level_sigma_dbm
-        if signal_dbm > limit + self.settings.validity_k_sigma * self.settings.noise_sigma_db \
-                + 0.5 * quantisation_step_db:
-            return REASON_ABOVE_LEVEL
-        if signal_dbm < level_dbm + MAIN_LOBE_CALIBRATION_DB:
-            return REASON_BELOW_MAIN_LOBE
-        return ""
-
     def _decide(self, time_s: float, valid: bool, reason: str) -> None:
         rec = self._awaiting.pop(time_s, None)
         if rec is None:
@@ -324,8 +325,8 @@ class CalibrationPass:
         if not (point.for_pointing or point.backlash_axis is not None):
             self.rejections["set-up slot"] += 1
             return
-        level = self._level_screen(rec.signal_dbm, rec.quantisation_step_db, float(self.prior_mean[Z11]),
-                                   math.sqrt(max(float(self.prior_cov[Z11, Z11]), 0.0)))
+        level = level_screen(rec.signal_dbm, rec.quantisation_step_db, float(self.prior_mean[Z11]),
+                             math.sqrt(max(float(self.prior_cov[Z11, Z11]), 0.0)), self.settings)
         if level:
             self.rejections[level] += 1
             # Kept: a pass whose data contradict the prior screens them again.
@@ -470,8 +471,8 @@ class CalibrationPass:
         """Split every pattern sample again by the level screens at a revised z11."""
         self.samples, self.screened_out = [], []
         for c in candidates:
-            reason = self._level_screen(c.sample.observation.signal_dbm, c.quantisation_step_db, level_dbm,
-                                        level_sigma_dbm)
+            reason = level_screen(c.sample.observation.signal_dbm, c.quantisation_step_db, level_dbm,
+                                  level_sigma_dbm, self.settings)
             if reason:
                 self.screened_out.append(replace(c, reason=reason))
             else:
@@ -570,10 +571,10 @@ class CalibrationPass:
         restore_pass(self, state)
 
 
-
 def _widened(extremes: tuple[float, float] | None, value: float) -> tuple[float, float]:
     """(least, greatest) with ``value``."""
     return (value, value) if extremes is None else (min(extremes[0], value), max(extremes[1], value))
+
 
 __all__ = [
     "CalibrationPass",
@@ -581,4 +582,5 @@ __all__ = [
     "REASON_ABOVE_LEVEL",
     "REASON_BELOW_MAIN_LOBE",
     "RESCREENS",
+    "level_screen",
 ]

@@ -92,6 +92,21 @@ def expected_direction(
     return angles.boom_rad, angles.dish_rad, False
 
 
+def flown_direction(
+    mounting: HgaMounting, nav: NavRecord, solution: Solution, last_solution: Solution | None,
+    estimate: NDArray[np.float64] | None, backlash_rad: tuple[float, float], reset_at_flip_flop: bool,
+) -> tuple[float, float, bool]:
+    """The direction a calibration is flown about: :func:`expected_direction`, except that the
+    first calibration in a new solution flies from the nominal angles when the flip-flop policy
+    throws out the primary-solution compensation (memo Section V, Fig. 9).
+
+    The sequencer flies it and the planner predicts it: one rule for both.
+    """
+    flipped = last_solution is not None and solution is not last_solution
+    use_estimate = None if (flipped and reset_at_flip_flop) else estimate
+    return expected_direction(mounting, nav, solution, use_estimate, *backlash_rad)
+
+
 def _axis_angle(gimbal: GimbalRecord, axis: str) -> float:
     return gimbal.boom_rad if axis == "boom" else gimbal.dish_rad
 
@@ -151,6 +166,7 @@ __all__ = [
     "approach_legs",
     "build_pattern",
     "expected_direction",
+    "flown_direction",
     "legs_duration_s",
     "pattern_points",
     "slew_bound_s",

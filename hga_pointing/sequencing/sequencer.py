@@ -53,7 +53,7 @@ from hga_pointing.sequencing.actions import (
     RequestJump,
     SequencerConfig,
 )
-from hga_pointing.sequencing.legs import _axis_angle, expected_direction, plan_pattern, slew_bound_s
+from hga_pointing.sequencing.legs import _axis_angle, flown_direction, plan_pattern, slew_bound_s
 from hga_pointing.sequencing.link import LinkWatch
 from hga_pointing.sequencing.patterns import CalibrationPattern, TimedCommand
 from hga_pointing.sequencing.recovery import (
@@ -316,9 +316,8 @@ class CalibrationSequencer:
 
     def _start(self, cal: Calibration, time_s: float, nav: NavRecord, estimate: NDArray[np.float64] | None,
                backlash_rad: tuple[float, float]) -> list[Action]:
-        flipped = self._last_solution is not None and cal.solution is not self._last_solution
-        use_estimate = None if (flipped and self.compensation_reset_at_flip_flop) else estimate
-        boom, dish, compensated = expected_direction(self.mounting, nav, cal.solution, use_estimate, *backlash_rad)
+        boom, dish, compensated = flown_direction(self.mounting, nav, cal.solution, self._last_solution, estimate,
+                                                  backlash_rad, self.compensation_reset_at_flip_flop)
         self._last_solution = cal.solution
         self.plan = CalibrationPlan(
             number=cal.number, index=self.index + 1, total=len(self.calibrations),

@@ -7,13 +7,20 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hga_pointing.config import Calibration, Pattern, Schedule
+from hga_pointing.config import Calibration, FlipFlopReset, Pattern, ResetPolicy, Schedule
 from hga_pointing.constants import POSITION_MODE_RESOLUTION_RAD
-from hga_pointing.estimation.campaign import pass_settings
+from hga_pointing.estimation.campaign import make_ground, pass_settings
+from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.pointing import Solution
-from hga_pointing.planning.predict import SchedulePredictor, nominal_sample_times, predict_schedule
+from hga_pointing.planning.predict import (
+    SchedulePredictor,
+    nominal_sample_times,
+    predict_schedule,
+    uncompensated_offsets,
+)
+from hga_pointing.records import NavRecord
 from hga_pointing.sequencing.legs import build_pattern
-from hga_pointing.sim.world import WorldConfig
+from hga_pointing.sim.world import Navigation, WorldConfig
 
 
 @pytest.fixture(scope="module")
@@ -120,3 +127,63 @@ def test_the_half_size_is_flown_in_the_prediction_and_the_default_is_the_explici
     assert np.array_equal(explicit.calibrations[-1].cov, default.calibrations[-1].cov)
     small = predict_schedule(world, sized(4 * POSITION_MODE_RESOLUTION_RAD))
     assert abs(small.semimajor_3sigma_arcmin("mercury") / default.semimajor_3sigma_arcmin("mercury") - 1.0) > 0.1
+
+
+def test_the_uncompensated_calibrations_are_those_the_sequencer_flies_from_the_nominal_angles(
+        world: WorldConfig, memo_prediction) -> None:  # type: ignore[no-untyped-def]
+    """The first calibration, and under ``compensation_only`` the first secondary one (8, on the
+    flip-flop day), fly uncompensated (:func:`~hga_pointing.sequencing.legs.flown_direction`);
+    under ``none`` only the first does."""
+    flags = [p.compensated for p in memo_prediction.calibrations]
+    assert flags == [False, True, True, True, True, False, True, True, True]
+    keep = dataclasses.replace(world, models=dataclasses.replace(
+        world.models, flip_flop_reset=FlipFlopReset(ResetPolicy.NONE, ())))
+    assert [p.compensated for p in predict_schedule(keep).calibrations] == [False] + [True] * 8
+
+
+def test_the_offsets_of_an_uncompensated_pattern_have_the_a_priori_spread_of_the_compensation(
+        world: WorldConfig) -> None:
+    """The offsets' weighted moments are the a priori mean (zero) and covariance of the
+    compensated angles, checked against an independent unscented transform of the 10-D Table 3
+    prior through :func:`compensated_angles` (the map is nearly linear at mrad scales: 2 %)."""
+    settings = pass_settings(world)
+    ground = make_ground(world)
+    for cal in (world.schedule.calibrations[0], world.schedule.calibrations[5]):
+        nav = Navigation(world).record(cal.time_from_launch_s)
+        offsets = uncompensated_offsets(ground, nav, cal.solution, settings.mounting)
+        weights = np.array([w for w, _, _ in offsets])
+        d = np.array([(b, s) for _, b, s in offsets])
+        assert weights.sum() == pytest.approx(1.0, abs=1e-12)
+        np.testing.assert_allclose(weights @ d, 0.0, atol=1e-12)
+        nodes_cov = (weights[:, None] * d).T @ d
+
+        def angles(z: np.ndarray, solution: Solution = cal.solution, nav: NavRecord = nav) -> np.ndarray:
+            a = compensated_angles(z, settings.mounting, nav.earth_unit_a_array, nav.beta_s_rad, solution)
+            return np.array([a.boom_rad, a.dish_rad])
+
+        n = 10
+        root = np.linalg.cholesky(n * ground.prior_cov[:n, :n])
+        centre = angles(ground.prior_mean)
+        spread = []
+        for k in range(n):
+            for sign in (1.0, -1.0):
+                z = ground.prior_mean.copy()
+                z[:n] += sign * root[:, k]
+                spread.append(angles(z) - centre)
+        unscented = np.array(spread).T @ np.array(spread) / (2 * n)
+        np.testing.assert_allclose(np.sqrt(np.diag(nodes_cov)), np.sqrt(np.diag(unscented)), rtol=0.02)
+        assert np.sqrt(nodes_cov[0, 0]) > np.radians(0.3)   # the spread is a large part of the beam
+
+
+def test_an_uncompensated_pattern_loses_points_below_the_main_lobe_and_a_search_recentres_it(
+        world: WorldConfig, memo_prediction) -> None:  # type: ignore[no-untyped-def]
+    """At the a priori offsets some box points fall below the main lobe (the expected count is
+    below the centred pattern's); a prior three times wider puts some set-up points outside the
+    main lobe, where the ground searches and flies a centred pattern again."""
+    first, second = memo_prediction.calibrations[:2]   # both the initial box; the second compensated
+    assert second.compensated and sum(first.samples_per_point.values()) < sum(second.samples_per_point.values())
+    assert 0.0 <= first.searched < 0.1
+    wide = dataclasses.replace(world, prior_cov=world.prior_cov * 9.0)
+    searched = SchedulePredictor(wide).predict(wide.schedule.calibrations[:1]).calibrations[0]
+    assert searched.searched > 2.0 * first.searched
+    assert sum(searched.samples_per_point.values()) > 0
