@@ -62,26 +62,30 @@ def encounter_figure(mc: dict[str, Any], plan: dict[str, Any] | None, path: Path
 
 
 def encounter_table(mc: dict[str, Any], plan: dict[str, Any] | None) -> str:
-    """Predicted sigma (reported mean, and hga-plan's) against the Monte Carlo RMS, per encounter."""
-    lines = ["| encounter | runs | axis | hga-plan sigma | reported sigma (mean) | Monte Carlo RMS | RMS / reported "
-             "| standard error |", "|---|---|---|---|---|---|---|---|"]
+    """Predicted sigma (reported mean, and hga-plan's) against the Monte Carlo RMS, per encounter,
+    with the RMS over each prediction."""
+    lines = ["| encounter | runs | axis | hga-plan sigma | reported sigma (mean) | Monte Carlo RMS | RMS / hga-plan "
+             "| RMS / reported | standard error |", "|---|---|---|---|---|---|---|---|---|"]
+
+    def row(name: str, enc: dict[str, Any], axis: str, planned: float | None, reported: float, rms: float,
+            ratio: float) -> str:
+        over_plan = "-" if not planned else f"{rms / planned:.3f}"
+        return (f"| {name} | {enc['runs']} | {axis} | {'-' if planned is None else f'{planned:.3f}'} | "
+                f"{reported:.3f} | {rms:.3f} | {over_plan} | {ratio:.3f} | {enc['standard_error_of_ratio']:.3f} |")
+
     for name in ENCOUNTERS:
         enc = mc.get("encounters", {}).get(name)
         if enc is None:
             continue
         planned = (plan or {}).get("encounters", {}).get(name, {})
         for axis, key in (("dish", "dish"), ("cross-dish", "cross_dish")):
-            hp = planned.get(f"sigma_{key}_arcmin")
-            lines.append(f"| {name} | {enc['runs']} | {axis} | {'-' if hp is None else f'{hp:.3f}'} | "
-                         f"{enc['predicted'][f'sigma_{key}_arcmin']:.3f} | "
-                         f"{enc['monte_carlo'][f'rms_{key}_arcmin']:.3f} | {enc['rms_over_predicted'][key]:.3f} | "
-                         f"{enc['standard_error_of_ratio']:.3f} |")
-        hp = planned.get("ellipse_3sigma_semimajor_arcmin")
-        lines.append(f"| {name} | {enc['runs']} | 3-sigma semi-major | {'-' if hp is None else f'{hp:.3f}'} | "
-                     f"{enc['predicted']['ellipse_3sigma_semimajor_arcmin']:.3f} | "
-                     f"{enc['monte_carlo']['ellipse_3sigma_semimajor_arcmin']:.3f} | "
-                     f"{enc['rms_over_predicted']['ellipse_3sigma_semimajor']:.3f} | "
-                     f"{enc['standard_error_of_ratio']:.3f} |")
+            lines.append(row(name, enc, axis, planned.get(f"sigma_{key}_arcmin"),
+                             enc["predicted"][f"sigma_{key}_arcmin"], enc["monte_carlo"][f"rms_{key}_arcmin"],
+                             enc["rms_over_predicted"][key]))
+        lines.append(row(name, enc, "3-sigma semi-major", planned.get("ellipse_3sigma_semimajor_arcmin"),
+                         enc["predicted"]["ellipse_3sigma_semimajor_arcmin"],
+                         enc["monte_carlo"]["ellipse_3sigma_semimajor_arcmin"],
+                         enc["rms_over_predicted"]["ellipse_3sigma_semimajor"]))
     return "\n".join(lines) + "\n"
 
 

@@ -55,9 +55,13 @@ def test_the_report_sets_the_scatter_beside_the_reported_and_planned_ellipses(tm
     # the planned sigma where the plan gives one, a dash where it does not
     assert "| 0.420 |" in rows[("mercury", "400", "dish")]
     assert rows[("venus", "400", "dish")].split("|")[4].strip() == "-"
+    # the RMS over hga-plan's sigma where the plan gives one
+    cells = [c.strip() for c in rows[("mercury", "400", "dish")].strip("|").split("|")]
+    assert abs(float(cells[6]) - float(cells[5]) / 0.42) < 0.0025   # both cells rounded to 3 decimals
+    assert rows[("venus", "400", "dish")].strip("|").split("|")[6].strip() == "-"
     # errors drawn from the reported covariance: RMS / reported within 4 standard errors of 1
     for key, line in rows.items():
-        ratio, standard_error = (float(c) for c in line.strip("|").split("|")[6:8])
+        ratio, standard_error = (float(c) for c in line.strip("|").split("|")[7:9])
         assert abs(ratio - 1.0) < 4.0 * standard_error, (key, ratio)
 
 
