@@ -253,7 +253,7 @@ class Planner:
         slots: list[Slot] = []
         pair_day = int(self.events.flip_flop_day) if self.constraints.flip_flop_pair else None
         for cal in schedule.calibrations:
-            day = int(round(cal.day_from_launch))
+            day = math.floor(cal.day_from_launch)   # the day whose view period holds it (its output's days)
             pattern = cal.pattern if cal.pattern in self.constraints.patterns else self.constraints.patterns[-1]
             size = self.sized(Slot(day, cal.pattern, cal.solution, half_size_rad=cal.half_size_rad), pattern)
             if day == pair_day:

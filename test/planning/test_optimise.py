@@ -162,3 +162,15 @@ def test_a_local_cluster_scores_the_candidates_as_this_process_does(world: World
     assert cluster.schedule == alone.schedule
     assert cluster.objective_arcmin == alone.objective_arcmin
     assert cluster.schedules_evaluated == alone.schedules_evaluated
+
+
+def test_a_planned_schedule_given_as_the_start_is_the_start_unchanged(world: WorldConfig) -> None:
+    """hga-plan's own output (days inside their view periods, the flip-flop pair at day 111.5) read
+    back as a start keeps every calibration where it is: the start is predicted as given."""
+    planned = load_schedule(Path(__file__).parents[2] / "config" / "schedule_planned.yaml")
+    planner = Planner(world, load_plan_constraints())
+    slots = planner.from_schedule(planned)
+    again = planner.schedule(slots).calibrations
+    assert [(c.day_from_launch, c.solution, c.pattern, c.half_size_rad) for c in again] == \
+        [(c.day_from_launch, c.solution, c.pattern, c.half_size_rad) for c in planned.calibrations]
+    assert [s.movable for s in slots].count(False) == 2   # the flip-flop pair
