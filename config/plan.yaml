@@ -16,12 +16,13 @@ first_patterns: [initial_box] # allowed at the first calibration, which points u
                               # a-priori offsets, so this is a choice, not a blind spot
 half_sizes_deg:               # the half-sizes each pattern may fly, on its grid
   initial_box: [0.72]         # 0.04-deg Incremental steps; kept at Fig. 5's 18 steps, sized
-                              # for the a-priori error that the prediction cannot see
+                              # for the a-priori error (Section IV)
   revised_backlash: [0.75]    # 0.125-deg Position-mode grid, kept at 0.75.  The prediction improves
-                              # with the size (README: 0.29' at 0.75, 0.21' at 1.0, 0.18' at 1.125
-                              # on the planned schedule), but it is made at the ground's mean and
-                              # cannot see corner points that a knowledge error moves below the
-                              # main lobe; larger sizes wait for a Monte Carlo that flies them
+                              # with the size up to 1.0 (README: 0.30' at 0.75, 0.22' at 1.0 on
+                              # the planned schedule), but it centres a compensated pattern on the
+                              # beam and cannot see the corner points that a knowledge error moves
+                              # below the main lobe: a plan at 1.0 flew 30 % worse than predicted
+                              # (200 runs), one at 0.75 within 10 %
 objective: mercury            # mercury | venus | weighted: the 3-sigma semi-major there
 weights: {venus: 1.0, mercury: 1.0}          # objective: weighted, the sum of weight x semi-major
 search:

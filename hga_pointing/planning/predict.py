@@ -14,16 +14,11 @@ filter linearised there: the covariance a flight would report, in expectation,
 if the truth were the ground's mean.
 
 An uncompensated pattern (the first calibration; the first in a new solution
-when the flip-flop policy throws the compensation out) is laid about the
-nominal angles, and sits off the beam by the effect of the truth's departure
-from the prior mean, which the planner cannot know.  It is predicted at the
-5 x 5 Gauss-Hermite nodes of that offset's a priori normal
-(:func:`uncompensated_offsets`), each pattern with the points the ground's
-level screen leaves, and its covariance is the weighted mean: what the flight
-reports in expectation over truths drawn from the prior.  Where an offset
-leaves no main lobe at the set-up point, the flight searches for the Earth
-(:mod:`hga_pointing.sequencing.acquisition`) and flies the pattern about the
-beam it finds; so does the prediction.
+when the flip-flop policy throws the compensation out) sits off the beam by an
+offset the planner cannot know.  It is predicted at the Gauss-Hermite nodes of
+that offset's a priori normal (:func:`uncompensated_offsets`), with the points
+the ground's level screen leaves, re-centred where the acquisition search
+would be, and its covariance is the weighted mean over the nodes.
 
 What it does not model, and why it is still a prediction of the flown result:
 

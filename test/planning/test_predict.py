@@ -187,3 +187,19 @@ def test_an_uncompensated_pattern_loses_points_below_the_main_lobe_and_a_search_
     searched = SchedulePredictor(wide).predict(wide.schedule.calibrations[:1]).calibrations[0]
     assert searched.searched > 2.0 * first.searched
     assert sum(searched.samples_per_point.values()) > 0
+
+
+def test_the_shipped_larger_pattern_plan_loads_and_flies_its_revised_passes_up_to_one_degree(
+        world: WorldConfig) -> None:
+    """config/schedule_planned_1deg.yaml (README, "Larger patterns") is a schedule hga-campaign
+    flies: on the view-period grid, at most 10 calibrations, revised passes at 0.75 or 1.0 deg."""
+    import math
+
+    from hga_pointing.config import default_path, load_schedule
+
+    larger = load_schedule(default_path("schedule_planned_1deg.yaml"))
+    assert len(larger.calibrations) <= 10
+    sizes = {round(math.degrees(c.half_size_rad), 9) for c in larger.calibrations
+             if c.pattern is Pattern.REVISED_BACKLASH and c.half_size_rad is not None}
+    assert sizes == {0.75, 1.0}
+    assert predict_schedule(world, larger).semimajor_3sigma_arcmin("mercury") < 0.25
