@@ -19,10 +19,11 @@ half_sizes_deg:               # the half-sizes each pattern may fly, on its grid
                               # for the a-priori error (Section IV)
   revised_backlash: [0.75]    # 0.125-deg Position-mode grid, kept at 0.75.  The prediction improves
                               # with the size up to 1.0 (README: 0.30' at 0.75, 0.22' at 1.0 on
-                              # the planned schedule), but it centres a compensated pattern on the
-                              # beam and cannot see the corner points that a knowledge error moves
-                              # below the main lobe: a plan at 1.0 flew 30 % worse than predicted
-                              # (200 runs), one at 0.75 within 10 %
+                              # the planned schedule), but it predicts each sample at z11's prior
+                              # mean and the limit cycle's centre; a 1.0 pattern's corners sit
+                              # within 2.4 dB of the -10 dB level screen and, flown, fall below it:
+                              # a plan at 1.0 flew 30 % worse than predicted (200 runs), one at
+                              # 0.75 within 10 %
 objective: mercury            # mercury | venus | weighted: the 3-sigma semi-major there
 weights: {venus: 1.0, mercury: 1.0}          # objective: weighted, the sum of weight x semi-major
 search:

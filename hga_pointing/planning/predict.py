@@ -27,7 +27,9 @@ What it does not model, and why it is still a prediction of the flown result:
   after the first calibration that error is a small fraction of the 0.9 deg
   half-beamwidth;
 - samples lost to the data-driven transient test and the innovation gate,
-  which remove few samples of a nominal pass (about 7 % of a revised pass).
+  which remove few samples of a nominal pass (about 7 % of a revised pass);
+- the z11 offset and the attitude limit cycle, which move points near the
+  level screen below it (the corners of revised patterns above 0.75 deg).
 
 The encounter ellipses (Fig. 10-11) come from the covariance of the last
 calibration before each encounter, mapped at the encounter's geometry.
