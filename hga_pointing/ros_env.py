@@ -19,6 +19,10 @@ from pathlib import Path
 
 from hga_pointing.errors import ConfigError
 
+EXECUTORS = ("auto", "single", "multi", "events")
+"""The ``--executor`` choices of every node and of ``hga-campaign`` (the benchmark measures them;
+:func:`hga_pointing.nodes.process.make_executor` says what ``auto`` picks)."""
+
 LOOPBACK_PROFILE_NAME = "fastdds_loopback.xml"
 
 PARENT_PID_VAR = "HGA_PARENT_PID"

@@ -272,6 +272,7 @@ def bench_offline(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     ctx["offline_samples_used"] = samples_used
     ctx["offline_wall_time_s"] = spread(walls)
     ctx["offline_estimates"] = [c["estimate"] for c in run.calibrations]
+    ctx["offline_calibrations"] = run.calibrations
     return {
         "configuration": {"seed": 0, "calibrations": calibrations,
                           "max_calibrations": cfg.offline_max_calibrations,
@@ -404,7 +405,7 @@ def node_of(proc: Any) -> str | None:
 
 
 def run_graph_campaign(cfg: BenchConfig, work: Path, name: str, executor: str, timeout_s: float,
-                       record: bool = True) -> dict[str, Any]:
+                       record: bool = True, extra: Sequence[str] = ()) -> dict[str, Any]:
     """One hga-campaign through the graph, sampling every node's CPU time and RSS with psutil."""
     import psutil
 
@@ -417,6 +418,7 @@ def run_graph_campaign(cfg: BenchConfig, work: Path, name: str, executor: str, t
         cmd += ["--max-calibrations", str(cfg.graph_max_calibrations)]
     if not record:
         cmd.append("--no-record")
+    cmd += list(extra)
     log_path = work / f"{name}.stdout.log"
     nodes: dict[str, dict[str, float]] = {}
     t0 = time.perf_counter()
@@ -457,7 +459,8 @@ def run_graph_campaign(cfg: BenchConfig, work: Path, name: str, executor: str, t
         result["calibrations"] = len(calibrations)
         # Fidelity beside speed: a fast graph that loses samples is not faster, it is wrong.
         result["per_calibration"] = [{k: c.get(k) for k in ("number", "samples_used", "samples_rejected", "nees",
-                                                            "residual_calibration_error_deg", "estimate")}
+                                                            "residual_calibration_error_deg", "estimate",
+                                                            "covariance_table_units")}
                                      for c in calibrations]
     else:
         result["log_tail"] = log_path.read_text()[-1500:]
@@ -470,7 +473,7 @@ def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any
     """The campaign through the live graph: real-time factor, per-node CPU and peak RSS, ``graph_repeats`` times."""
     runs = []
     for k in range(cfg.graph_repeats):
-        run = run_graph_campaign(cfg, ctx["work"], f"bench_{cfg.mode}_{k}", "single", cfg.graph_timeout_s)
+        run = run_graph_campaign(cfg, ctx["work"], f"bench_{cfg.mode}_{k}", "auto", cfg.graph_timeout_s)
         if run.get("real_time_factor") is None:
             raise RuntimeError(f"graph campaign {k} failed (rc {run['returncode']}): {run.get('log_tail', '')}")
         runs.append(run)
@@ -492,7 +495,8 @@ def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any
         return max(abs(c["estimate"][k] - o[k]) / max(abs(o[k]), 1e-300)
                    for c, o in zip(run["per_calibration"], offline_estimates, strict=True) for k in o)
 
-    out = {"configuration": {"executor": "single", "short_points": cfg.graph_short,
+    out = {"configuration": {"executor": "auto (events for the lockstep nodes, single for the recorder)",
+                             "short_points": cfg.graph_short,
                              "max_calibrations": cfg.graph_max_calibrations, "lockstep": True,
                              "speedup_requested": "as fast as the graph runs", "seed": 0, "recorder": True},
            "offline_wall_time_s": ctx.get("offline_wall_time_s"),
@@ -521,6 +525,56 @@ def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any
     out["target_met"] = (None if cfg.graph_short or cfg.graph_max_calibrations else
                          wall["median"] < TARGETS["graph_campaign_wall_s"]
                          and rtf["median"] >= TARGETS["graph_real_time_factor"])
+    return out
+
+
+def differs_from_offline(run: dict[str, Any], offline: list[dict[str, Any]] | None) -> dict[str, Any]:
+    """Largest relative difference of the estimate and of the covariance from the offline campaign's,
+    and whether every calibration used the same samples (None: nothing to compare)."""
+    if not offline or len(run.get("per_calibration", [])) != len(offline):
+        return {"estimate": None, "covariance": None, "same_samples_used": None}
+
+    def worst(pairs: Any) -> float:
+        return max((abs(a - b) / max(abs(b), 1e-300) for a, b in pairs), default=0.0)
+
+    pairs = list(zip(run["per_calibration"], offline, strict=True))
+    return {"estimate": worst((c["estimate"][k], o["estimate"][k]) for c, o in pairs for k in o["estimate"]),
+            "covariance": worst((a, b) for c, o in pairs
+                                for row_c, row_o in zip(c["covariance_table_units"], o["covariance_table_units"],
+                                                        strict=True)
+                                for a, b in zip(row_c, row_o, strict=True)),
+            "same_samples_used": all(c["samples_used"] == o["samples_used"] for c, o in pairs)}
+
+
+def bench_graph_speeds(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
+    """The campaign in lockstep capped at 60x and at 360x, and as fast as it runs with every core kept
+    busy by a CPU hog; each run against the offline campaign of the same seed (``offline_campaign``)."""
+    offline = ctx.get("offline_calibrations") if not (cfg.graph_short or cfg.graph_max_calibrations) else None
+    variants = {"capped_60x": (["--speedup", "60"], False), "capped_360x": (["--speedup", "360"], False),
+                "as_fast_as_it_runs_with_a_cpu_hog": ([], True)}
+    out: dict[str, Any] = {}
+    for name, (extra, hog) in variants.items():
+        hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+                for _ in range(len(os.sched_getaffinity(0)))] if hog else []
+        try:
+            timeout_s = cfg.graph_timeout_s + (20400.0 / 60.0 if "60x" in name else 0.0)
+            run = run_graph_campaign(cfg, ctx["work"], f"bench_speed_{name}_{cfg.mode}", "auto", timeout_s,
+                                     extra=extra)
+        finally:
+            for process in hogs:
+                process.kill()
+                process.wait()
+        out[name] = {"arguments": extra, "cpu_hogs": len(hogs), "returncode": run["returncode"],
+                     "wall_time_s": run.get("wall_time_s"),
+                     "clock_running_real_time_factor": run.get("clock_running_real_time_factor"),
+                     "samples_used": [c["samples_used"] for c in run.get("per_calibration", [])],
+                     "relative_difference_from_offline": differs_from_offline(run, offline)}
+    differences = [v["relative_difference_from_offline"] for v in out.values()]
+    out["all_equal_to_offline"] = (None if offline is None else
+                                   all(d["estimate"] is not None and d["estimate"] <= 1e-9 and d["covariance"] <= 1e-9
+                                       and d["same_samples_used"] for d in differences))
+    out["what"] = ("hga-campaign in lockstep (recorder on) at each speed; relative differences of every estimate and "
+                   "covariance element from the offline campaign's, and the samples used per calibration")
     return out
 
 
@@ -821,6 +875,7 @@ SECTIONS: dict[str, Callable[[BenchConfig, dict[str, Any]], dict[str, Any]]] = {
     "monte_carlo_pooled": bench_monte_carlo_pooled,
     "planning": bench_planning,
     "graph_campaign": bench_graph_campaign,
+    "graph_speeds": bench_graph_speeds,
     "executors": bench_executors,
     "recorder": bench_recorder,
     "replay": bench_replay,
@@ -885,6 +940,16 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, A
         for node, n in sorted(g["nodes"].items()):
             add("graph node", f"{node}: CPU s", n["cpu_s"])
             add("graph node", f"{node}: peak RSS MiB", n["peak_rss_mib"])
+    if "result" in sec.get("graph_speeds", {}):
+        gs = sec["graph_speeds"]["result"]
+        for name, v in gs.items():
+            if isinstance(v, dict) and "wall_time_s" in v:
+                d = v["relative_difference_from_offline"]
+                rows.append(("graph speed", f"{name}: wall s (estimate, covariance vs offline)", v["wall_time_s"],
+                             None, None, 1, f"{fmt(d['estimate'])}, {fmt(d['covariance'])}; same samples "
+                                            f"{fmt(d['same_samples_used'])}"))
+        rows.append(("graph speed", "every speed equal to offline (1e-9)", gs["all_equal_to_offline"], None, None, 1,
+                     ""))
     if "result" in sec.get("executors", {}):
         e = sec["executors"]["result"]
         for name, per in e["per_executor"].items():

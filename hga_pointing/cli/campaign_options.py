@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from hga_pointing.ros_env import EXECUTORS
 from hga_pointing.sequencing.actions import SequencerConfig
 from hga_pointing.sim.world import WorldConfig
 
@@ -54,8 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--bags", type=Path, default=Path("bags"), help="graph: where to record the campaign bag")
     parser.add_argument("--name", default=None, help="graph: campaign (bag directory) name")
     parser.add_argument("--report", type=Path, default=None, help="write the figures and report.md here")
-    parser.add_argument("--executor", choices=("single", "multi", "events"), default="single",
-                        help="graph: rclpy executor of every node (the benchmark measures the choice)")
+    parser.add_argument("--executor", choices=EXECUTORS, default="auto",
+                        help="graph: rclpy executor of every node (auto: the EventsExecutor for the nodes "
+                             "in lockstep, the SingleThreadedExecutor for the others; the benchmark "
+                             "measures the choice)")
     parser.add_argument("--no-record", action="store_true", help="graph: do not start the recorder")
     parser.add_argument("--node-param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                         help="graph: set one ROS parameter of one node (VALUE in YAML; repeatable), "

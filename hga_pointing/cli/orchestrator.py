@@ -274,15 +274,15 @@ STOP_LOG_LINES = 25
 class GraphWatcher:
     """An rclpy node that follows the campaign through the public topics."""
 
-    def __init__(self, expected: int | None = None) -> None:
+    def __init__(self, expected: int | None = None, executor: str = "auto") -> None:
         import rclpy
 
         from hga_msgs.msg import AcquisitionSearch, CalibrationEstimate, CalibrationStatus, PointingCorrection
         from hga_pointing import topics
         from hga_pointing.monitoring.live_line import phase_names
         from hga_pointing.nodes.common import qos_profile
+        from hga_pointing.nodes.process import make_executor
 
-        self._rclpy = rclpy
         self.stop_signal = 0
         """The stop signal received (0: none); acted on by :meth:`spin`."""
         self.node = rclpy.create_node("campaign_orchestrator")
@@ -317,6 +317,11 @@ class GraphWatcher:
 
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, self._on_diagnostics,
                                       qos_profile(topics.DIAGNOSTICS.qos))
+        # One executor for the watcher's life (rclpy.spin_once(node) adds the node to the global
+        # executor and removes it again at every call).  Its callbacks take the message alone and
+        # it has no timer, so ``auto`` is the EventsExecutor (make_executor).
+        self.executor = make_executor("events" if executor == "auto" else executor)
+        self.executor.add_node(self.node)
 
     def _on_diagnostics(self, msg: Any) -> None:
         now = time.monotonic()
@@ -409,9 +414,17 @@ class GraphWatcher:
         while time.monotonic() < deadline:
             if self.stop_signal:
                 raise KeyboardInterrupt
-            self._rclpy.spin_once(self.node, timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
+            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, deadline - time.monotonic())))
         if self.stop_signal:
             raise KeyboardInterrupt
+
+    def close(self) -> None:
+        """Stop the executor, then destroy the node (its handles are free by then)."""
+        try:
+            self.executor.shutdown(timeout_sec=5.0)
+        except Exception:  # noqa: BLE001 - a context already shut down: nothing is held
+            pass
+        self.node.destroy_node()
 
     def request_stop(self, signum: int, _frame: object = None) -> None:
         """The handler of SIGINT, SIGTERM and SIGHUP: the same clean stop as Ctrl-C, at the next spin."""
@@ -549,7 +562,7 @@ def run_graph_campaign(args: Any) -> int:
 
     # Our own handlers (below) stop the campaign between two spins; rclpy's would raise inside it.
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    watcher = GraphWatcher(expected)
+    watcher = GraphWatcher(expected, getattr(args, "executor", "auto"))
     wall0 = time.perf_counter()
     clock_started = finished = math.nan
     interrupted = False
@@ -557,7 +570,7 @@ def run_graph_campaign(args: Any) -> int:
         log = open(out_dir / f"{p.executable}.log", "w")  # noqa: SIM115 - closed below
         logs.append(log)
         procs[p.executable] = subprocess.Popen(
-            [str(exe_dir() / p.executable), "--executor", getattr(args, "executor", "single"),
+            [str(exe_dir() / p.executable), "--executor", getattr(args, "executor", "auto"),
              "--ros-args", "--params-file", str(params_path)],
             stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
 
@@ -620,7 +633,7 @@ def run_graph_campaign(args: Any) -> int:
             signal.signal(sig, handler)
         for log in logs:
             log.close()
-        watcher.node.destroy_node()
+        watcher.close()
         rclpy.try_shutdown()
     if interrupted:
         return 130

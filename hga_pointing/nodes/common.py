@@ -16,7 +16,7 @@ totals only grow, so a restarted peer shows as a new match even while DDS
 still counts the dead one (until its lease runs out).  Every output also
 reports ``<topic>.published`` (messages published so far), and every node
 ``running`` ("true" once it has done its job for the first time, see
-:meth:`HgaNode.mark_running`): a launcher tells from these alone a node that
+:meth:`HgaNode.mark_running`) and ``executor`` (the rclpy executor it runs on): a launcher tells from these alone a node that
 came up but never ran, or never published an output.
 
 Nodes are thin shells: they declare parameters, wire topics and timers, and
@@ -168,6 +168,10 @@ class HgaNode(Node):
         self._published: dict[str, list[int]] = {}
         self.lockstep: StepGate | None = None
         """This node's side of lockstep time, once it has joined (:meth:`join_lockstep`)."""
+        self.events_executor_ok = False
+        """The node runs on rclpy's EventsExecutor (``--executor auto``): no sim-time timer, no
+        callback taking the message info.  A lockstep participant steps on /lockstep/step and
+        keeps wall-time timers only."""
         super().__init__(name, parameter_overrides=overrides, **kwargs)
         self.segment = segment
         self.health = Health()
@@ -297,6 +301,7 @@ class HgaNode(Node):
         for topic, count in self._published.items():
             values[f"{topic}.published"] = str(count[0])
         values["running"] = "true" if self.running else "false"
+        values["executor"] = type(self.executor).__name__ if self.executor is not None else ""
         if self.lockstep is not None:
             values.update(self.lockstep_values())
         if stale and level == DiagnosticStatus.OK:
@@ -328,6 +333,7 @@ class HgaNode(Node):
         from hga_msgs.msg import LockstepAck, LockstepStep
 
         self.lockstep = StepGate(consumes)
+        self.events_executor_ok = True
         self._on_lockstep_step = on_step
         self._lockstep_sent: dict[str, int] = {}
         self._lockstep_instance = f"{os.getpid()}-{time.monotonic_ns()}"

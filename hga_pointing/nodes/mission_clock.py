@@ -73,6 +73,7 @@ class MissionClockNode(HgaNode):
         self._lockstep = bool(self.param("lockstep"))
         speedup = float(self.param("speedup"))
         if self._lockstep:
+            self.events_executor_ok = True  # wall-time timers only
             self.barrier = LockstepBarrier(self._waiting_for)
             self._index = 1
             self._jump_to_s: float | None = None

@@ -22,6 +22,7 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, Si
 from rclpy.node import Node
 
 from hga_pointing.ros_env import (
+    EXECUTORS,
     PARENT_PID_VAR,
     ensure_loopback_dds,
     exit_with_parent,
@@ -30,8 +31,20 @@ from hga_pointing.ros_env import (
 )
 
 
-def make_executor(kind: str) -> Any:
-    """single | multi | events (the benchmark measures the choice)."""
+def make_executor(kind: str, node: Any = None) -> Any:
+    """auto | single | multi | events.
+
+    ``auto`` (the default) gives rclpy's EventsExecutor to a node that says it can run on it
+    (``events_executor_ok``: the lockstep participants and the lockstep clock) and the
+    SingleThreadedExecutor to the others.  The EventsExecutor takes in several times more
+    messages per second, and a lockstep step is a few messages per node; but in rclpy 9.1.2
+    it does not fire sim-time (/clock) timers, which the free-running nodes step on, and it
+    fails ("null argument to internal routine") on a subscription whose callback takes the
+    message info, which the recorder's does (it keeps each message's publisher and sequence
+    number).
+    """
+    if kind == "auto":
+        kind = "events" if getattr(node, "events_executor_ok", False) else "single"
     if kind == "single":
         return SingleThreadedExecutor()
     if kind == "multi":
@@ -105,7 +118,7 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
     ensure_loopback_dds()
     args = sys.argv if argv is None else argv
     parser = argparse.ArgumentParser(add_help=False)
-    parser.add_argument("--executor", default="single", choices=("single", "multi", "events"))
+    parser.add_argument("--executor", default="auto", choices=EXECUTORS)
     known, rest = parser.parse_known_args(args[1:])
     terms: list[float] = []
     interrupts: list[float] = []
@@ -160,7 +173,7 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
         if not rclpy.ok():
             return 0
         try:
-            executor = make_executor(known.executor)
+            executor = make_executor(known.executor, node)
             executor.add_node(node)
         except RuntimeError:
             if rclpy.ok():

@@ -30,6 +30,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hga_pointing.bag.format import INFINITE_NS, OfferedQos
@@ -114,6 +115,18 @@ def is_hidden(topic: str) -> bool:
 
 DRAIN_BATCH = 500
 """Messages taken per callback beyond the one the executor delivered."""
+
+
+def _recorded_events() -> SubscriptionEventCallbacks:
+    """The events of a recorded subscription: its matches only (counted on /diagnostics).
+
+    rclpy's default handlers (an incompatible QoS, an incompatible type) are left out.  Each
+    is one more entity in every wait of the executor, and the recorder, which waits once
+    for nearly every message, spent most of its time building those waits.  Neither event
+    can happen here: the subscription takes the QoS its publishers offer (:meth:`RecorderNode._widen`),
+    and one type per topic (a second is named in a warning).
+    """
+    return SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 class _Receiver:
@@ -222,7 +235,8 @@ class RecorderNode(HgaNode):
         self.recording.add_topic(spec)
         receiver = _Receiver(self, topic)
         receiver.subscription = self.create_subscription(
-            msg_type, topic, receiver, subscription_qos(spec.offered_qos, self._depth), raw=True)
+            msg_type, topic, receiver, subscription_qos(spec.offered_qos, self._depth), raw=True,
+            event_callbacks=_recorded_events())
         self._recorded_subs[topic] = receiver
         self.mark_running("recording the graph")
         self.get_logger().info(f"recording {topic} [{type_name}]"
@@ -249,7 +263,8 @@ class RecorderNode(HgaNode):
                              durability=needed.durability if weaker_durability else current.durability)
         old = receiver.subscription
         receiver.drain(1 << 30)
-        receiver.subscription = self.create_subscription(old.msg_type, topic, receiver, profile, raw=True)
+        receiver.subscription = self.create_subscription(old.msg_type, topic, receiver, profile, raw=True,
+                                                         event_callbacks=_recorded_events())
         self.destroy_subscription(old)
         self.get_logger().warning(f"{topic}: a publisher offers {profile.reliability.name.lower()}/"
                                   f"{profile.durability.name.lower()}: re-subscribed to match it")

@@ -76,3 +76,25 @@ def test_a_teardown_that_returns_in_time_is_left_alone() -> None:
     """)
     assert proc.returncode == 0 and proc.stdout.strip() == "returned", proc.stderr
     assert "teardown" not in proc.stderr
+
+
+def test_auto_gives_the_events_executor_to_the_nodes_that_can_run_on_it_and_single_to_the_rest() -> None:
+    """``--executor auto`` (every node's default): the EventsExecutor for a node that says it can run
+    on it (a lockstep participant, the lockstep clock), the SingleThreadedExecutor for the others
+    (sim-time timers, the recorder's callbacks that take the message info)."""
+    proc = _run("""
+    from types import SimpleNamespace
+    import rclpy
+    from hga_pointing.nodes.process import make_executor
+    rclpy.init()
+    picked = [make_executor("auto", SimpleNamespace(events_executor_ok=True)),
+              make_executor("auto", SimpleNamespace(events_executor_ok=False)), make_executor("auto", object()),
+              make_executor("single", SimpleNamespace(events_executor_ok=True))]
+    print(*(type(e).__name__ for e in picked))
+    for e in picked:
+        e.shutdown()
+    rclpy.shutdown()
+    """)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["EventsExecutor", "SingleThreadedExecutor", "SingleThreadedExecutor",
+                                   "SingleThreadedExecutor"]

@@ -267,7 +267,8 @@ def test_calibration_node_never_subscribes_to_truth(ros, tmp_path: Path) -> None
 
 def test_diagnostics_count_matched_endpoints_and_a_reconnect_as_a_new_match(ros, tmp_path: Path) -> None:
     """attitude_control reports its /clock publisher and its telemetry readers; a reader that
-    leaves and comes back counts as a second match (the total never goes down)."""
+    leaves and comes back counts as a second match (the total never goes down).  In lockstep it
+    runs on the EventsExecutor (``--executor auto``)."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     from hga_msgs.msg import AttitudeTelemetry
@@ -300,6 +301,7 @@ def test_diagnostics_count_matched_endpoints_and_a_reconnect_as_a_new_match(ros,
                      and latest.get("/clock.publishers") == "1", "one telemetry reader and one /clock publisher")
             assert latest[f"{telemetry}.subscribers_matched_total"] == "1"
             assert latest["/clock.publishers_matched_total"] == "1"
+            assert latest["executor"] == "EventsExecutor"
             assert not any(k.startswith(("/diagnostics.", "/parameter_events.")) for k in latest), latest
             ros.destroy_subscription(reader)
             wait_for(lambda: latest.get(f"{telemetry}.subscribers") == "0", "the reader gone")
