@@ -159,7 +159,8 @@ class CampaignRecorder:
 
     # -- messages --------------------------------------------------------------------------
     def record(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None,
-               publisher_gid: bytes | None = None, publication_sequence: int | None = None) -> None:
+               publisher_gid: bytes | None = None, publication_sequence: int | None = None,
+               waited_s: float = 0.0) -> None:
         """Write one received message to the bag of its segment.
 
         Args:
@@ -169,6 +170,7 @@ class CampaignRecorder:
             publish_time_ns: the publisher's source timestamp (default: log time).
             publisher_gid, publication_sequence: from the rmw message info,
                 for drop counting per publisher.
+            waited_s: wall time since it was received (:meth:`BagWriter.write`).
 
         Raises:
             BagError: topic not added, or the recorder is closed.
@@ -187,7 +189,7 @@ class CampaignRecorder:
         if self.bag is None:
             self._switch(self.policy.initial(self._days(log_time_ns)), log_time_ns)
         assert self.bag is not None
-        self.bag.write(topic, log_time_ns, data, publish_time_ns)
+        self.bag.write(topic, log_time_ns, data, publish_time_ns, waited_s)
         self._note_in_entry(log_time_ns)
         if self.options.repeat_latched and spec.latched:
             self._latched[topic] = (data, log_time_ns if publish_time_ns is None else publish_time_ns)

@@ -188,8 +188,13 @@ class BagWriter:
     def topics(self) -> dict[str, TopicSpec]:
         return dict(self._specs)
 
-    def write(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None) -> None:
+    def write(self, topic: str, log_time_ns: int, data: bytes, publish_time_ns: int | None = None,
+              waited_s: float = 0.0) -> None:
         """Append one message (CDR bytes as received).
+
+        ``waited_s``: how long ago the message was received (it waited in its subscription's
+        queue before it was handed over); its age for the flush counts from then, so the flush
+        bound holds from its receipt.
 
         Raises:
             BagError: unknown topic, or the bag is not open.
@@ -199,8 +204,9 @@ class BagWriter:
             raise BagError(f"{self.path}: topic {topic} was not added before writing")
         assert self._split is not None
         self._split.write(topic, log_time_ns, data, log_time_ns if publish_time_ns is None else publish_time_ns)
-        if self._unflushed == 0:
-            self._oldest_unflushed_s = self._clock()
+        received_s = self._clock() - max(0.0, waited_s)
+        if self._unflushed == 0 or received_s < self._oldest_unflushed_s:
+            self._oldest_unflushed_s = received_s
         self._unflushed += 1
         self.flush_if_due()
 

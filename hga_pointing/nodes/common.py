@@ -16,8 +16,9 @@ totals only grow, so a restarted peer shows as a new match even while DDS
 still counts the dead one (until its lease runs out).  Every output also
 reports ``<topic>.published`` (messages published so far), and every node
 ``running`` ("true" once it has done its job for the first time, see
-:meth:`HgaNode.mark_running`) and ``executor`` (the rclpy executor it runs on): a launcher tells from these alone a node that
-came up but never ran, or never published an output.
+:meth:`HgaNode.mark_running`) and ``executor`` (the rclpy executor it runs
+on): a launcher tells from these alone a node that came up but never ran,
+or never published an output.
 
 Nodes are thin shells: they declare parameters, wire topics and timers, and
 call into the pure core.  Nothing in this module computes physics.

@@ -5,7 +5,9 @@ appear later, and subscribes to each with ``raw=True`` (CDR bytes are
 written as received, never decoded), matching its publishers' offered
 reliability and durability (so latched topics are received) with a large
 keep-last depth (DDS does not report the publishers' depth).  The offered
-profiles and the live type hash go into the bag.
+profiles and the live type hash go into the bag.  It takes what has arrived
+on every topic at each /clock message and at each flush check, in the order
+it was published (:meth:`RecorderNode.take_all`).
 
 Everything else is pure: :class:`hga_pointing.bag.recorder.CampaignRecorder`
 (segments, bags, index, drop counting; the time base is documented there),
@@ -29,10 +31,13 @@ from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hga_pointing import topics
 from hga_pointing.bag.format import INFINITE_NS, OfferedQos
 from hga_pointing.bag.recorder import LOG_TIME_BASES, CampaignRecorder, RecorderOptions
 from hga_pointing.bag.replay import parse_topic_list
@@ -113,55 +118,56 @@ def is_hidden(topic: str) -> bool:
     return any(part.startswith("_") for part in topic.split("/"))
 
 
-DRAIN_BATCH = 500
-"""Messages taken per callback beyond the one the executor delivered."""
+TAKE_LIMIT = 10000
+"""The most messages taken from one subscription at a time (the timers still run in a flood)."""
 
 
-def _recorded_events() -> SubscriptionEventCallbacks:
-    """The events of a recorded subscription: its matches only (counted on /diagnostics).
+class _Polled(CallbackGroup):
+    """The callback group of the recorded subscriptions: the executor never runs them, so it
+    never builds a wait for one of their messages; the recorder takes what has arrived itself
+    (:meth:`RecorderNode.take_all`).
 
-    rclpy's default handlers (an incompatible QoS, an incompatible type) are left out.  Each
-    is one more entity in every wait of the executor, and the recorder, which waits once
-    for nearly every message, spent most of its time building those waits.  Neither event
-    can happen here: the subscription takes the QoS its publishers offer (:meth:`RecorderNode._widen`),
-    and one type per topic (a second is named in a warning).
+    A wait costs the single-threaded executor a pass over every entity of the node, and the
+    recorder, woken for nearly every message of a lockstep graph (a few per topic and step, each
+    arriving on its own), spent most of its time there.  (The EventsExecutor, which has no such
+    cost, fails on a subscription whose callback takes the message info, which the recorder
+    needs.)
     """
-    return SubscriptionEventCallbacks(use_default_callbacks=False)
+
+    def can_execute(self, entity: Any) -> bool:
+        return False
+
+    def beginning_execution(self, entity: Any) -> bool:
+        return False
+
+    def ending_execution(self, entity: Any) -> None:
+        pass
+
+
+def _never_called(*_args: Any) -> None:
+    raise AssertionError("a recorded subscription's messages are taken by the recorder, not the executor")
 
 
 class _Receiver:
-    """Subscription callback of one topic (two arguments: rclpy passes the message info).
+    """One recorded subscription, whose queued messages the recorder takes."""
 
-    The executor's per-callback overhead dominates at high rates, so each
-    callback also takes what else is queued on its subscription (up to
-    :data:`DRAIN_BATCH`), in order.
-    """
+    def __init__(self, topic: str, subscription: Any) -> None:
+        self.topic = topic
+        self.subscription = subscription
 
-    def __init__(self, node: RecorderNode, topic: str) -> None:
-        self._node = node
-        self._topic = topic
-        self.subscription: Any = None
-
-    def __call__(self, data: bytes, info: Any) -> None:
-        self._node.on_message(self._topic, data, info)
-        self.drain(DRAIN_BATCH)
-
-    def drain(self, limit: int) -> int:
-        """Take and record up to ``limit`` queued messages; return how many."""
+    def take(self, limit: int) -> list[tuple[str, bytes, dict[str, Any]]]:
+        """Up to ``limit`` queued messages, in the order they arrived: (topic, CDR bytes, message info)."""
         sub = self.subscription
-        taken = 0
-        if sub is None:
-            return 0
-        while taken < limit:
+        taken: list[tuple[str, bytes, dict[str, Any]]] = []
+        while len(taken) < limit:
             try:
                 with sub.handle:
                     item = sub.handle.take_message(sub.msg_type, True)
             except Exception:  # noqa: BLE001 - handle destroyed or context gone: nothing more to take
-                return taken
+                break
             if item is None:
-                return taken
-            self._node.on_message(self._topic, item[0], item[1])
-            taken += 1
+                break
+            taken.append((self.topic, item[0], item[1]))
         return taken
 
 
@@ -188,7 +194,8 @@ class RecorderNode(HgaNode):
             index_period_s=float(self.param("index_period_s")), fsync=bool(self.param("fsync")))
         self.campaign_dir = Path(self.param("output_dir")).expanduser().resolve() / campaign
         self.recording = CampaignRecorder(self.campaign_dir, campaign, options)
-        self._recorded_subs: dict[str, Any] = {}
+        self._recorded_subs: dict[str, _Receiver] = {}
+        self._polled = _Polled()
         self._skipped: dict[str, str] = {}
         self._errors = 0
         self._last_error = ""
@@ -233,10 +240,8 @@ class RecorderNode(HgaNode):
                                 live_type_hash=str(same_type[0].topic_type_hash))
         msg_type = message_class(type_name)
         self.recording.add_topic(spec)
-        receiver = _Receiver(self, topic)
-        receiver.subscription = self.create_subscription(
-            msg_type, topic, receiver, subscription_qos(spec.offered_qos, self._depth), raw=True,
-            event_callbacks=_recorded_events())
+        receiver = _Receiver(topic, self._recorded_subscription(msg_type, topic,
+                                                                subscription_qos(spec.offered_qos, self._depth)))
         self._recorded_subs[topic] = receiver
         self.mark_running("recording the graph")
         self.get_logger().info(f"recording {topic} [{type_name}]"
@@ -262,24 +267,62 @@ class RecorderNode(HgaNode):
                              reliability=needed.reliability if weaker_reliability else current.reliability,
                              durability=needed.durability if weaker_durability else current.durability)
         old = receiver.subscription
-        receiver.drain(1 << 30)
-        receiver.subscription = self.create_subscription(old.msg_type, topic, receiver, profile, raw=True,
-                                                         event_callbacks=_recorded_events())
+        self.take_all()
+        receiver.subscription = self._recorded_subscription(old.msg_type, topic, profile)
         self.destroy_subscription(old)
         self.get_logger().warning(f"{topic}: a publisher offers {profile.reliability.name.lower()}/"
                                   f"{profile.durability.name.lower()}: re-subscribed to match it")
 
+    def _recorded_subscription(self, msg_type: Any, topic: str, profile: QoSProfile) -> Any:
+        """A raw subscription whose messages the recorder takes (:meth:`take_all`).
+
+        The one of /clock is run by the executor, and takes everything else with its message:
+        in sim time the messages of a step are then taken once per step, in one go.  The rest
+        are never run (:class:`_Polled`): the flush timer takes them too, when no /clock comes.
+        No event handler is made for them (rclpy's default ones, for an incompatible QoS or type,
+        cannot fire: the QoS is the one the publishers offer, see :meth:`_widen`, and the type is
+        the first one seen); their publishers are counted on /diagnostics from
+        ``get_publisher_count``.
+        """
+        events = SubscriptionEventCallbacks(use_default_callbacks=False)
+        if topic == topics.CLOCK.name:
+            return Node.create_subscription(self, msg_type, topic, self._on_clock, profile, raw=True,
+                                            event_callbacks=events)
+        return Node.create_subscription(self, msg_type, topic, _never_called, profile, raw=True,
+                                        event_callbacks=events, callback_group=self._polled)
+
     # -- messages ------------------------------------------------------------------------
+    def _on_clock(self, data: bytes, info: Any) -> None:
+        self.take_all((topics.CLOCK.name, data, info))
+
+    def take_all(self, first: tuple[str, bytes, dict[str, Any]] | None = None, limit: int = TAKE_LIMIT) -> int:
+        """Record what has arrived on every recorded topic (up to ``limit`` per topic), in the
+        order it was published (source timestamps; a sort across topics, stable within one);
+        returns how many."""
+        batch = [] if first is None else [first]
+        for receiver in list(self._recorded_subs.values()):
+            batch.extend(receiver.take(limit))
+        batch.sort(key=lambda item: int(item[2].get("source_timestamp") or 0))
+        for topic, data, info in batch:
+            self.on_message(topic, data, info)
+        return len(batch)
+
     def on_message(self, topic: str, data: bytes, info: Any) -> None:
-        log_time_ns = self.get_clock().now().nanoseconds if self._sim_time else time.time_ns()
+        """Record one message.  The wall log time is its receipt (the rmw's received timestamp);
+        the sim one is this node's sim time now, within a step of its receipt (:meth:`take_all`)."""
+        now_ns = time.time_ns()
+        received_ns = int(info.get("received_timestamp") or now_ns)
+        log_time_ns = self.get_clock().now().nanoseconds if self._sim_time else received_ns
         gid = info.get("publisher_gid")
         try:
             self.recording.record(topic, data, log_time_ns, int(info.get("source_timestamp") or log_time_ns),
-                                  bytes(gid["data"]) if gid else None, info.get("publication_sequence_number"))
+                                  bytes(gid["data"]) if gid else None, info.get("publication_sequence_number"),
+                                  waited_s=max(0.0, (now_ns - received_ns) * 1e-9))
         except (BagError, OSError) as exc:
             self._error(f"writing {topic}: {exc}")
 
     def _tick(self) -> None:
+        self.take_all()
         try:
             self.recording.tick()
         except (BagError, OSError) as exc:
@@ -295,6 +338,8 @@ class RecorderNode(HgaNode):
     def fill_diagnostics(self, health: Any) -> None:
         health.values.update(self.recording.diagnostics())
         health.values["campaign_dir"] = str(self.campaign_dir)
+        for topic, receiver in self._recorded_subs.items():
+            health.values[f"{topic}.publishers"] = str(receiver.subscription.get_publisher_count())
         health.values["skipped"] = "; ".join(f"{t}: {r}" for t, r in sorted(self._skipped.items()))
         health.values["write_errors"] = str(self._errors)
         lost = self.recording.total_lost()
@@ -314,7 +359,7 @@ class RecorderNode(HgaNode):
 
         Called by run_node on SIGINT/SIGTERM.
         """
-        drained = sum(receiver.drain(1 << 30) for receiver in self._recorded_subs.values())
+        drained = self.take_all(limit=1 << 30)
         if drained:
             self.get_logger().info(f"recorded {drained} queued message(s) while stopping")
         try:

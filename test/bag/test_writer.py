@@ -175,6 +175,21 @@ def test_flush_bound_is_stated_and_unflushed_messages_are_all_that_a_kill_loses(
     assert [bag.decode(m).sequence for m in bag.messages()] == list(range(1, 31))
 
 
+def test_a_message_that_waited_in_its_queue_is_flushed_by_its_age_since_receipt(
+        tmp_path: Path, agc_spec: TopicSpec, fake_clock) -> None:  # noqa: ANN001 - fixture
+    """The recorder takes queued messages in batches: the flush bound holds from each one's receipt."""
+    writer = BagWriter(tmp_path / "b", flush_period_s=0.5, clock=fake_clock).open()
+    writer.add_topic(agc_spec)
+    writer.write(agc_spec.name, 1 * NS, agc_cdr(1, 1 * NS), waited_s=0.0)
+    writer.write(agc_spec.name, 2 * NS, agc_cdr(2, 2 * NS), waited_s=0.3)  # received before the first
+    fake_clock.advance(0.19)
+    assert writer.flush_if_due() is False  # its age since receipt: 0.49 s
+    fake_clock.advance(0.02)
+    assert writer.flush_if_due() is True and writer.unflushed == 0  # 0.51 s, though the first is 0.21 s old
+    writer.write(agc_spec.name, 3 * NS, agc_cdr(3, 3 * NS), waited_s=0.6)  # older than the period: at once
+    assert writer.unflushed == 0 and writer.flushes == 2
+
+
 def test_reopening_an_unclosed_bag_repairs_it_and_continues_in_a_new_split(tmp_path: Path,
                                                                           agc_spec: TopicSpec) -> None:
     writer = write_agc_bag(tmp_path / "b", agc_spec, 20)
