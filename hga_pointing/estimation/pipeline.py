@@ -406,16 +406,14 @@ class CalibrationPass:
         :data:`ATTITUDE_LOOKBACK_S` before it
         (:func:`~hga_pointing.estimation.attitude_telemetry.dequantised`), and the mean of
         their sigmas (one error, nearly common to the window's records)."""
-        history = [a for a in self._attitude if end - ATTITUDE_LOOKBACK_S < a.time_s <= end]
+        upto = [a for a in self._attitude if a.time_s <= end]
+        history = [a for a in upto if a.time_s > end - ATTITUDE_LOOKBACK_S]
         times = [a.time_s for a in history]
         window = [k for k, t in enumerate(times) if t > start]
         out = []
         for axis, (name, quantum) in enumerate(zip(ATTITUDE_NAMES, TELEMETRY_QUANTUM_RAD, strict=True)):
             values = [getattr(a, name) for a in history]
-            extremes = self._attitude_extremes[axis]
-            for a in self._attitude:
-                if a.time_s <= end:
-                    extremes = _widened(extremes, getattr(a, name))
+            extremes = _extended(self._attitude_extremes[axis], [getattr(a, name) for a in upto])
             angles = dequantised(times, values, quantum, window, self.settings.attitude_accel_rad_per_s2,
                                  extremes)
             out.append((float(np.mean([a for a, _ in angles])), float(np.mean([s for _, s in angles]))))
@@ -574,6 +572,20 @@ class CalibrationPass:
 def _widened(extremes: tuple[float, float] | None, value: float) -> tuple[float, float]:
     """(least, greatest) with ``value``."""
     return (value, value) if extremes is None else (min(extremes[0], value), max(extremes[1], value))
+
+
+def _extended(extremes: tuple[float, float] | None, values: list[float]) -> tuple[float, float] | None:
+    """:func:`_widened` with each of ``values`` in turn, the same comparisons in the same order
+    (``min(lo, v)`` is ``v`` exactly when ``v < lo``), without a call per value."""
+    if not values:
+        return extremes
+    lo, hi = (values[0], values[0]) if extremes is None else extremes
+    for v in values:
+        if v < lo:
+            lo = v
+        if v > hi:
+            hi = v
+    return lo, hi
 
 
 __all__ = [

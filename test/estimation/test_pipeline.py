@@ -18,12 +18,14 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from hga_pointing.constants import DEG, FINE_POT_RESOLUTION_RAD, MAIN_LOBE_CALIBRATION_DB
 from hga_pointing.estimation.campaign import pass_settings
 from hga_pointing.estimation.measurement import Observation, expected_signal_dbm_batch
 from hga_pointing.estimation.pass_types import PassSettings
-from hga_pointing.estimation.pipeline import CalibrationPass
+from hga_pointing.estimation.pipeline import CalibrationPass, _extended, _widened
 from hga_pointing.model.actuator import quantise
 from hga_pointing.model.compensation import compensated_angles
 from hga_pointing.model.error_model import Z11
@@ -534,3 +536,15 @@ def test_restarts_anywhere_decide_every_sample_as_the_uninterrupted_pass(synthet
     a, b = uninterrupted.finish(), restarted.finish()
     np.testing.assert_array_equal(b.mean, a.mean)
     np.testing.assert_array_equal(b.cov, a.cov)
+
+
+@given(st.one_of(st.none(), st.tuples(st.floats(allow_nan=True), st.floats(allow_nan=True))),
+       st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=20))
+def test_the_attitude_extremes_in_one_go_are_the_fold_of_one_value_at_a_time(
+        extremes: tuple[float, float] | None, values: list[float]) -> None:
+    """The extremes the dequantisation starts from are taken over a window's records in one go;
+    they equal the value-by-value fold bit for bit, NaN included (same comparisons, same order)."""
+    folded = extremes
+    for v in values:
+        folded = _widened(folded, v)
+    assert repr(_extended(extremes, values)) == repr(folded)
