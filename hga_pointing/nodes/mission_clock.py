@@ -39,7 +39,7 @@ from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile, stamp_fro
 from hga_pointing.nodes.process import run_node
 from hga_pointing.records import stamp_ns
 from hga_pointing.sim.clock import MissionClock
-from hga_pointing.sim.lockstep import LockstepBarrier
+from hga_pointing.sim.lockstep import LockstepBarrier, Pace
 
 PARAMS = (
     ParamSpec("start_days_from_launch", 0.0, "sim time at start, days from launch", 0.0, 400.0),
@@ -79,6 +79,7 @@ class MissionClockNode(HgaNode):
             self._jump_to_s: float | None = None
             self._step_wall_s = time.monotonic()
             self._min_period_s = self.param("step_s") / speedup if speedup > 0.0 else 0.0
+            self._pace = Pace(self._min_period_s)
             self._step_pub = self.create_publisher(LockstepStep, topics.LOCKSTEP_STEP.name,
                                                    qos_profile(topics.LOCKSTEP_STEP.qos))
             self.create_subscription(LockstepAck, topics.LOCKSTEP_ACK.name, self._on_ack,
@@ -125,7 +126,7 @@ class MissionClockNode(HgaNode):
         if self.clock.finished or not self.barrier.complete(self._stamp_ns()):
             return
         now_wall = time.monotonic()
-        if now_wall - self._step_wall_s < self._min_period_s:
+        if not self._pace.due(now_wall):
             return  # the speed cap: the timer comes back
         if self.clock.advance(self._jump_to_s):
             self._jumps += 1
@@ -134,6 +135,7 @@ class MissionClockNode(HgaNode):
         self._index += 1
         self._steps += 1
         self._step_wall_s = now_wall
+        self._pace.stepped(now_wall)
         self._publish()
 
     def _republish_while_holding(self) -> None:

@@ -229,6 +229,38 @@ class LockstepBarrier:
         return bool(self.participants) and not self.waiting_for(stamp_ns)
 
 
+class Pace:
+    """The speed cap of lockstep: at most one step per ``min_period_s`` of wall time on average.
+
+    A step is due at its slot of an ideal schedule, one ``min_period_s`` after the last slot,
+    not one period after the last step went out: the clock checks on a timer of that period, so
+    a step whose answers come just after a check waits for the next one, and spacing each step
+    from the last would lose up to a period at every step (capped at 60x, a campaign ran at 39x).
+    The schedule lags the wall clock by at most ``slack_s`` (a hold, a slow graph), so no longer
+    a burst of steps follows.
+
+    Args:
+        min_period_s: wall seconds per step at the cap (0: no cap).
+        slack_s: the most the schedule may lag the wall clock, s.
+    """
+
+    def __init__(self, min_period_s: float, slack_s: float = 0.1) -> None:
+        self.min_period_s = float(min_period_s)
+        self.slack_s = float(slack_s)
+        self._slot_s: float | None = None
+
+    def due(self, now_wall_s: float) -> bool:
+        """The next step may go out now."""
+        return self.min_period_s <= 0.0 or self._slot_s is None or now_wall_s >= self._slot_s
+
+    def stepped(self, now_wall_s: float) -> None:
+        """A step went out at ``now_wall_s``: the next slot is one period after this one's."""
+        if self.min_period_s <= 0.0:
+            return
+        slot = now_wall_s if self._slot_s is None else max(self._slot_s, now_wall_s - self.slack_s)
+        self._slot_s = slot + self.min_period_s
+
+
 def bin_start_due(now_s: float, last_s: float | None, period_s: float) -> bool:
     """A product made once per ``period_s`` bin of sim time (the navigation product,
     the attitude emulator's view of the Sun-Canopus geometry): due at the first

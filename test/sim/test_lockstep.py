@@ -10,6 +10,7 @@ from hga_pointing.sim.clock import MissionClock
 from hga_pointing.sim.lockstep import (
     SLEW_GOAL,
     LockstepBarrier,
+    Pace,
     Step,
     StepGate,
     bin_start_due,
@@ -169,3 +170,55 @@ def test_a_topic_is_counted_once_matched_for_the_settle_time_and_heard_from_sinc
     assert not channel_counted(8.0, 7.5, 10.0, settle)  # heard from the writer before this match
     assert channel_counted(8.0, 8.0, 10.0, settle)
     assert channel_counted(8.0, 9.9, 10.0, settle)
+
+
+def _paced_steps(due, stepped, period: float, lag_s: float, seconds: float) -> int:  # noqa: ANN001
+    """Steps a capped clock sends in ``seconds``: the answers to a step come ``lag_s`` after it, and
+    the clock sends the next one when they come, if due, or else at the first check of its timer
+    that finds it due; the timer's checks jitter by +-0.3 of a period about the period's multiples."""
+    sent, steps, k = 0.0, 1, 0
+    stepped(sent)
+    while True:
+        answered = sent + lag_s
+        if due(answered):
+            sent = answered
+        else:
+            while True:
+                k += 1
+                check = k * period + (0.3 if k % 2 else -0.3) * period
+                if check >= answered and due(check):
+                    break
+            sent = check
+        if sent > seconds:
+            return steps
+        stepped(sent)
+        steps += 1
+
+
+def test_the_speed_cap_keeps_its_average_rate_when_its_timer_jitters() -> None:
+    """Capped at 60 steps per wall second, a graph that answers in a fifth of a period runs at 60:
+    the steps follow an ideal schedule.  Spacing each step a period from the last one, a timer check
+    that comes a little early finds it not due and the step waits a whole period more (a 60x
+    campaign ran at 39x that way)."""
+    period = 1.0 / 60.0
+    pace = Pace(period)
+    assert _paced_steps(pace.due, pace.stepped, period, 0.2 * period, 10.0) / 10.0 == pytest.approx(60.0, rel=0.02)
+    last = [0.0]
+    from_the_last = _paced_steps(lambda now: now - last[0] >= period, lambda now: last.__setitem__(0, now),
+                                 period, 0.2 * period, 10.0)
+    assert from_the_last / 10.0 < 45.0
+
+
+def test_the_speed_cap_never_bursts_more_than_its_slack_after_a_hold() -> None:
+    pace = Pace(0.01, slack_s=0.1)
+    pace.stepped(0.0)
+    assert not pace.due(0.005) and pace.due(0.01)
+    pace.stepped(5.0)  # the graph held for 5 s
+    burst = 0
+    now = 5.0
+    while pace.due(now):
+        pace.stepped(now)
+        burst += 1
+    assert burst == 10  # 0.1 s of slack at 100 steps/s, then one step per period again
+    assert not pace.due(now) and pace.due(now + 0.01)
+    assert Pace(0.0).due(0.0)
