@@ -170,9 +170,9 @@ class HgaNode(Node):
         self.lockstep: StepGate | None = None
         """This node's side of lockstep time, once it has joined (:meth:`join_lockstep`)."""
         self.events_executor_ok = False
-        """The node runs on rclpy's EventsExecutor (``--executor auto``): no sim-time timer, no
-        callback taking the message info.  A lockstep participant steps on /lockstep/step and
-        keeps wall-time timers only."""
+        """The node can run on rclpy's EventsExecutor, which ``--executor auto`` then picks: no
+        sim-time timer, no callback taking the message info.  A lockstep participant steps on
+        /lockstep/step and keeps wall-time timers only."""
         super().__init__(name, parameter_overrides=overrides, **kwargs)
         self.segment = segment
         self.health = Health()
