@@ -271,7 +271,6 @@ def bench_offline(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     samples_used = [c["samples_used"] for c in run.calibrations]
     ctx["offline_samples_used"] = samples_used
     ctx["offline_wall_time_s"] = spread(walls)
-    ctx["offline_estimates"] = [c["estimate"] for c in run.calibrations]
     ctx["offline_calibrations"] = run.calibrations
     return {
         "configuration": {"seed": 0, "calibrations": calibrations,
@@ -487,20 +486,14 @@ def bench_graph_campaign(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any
     breakdown = [r.get("wall_breakdown_s") or {} for r in runs]
     wall = spread([r["wall_time_s"] for r in runs])
     rtf = spread([r["real_time_factor"] for r in runs])
-    offline_estimates = ctx.get("offline_estimates") if not (cfg.graph_short or cfg.graph_max_calibrations) else None
-
-    def worst_relative_difference(run: dict[str, Any]) -> float | None:
-        if not offline_estimates or len(run["per_calibration"]) != len(offline_estimates):
-            return None
-        return max(abs(c["estimate"][k] - o[k]) / max(abs(o[k]), 1e-300)
-                   for c, o in zip(run["per_calibration"], offline_estimates, strict=True) for k in o)
+    offline = ctx.get("offline_calibrations") if not (cfg.graph_short or cfg.graph_max_calibrations) else None
 
     out = {"configuration": {"executor": "auto (events for the lockstep nodes, single for the recorder)",
                              "short_points": cfg.graph_short,
                              "max_calibrations": cfg.graph_max_calibrations, "lockstep": True,
                              "speedup_requested": "as fast as the graph runs", "seed": 0, "recorder": True},
            "offline_wall_time_s": ctx.get("offline_wall_time_s"),
-           "estimate_vs_offline_max_relative_difference": [worst_relative_difference(r) for r in runs],
+           "estimate_vs_offline_max_relative_difference": [differs_from_offline(r, offline)["estimate"] for r in runs],
            "repeats": len(runs), "calibrations": runs[0].get("calibrations"), "sim_time_s": runs[0]["sim_time_s"],
            "wall_time": wall, "real_time_factor_spread": rtf,
            "startup_wall_s": spread([b["startup"] for b in breakdown if "startup" in b]),
