@@ -20,6 +20,7 @@ gets the same inputs, so the same result, as in one read of the campaign.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import sys
@@ -75,15 +76,26 @@ def pass_units(campaign: Path) -> list[tuple[list[Path], set[int]]] | None:
     return [(bag_paths(campaign / e.name), {e.calibration_number}) for e in passes]
 
 
-def _reduce_unit(unit: tuple[Any, Any, list[Path], set[int] | None, bool]) -> list[ReducedPass]:
-    """Reduce the passes of one unit (a worker's job)."""
-    world, settings, paths, only, report = unit
-    readers = open_bags(paths, report=report)
-    return reduce_messages(world, settings, read_messages(readers), recorded_ends(readers), only=only)
+GC_THRESHOLDS = (100_000, 50, 1000)
+"""Python's collector thresholds while reducing (default 700, 10, 10).  A reduction allocates
+a few hundred thousand objects that live until its pass closes, and no reference cycles worth
+collecting; at the default, the collections rescanning them took a sixth of a campaign's
+reduction time."""
+
+
+def _reduce_unit(unit: tuple[Any, Any, list[Path], set[int] | None]) -> tuple[list[ReducedPass], list[str]]:
+    """Reduce the passes of one unit (a worker's job); with the problems found in its bags."""
+    world, settings, paths, only = unit
+    gc.freeze()  # what is alive now (the imports, the configuration) is never rescanned
+    gc.set_threshold(*GC_THRESHOLDS)
+    readers = open_bags(paths, report=False)
+    problems = [f"hga-reduce: {reader.path}: {problem}" for reader in readers for problem in reader.info.problems]
+    return reduce_messages(world, settings, read_messages(readers), recorded_ends(readers), only=only), problems
 
 
 def reduce_source(source: Path, world: Any, settings: Any, jobs: int) -> list[ReducedPass]:
-    """Every pass of a bag, pass bag or campaign, in schedule order.
+    """Every pass of a bag, pass bag or campaign, in schedule order; the problems found in
+    the bags (damage, a schema missing) are printed to stderr, once each, in recording order.
 
     With ``jobs`` > 1 and a campaign directory, its passes are reduced in
     that many worker processes (:func:`hga_pointing.workers.process_pool`), each pass with its neighbouring segments
@@ -92,14 +104,21 @@ def reduce_source(source: Path, world: Any, settings: Any, jobs: int) -> list[Re
     paths = bag_paths(source) if source.is_dir() else [source]
     units = pass_units(source) if jobs > 1 and (source / "index.yaml").is_file() else None
     if not units:
-        return _reduce_unit((world, settings, paths, pass_numbers(source), True))
+        reduced, problems = _reduce_unit((world, settings, paths, pass_numbers(source)))
+        for line in problems:
+            print(line, file=sys.stderr)
+        return reduced
     from hga_pointing.workers import process_pool
 
-    open_bags(sorted({p for unit_paths, _ in units for p in unit_paths}), report=True)  # problems, once
-    work = [(world, settings, unit_paths, only, False) for unit_paths, only in units]
-    with process_pool(min(jobs, len(work)), ["hga_pointing.cli.reduce"]) as pool:
-        reduced = [r for results in pool.map(_reduce_unit, work) for r in results]
+    work = [(world, settings, unit_paths, only) for unit_paths, only in units]
+    # Forked from this process where safe: the workers then have its imports already.
+    with process_pool(min(jobs, len(work)), ["hga_pointing.cli.reduce"], inherit=True) as pool:
+        done = list(pool.map(_reduce_unit, work))
+    # A segment read for two passes has its problems found twice: printed once.
+    for line in dict.fromkeys(line for _, problems in done for line in problems):
+        print(line, file=sys.stderr)
     order = world.schedule.numbers
+    reduced = [r for results, _ in done for r in results]
     return sorted(reduced, key=lambda r: order.index(r.number) if r.number in order else len(order))
 
 

@@ -23,6 +23,7 @@ what it decides in recording order, and leave the 1-2 s solve out.
 from __future__ import annotations
 
 import math
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -348,3 +349,17 @@ def test_passes_reduced_side_by_side_equal_one_read_of_the_campaign(recorded: Re
         assert (a.result.samples_used, a.result.samples_rejected, a.messages, a.end_s) == \
             (b.result.samples_used, b.result.samples_rejected, b.messages, b.end_s)
         assert a.result.samples_used > 0 and a.max_relative_difference <= 1e-9
+
+
+def test_a_problem_of_a_segment_two_passes_read_is_printed_once(recorded: Recorded, tmp_path: Path,
+                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """The segment between two passes is read for both (side by side, in two processes): what is
+    wrong with it is told once, and both passes are still reduced."""
+    campaign = tmp_path / "campaign"
+    shutil.copytree(EXAMPLE, campaign)
+    (campaign / "cruise_day019_after_cal01" / "metadata.yaml").unlink()
+    reduced = reduce_source(campaign, recorded.world, recorded.settings, jobs=2)
+    assert [r.number for r in reduced] == [1, 2]
+    lines = [line for line in capsys.readouterr().err.splitlines() if "cruise_day019_after_cal01" in line]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith(f"hga-reduce: {campaign / 'cruise_day019_after_cal01'}: ")
