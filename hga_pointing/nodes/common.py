@@ -46,7 +46,7 @@ from hga_pointing import topics
 from hga_pointing.monitoring.health import SampleRate, stream_values
 from hga_pointing.records import seconds_of, stamp_ns, stamp_parts
 from hga_pointing.sequencing.streams import StreamMonitor
-from hga_pointing.sim.lockstep import Step, StepGate, channel_counted
+from hga_pointing.sim.lockstep import COUNTED, SETTLING, Step, StepGate, channel_state
 
 SUBSCRIBER_DEPTH = 50000
 """Reader-side depth of the ground's sample subscriptions: DDS threads fill it
@@ -101,9 +101,11 @@ class ParamSpec:
 
 MATCH_SETTLE_S = 0.5
 """Wall seconds a publisher of a consumed topic must have been matched before a lockstep step
-waits for its messages (with a message heard since: :func:`hga_pointing.sim.lockstep.channel_counted`).
-Until then the node counts itself even with the graph on that topic (it joins or its publisher
-restarts: no exactness is lost in a campaign, whose nodes match before the clock starts)."""
+waits for its messages (with a message heard since: :func:`hga_pointing.sim.lockstep.channel_state`)."""
+WRITER_SETTLE_S = 1.0
+"""Wall seconds after which a publisher matched on this side has matched this node too, heard
+from or not (:func:`hga_pointing.sim.lockstep.channel_state`); until then a step that is not the
+node's first waits for it.  On one host both sides of a match come within milliseconds."""
 LOST_MESSAGE_WAIT_S = 30.0
 """Wall seconds a lockstep step waits for a message announced as sent before it runs without it."""
 LOCKSTEP_PARAM = ParamSpec("lockstep", True, "take part in lockstep sim time: run each step of the mission "
@@ -354,28 +356,43 @@ class HgaNode(Node):
         self.create_subscription(LockstepStep, topics.LOCKSTEP_STEP.name, self._on_lockstep,
                                  qos_profile(topics.LOCKSTEP_STEP.qos, 10))
         self._step_since_wall_s = 0.0
+        self._lockstep_deferred: list[Any] = []
+        """Steps received while a consumed topic's publisher was settling, in order."""
+        self._lockstep_retry: Any = None
         self.create_timer(1.0, self._check_lockstep_wait, clock=self._wall)
 
-    def _unsettled_inputs(self) -> list[str]:
-        """The consumed topics a step may not wait for yet (:func:`channel_counted`)."""
+    def _input_states(self) -> dict[str, str]:
+        """Per consumed topic, whether a step may wait for its messages
+        (:func:`~hga_pointing.sim.lockstep.channel_state`); Slew goals and results are always counted."""
         assert self.lockstep is not None
         now = time.monotonic()
-        late = []
+        states = {}
         for channel in self.lockstep.received:
             matches = self._matches.get(f"{channel}.publishers")
             if matches is None:
                 continue  # not a topic of this node (a Slew goal or result): always counted
             since = [m.matched_since for m in matches if m.matched_since is not None]
-            if not channel_counted(min(since) if since else None, self._lockstep_heard_s.get(channel), now,
-                                   MATCH_SETTLE_S):
-                late.append(channel)
-        return late
+            states[channel] = channel_state(min(since) if since else None, self._lockstep_heard_s.get(channel), now,
+                                            MATCH_SETTLE_S, WRITER_SETTLE_S)
+        return states
 
     def _on_lockstep(self, msg: Any) -> None:
         assert self.lockstep is not None
+        states = self._input_states()
+        settling = sorted(c for c, state in states.items() if state == SETTLING)
+        if settling and self.lockstep.last_index is not None:
+            # Not the node's first step: the telemetry of the step before may be on its way from a
+            # publisher that has just matched (this node restarted, or it did): wait for it.
+            if not self._lockstep_deferred:
+                self.get_logger().info(f"lockstep step at {float(msg.time_s):.1f} s: waits up to "
+                                       f"{WRITER_SETTLE_S:g} s (wall) for the publisher(s) of "
+                                       f"{', '.join(settling)} to match this node")
+                self._lockstep_retry = self.create_timer(0.05, self._retry_deferred_steps, clock=self._wall)
+            self._lockstep_deferred.append(msg)
+            return
         step = Step(int(msg.index), float(msg.time_s), dict(zip(msg.channels, (int(n) for n in msg.sent),
                                                                 strict=True)))
-        if self.lockstep.announce(step, uncounted=self._unsettled_inputs()):
+        if self.lockstep.announce(step, uncounted=[c for c, state in states.items() if state != COUNTED]):
             if step.time_s >= self.lockstep_jump_to_s:
                 self.lockstep_jump_to_s = math.nan  # the clock has jumped
             if self._on_lockstep_step is not None:
@@ -384,6 +401,17 @@ class HgaNode(Node):
                 self._lockstep_stamps = {step.index: msg.stamp}  # a node answering by itself: the latest step only
             self._step_since_wall_s = time.monotonic()
             self._run_lockstep()
+
+    def _retry_deferred_steps(self) -> None:
+        """Announce the steps held back while a publisher settled, once none is settling."""
+        if any(state == SETTLING for state in self._input_states().values()):
+            return
+        deferred, self._lockstep_deferred = self._lockstep_deferred, []
+        if self._lockstep_retry is not None:
+            self.destroy_timer(self._lockstep_retry)
+            self._lockstep_retry = None
+        for msg in deferred:
+            self._on_lockstep(msg)
 
     def _check_lockstep_wait(self) -> None:
         """A message that never comes (its sender died before it left) must not hold
@@ -465,9 +493,11 @@ class HgaNode(Node):
         if gate is None:
             return {"lockstep": "false"}
         missing = gate.missing()
+        states = self._input_states()
         return {"lockstep": "true", "lockstep.steps": str(gate.steps),
                 "lockstep.waiting_for": ", ".join(f"{n} on {c}" for c, n in missing.items()),
-                "lockstep.uncounted": ", ".join(self._unsettled_inputs()),
+                "lockstep.uncounted": ", ".join(c for c, state in states.items() if state != COUNTED),
+                "lockstep.settling": ", ".join(c for c, state in states.items() if state == SETTLING),
                 "lockstep.given_up": ", ".join(f"{n} on {c}" for c, n in sorted(gate.forgiven.items()))}
 
     # -- helpers ----------------------------------------------------------------

@@ -144,27 +144,43 @@ class StepGate:
         return step
 
 
-def channel_counted(matched_since_s: float | None, heard_s: float | None, now_s: float, settle_s: float) -> bool:
+COUNTED, SETTLING, UNMATCHED = "counted", "settling", "unmatched"
+"""The states of a consumed topic for a lockstep step (:func:`channel_state`)."""
+
+
+def channel_state(matched_since_s: float | None, heard_s: float | None, now_s: float, settle_s: float,
+                  writer_settle_s: float) -> str:
     """Whether a step may wait for the messages of one consumed topic (all times wall, s).
 
     A message reaches a reader only if its writer had matched that reader when
     it was written, and DDS matches the two sides separately: the reader can see
     the writer matched before the writer sees the reader.  A message written in
     between is lost for this reader although the step counts it as sent, and
-    waiting for it would hold the graph.  So a topic is counted only once
+    waiting for it would hold the graph.  So a topic is :data:`COUNTED` once
 
     - a writer of it has been matched on the reader's side for ``settle_s``
-      (``matched_since_s``), and
-    - a message has arrived since then (``heard_s``): the writer has matched the
-      reader too, and with reliable, ordered delivery every later message of it
-      arrives.
+      (``matched_since_s``) and a message has arrived since then (``heard_s``):
+      the writer has matched the reader too, and with reliable, ordered
+      delivery every later message of it arrives; or
+    - it has been matched on the reader's side for ``writer_settle_s``: both
+      sides of a match are made from the same discovery exchange, and a writer
+      on the same host that is still unmatched after that long is not running
+      (if it is, the step waits for its message and gives up with a warning).
 
-    Until then the node counts itself even with the graph on that topic
-    (``uncounted`` in :meth:`StepGate.announce`), as it does when it joins.
+    Until then it is :data:`SETTLING`, and a step waits (at most
+    ``writer_settle_s``) rather than run without messages that may already be
+    on their way: a node that restarts, whose first steps would otherwise run
+    before the telemetry of the step before them arrived.  A topic with no
+    writer matched is :data:`UNMATCHED`: the node counts itself even with the
+    graph on it (``uncounted`` in :meth:`StepGate.announce`), as it does when
+    it joins.
     """
-    if matched_since_s is None or now_s - matched_since_s < settle_s:
-        return False
-    return heard_s is not None and heard_s >= matched_since_s
+    if matched_since_s is None:
+        return UNMATCHED
+    age_s = now_s - matched_since_s
+    if age_s >= writer_settle_s or (age_s >= settle_s and heard_s is not None and heard_s >= matched_since_s):
+        return COUNTED
+    return SETTLING
 
 
 def _add(a: Mapping[str, int], b: Mapping[str, int]) -> dict[str, int]:

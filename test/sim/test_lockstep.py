@@ -8,13 +8,16 @@ import pytest
 
 from hga_pointing.sim.clock import MissionClock
 from hga_pointing.sim.lockstep import (
+    COUNTED,
+    SETTLING,
     SLEW_GOAL,
+    UNMATCHED,
     LockstepBarrier,
     Pace,
     Step,
     StepGate,
     bin_start_due,
-    channel_counted,
+    channel_state,
 )
 
 TM = "/spacecraft/aps/telemetry"
@@ -159,17 +162,21 @@ def test_an_early_message_is_told_from_the_stamps_not_from_the_order_of_arrival(
     assert gate.missing() == {TM: 1}
 
 
-def test_a_topic_is_counted_once_matched_for_the_settle_time_and_heard_from_since() -> None:
-    settle = 0.5
-    assert not channel_counted(None, None, 10.0, settle)  # no writer matched
-    assert not channel_counted(None, 9.0, 10.0, settle)  # heard once, but the writer has gone
-    assert not channel_counted(9.8, 9.9, 10.0, settle)  # matched 0.2 s ago
-    # Matched long enough on the reader's side, but nothing heard since: the writer may not have
-    # matched this reader yet, and what it writes until then never arrives.
-    assert not channel_counted(8.0, None, 10.0, settle)
-    assert not channel_counted(8.0, 7.5, 10.0, settle)  # heard from the writer before this match
-    assert channel_counted(8.0, 8.0, 10.0, settle)
-    assert channel_counted(8.0, 9.9, 10.0, settle)
+def test_a_topic_is_counted_once_its_writer_has_matched_this_reader_too() -> None:
+    settle, writer = 0.5, 1.0
+
+    def state(matched: float | None, heard: float | None, now: float = 10.0) -> str:
+        return channel_state(matched, heard, now, settle, writer)
+
+    assert state(None, None) == UNMATCHED  # no writer matched
+    assert state(None, 9.0) == UNMATCHED  # heard once, but the writer has gone
+    assert state(9.8, 9.9) == SETTLING  # matched 0.2 s ago: a step waits
+    # Matched long enough on the reader's side, nothing heard since: the writer may not have
+    # matched this reader yet; a step waits, until the writer's side must have matched too.
+    assert state(9.3, None) == SETTLING
+    assert state(9.3, 9.2) == SETTLING  # heard from the writer before this match
+    assert state(9.0, None) == COUNTED
+    assert state(9.3, 9.3) == state(9.3, 9.9) == COUNTED  # heard since: the writer has matched
 
 
 def _paced_steps(due, stepped, period: float, lag_s: float, seconds: float) -> int:  # noqa: ANN001
