@@ -231,7 +231,14 @@ class HgaNode(Node):
             publish = publisher.publish
 
             def counted_publish(msg: Any) -> None:
-                publish(msg)
+                try:
+                    publish(msg)
+                except RuntimeError:
+                    if self.context.ok():
+                        raise
+                    # A stop signal shut the context down under a callback still running (the
+                    # EventsExecutor logs what a callback raises as FATAL): the node is stopping.
+                    return
                 count[0] += 1
 
             publisher.publish = counted_publish  # the instance's own publish, counted
