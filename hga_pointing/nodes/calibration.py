@@ -76,7 +76,7 @@ from hga_pointing.sequencing.actions import (
 )
 from hga_pointing.sequencing.link import LinkLost, LinkRestored
 from hga_pointing.sequencing.save_policy import SAVE_PERIOD_WALL_S, SavePolicy
-from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT
+from hga_pointing.sim.lockstep import SLEW_GOAL, SLEW_RESULT, STAMP_RESOLUTION_S
 
 PARAMS = (
     *WORLD_PARAMS,
@@ -110,6 +110,9 @@ class CalibrationNode(HgaNode):
         self._sequence = {"estimate": 0, "correction": 0, "acquisition": 0}
         self._save_policy = SavePolicy()
         self._last_tick_s: float | None = None
+        self._resumed_tick_s: float | None = None
+        """The last tick of the state this node resumed from (s): in lockstep a step at or before it
+        was run by the node that saved the state, and is answered without running it again."""
         self._goal_tokens: dict[str, int] = {}
         self._results_applied = 0
         self._next_goal_token = 0
@@ -185,6 +188,12 @@ class CalibrationNode(HgaNode):
 
     # --- the tick: the loop's outputs -> publishers, the Slew client, the log ------------
     def _on_tick(self, now: float) -> None:
+        if self._lockstep and self._resumed_tick_s is not None:
+            if now < self._resumed_tick_s + STAMP_RESOLUTION_S:
+                self.get_logger().info(f"lockstep step at {now:.1f} s: run before the restart (the state was "
+                                       f"saved at {self._resumed_tick_s:.1f} s); answered without running it again")
+                return
+            self._resumed_tick_s = None
         self._last_tick_s = now
         self.mark_running(f"sequencer ticking from {now:.1f} s")
         if self._lockstep:
@@ -359,6 +368,7 @@ class CalibrationNode(HgaNode):
 
     def _restore(self, state: dict[str, Any]) -> None:
         self.loop.restore(state)
+        self._resumed_tick_s = float(state["time_s"])
         current = self.loop.current
         self.get_logger().info(
             f"resumed from {self._state_path}: calibration index {self.loop.sequencer.index}, "

@@ -3,8 +3,9 @@
 (README, "Reliability: bad input and faults".)
 
 Each test starts the graph the way ``hga-campaign`` does
-(:func:`hga_pointing.cli.orchestrator.graph_processes`, one --params-file)
-for one shortened calibration (calibration 1, initial box, 6 points of
+(:func:`hga_pointing.cli.orchestrator.graph_processes`, one --params-file;
+the clock last, once the writers have matched their readers) for one
+shortened calibration (calibration 1, initial box, 6 points of
 100 s, seed 3, x30), follows it through /ground/calibration/status,
 /ground/calibration/estimate and /diagnostics, injects a fault, and checks
 the pass ends normally:
@@ -35,7 +36,17 @@ the pass ends normally:
   No truth check here: in one run out of four the z11 estimate of this
   short calibration 1 sat 3.4 of its 0.34-dB sigma from the truth, a
   property of that run's data (hga-reduce of the bag agreed), not of the
-  restart; the APS test checks the truth.
+  restart; the APS test checks the truth;
+- calibration SIGKILL in lockstep: the same kill, with the clock held the
+  same way and no Slew goal outstanding; the killed node holds the clock
+  until the restarted one answers, which does not run again the step the
+  killed one had run and saved.  The pass ends on the uninterrupted
+  campaign's answer, the offline one: the same samples, estimate and
+  covariance to 1e-9 relative.  (It once failed one run in five, always on
+  the same wrong estimate: the graph had been started with the clock, and
+  when the first step's truth reached the station before its writers had
+  matched it, the station waited 30 s and answered that step without it.
+  The run was then no longer the offline campaign, restart or not.)
 """
 
 from __future__ import annotations
@@ -68,7 +79,13 @@ from hga_msgs.msg import (  # noqa: E402
 )
 from hga_msgs.msg import Navigation as NavigationMsg  # noqa: E402
 from hga_pointing import topics  # noqa: E402
-from hga_pointing.cli.orchestrator import graph_processes, write_params  # noqa: E402
+from hga_pointing.cli.orchestrator import (  # noqa: E402
+    STARTUP_TIMEOUT_S,
+    GraphWatcher,
+    graph_processes,
+    required_subscriptions,
+    write_params,
+)
 from hga_pointing.cli.reduce import CHECK_RELATIVE  # noqa: E402
 from hga_pointing.cli.reduce import main as reduce_main  # noqa: E402
 from hga_pointing.estimation.scoring import truth_vector  # noqa: E402
@@ -214,10 +231,25 @@ class Graph:
         self.retired: list[NodeProcess] = []
 
     def start(self, name: str | None = None) -> None:
-        for p in self.processes:
-            if name is None or p.executable == name:
-                self.procs[p.executable] = NodeProcess(p.executable, ["--ros-args", "--params-file", str(self.params)],
-                                                       self.out)
+        """Start ``name``, or the whole graph as hga-campaign does: the clock last, once every
+        writer has matched the readers that need its first messages (else the first step's
+        truth can be lost to the station, and the run is no longer the offline campaign)."""
+        if name is not None:
+            self._launch([p for p in self.processes if p.executable == name])
+            return
+        self._launch([p for p in self.processes if p.executable != "mission_clock"])
+        watcher = GraphWatcher()
+        try:
+            watcher.wait_for_matches(required_subscriptions(self.processes),
+                                     frozenset(p.executable for p in self.processes), STARTUP_TIMEOUT_S)
+        finally:
+            watcher.close()
+        self._launch([p for p in self.processes if p.executable == "mission_clock"])
+
+    def _launch(self, processes: list[Any]) -> None:
+        for p in processes:
+            self.procs[p.executable] = NodeProcess(p.executable, ["--ros-args", "--params-file", str(self.params)],
+                                                   self.out)
 
     def signal(self, name: str, sig: int) -> None:
         os.killpg(self.procs[name].proc.pid, sig)
@@ -267,7 +299,7 @@ def probe():
 def graph(tmp_path: Path, probe: Probe, request):
     probe.reset()  # module-scoped: nothing of the previous test's graph may count in this one
     g = Graph(tmp_path, record=getattr(request, "param", False),
-              free_running=not request.node.name.startswith("test_aps_restart"))
+              free_running=not request.node.name.startswith(("test_aps_restart", "test_lockstep_")))
     wall0 = time.monotonic()
     try:
         yield g
@@ -517,3 +549,42 @@ def test_calibration_sigkill_resumes_without_losing_or_double_counting_samples(g
     assert bag["samples_used"] == live.samples_used, (bag["samples_used"], live.samples_used)
     assert bag["max_relative_difference"] <= SAME_DATA_RELATIVE, bag["max_relative_difference"]
     assert not bag["live_lost"], bag["live_lost"]  # the restarted node lost no message (and says so)
+
+
+EXACT_RTOL = 1e-9
+"""Graph against offline in lockstep: the same computation on the same records (README, "Graph versus offline")."""
+
+
+def test_lockstep_calibration_sigkill_resumes_to_the_uninterrupted_estimate(graph: Graph, probe: Probe) -> None:
+    from hga_pointing.estimation.campaign import run_offline
+    from hga_pointing.sequencing.actions import SequencerConfig
+
+    graph.start()
+    _wait_for_point(graph, probe, 4, 50.0)
+    graph.signal("mission_clock", signal.SIGSTOP)  # the clock holds; the killed node would hold it too
+    _wait_until_drained(graph, probe)
+    probe.spin(1.5)  # a /diagnostics round with the node drained
+    assert probe.values(probe.diagnostics["/calibration"][-1])["goals_pending"] == "0"
+    graph.procs["calibration"].kill()
+    graph.retired.append(graph.procs.pop("calibration"))
+    probe.spin(1.5)
+    matched_before = _readers_matched(probe)
+    graph.start("calibration")
+    probe.until(lambda: "resumed from" in graph.procs["calibration"].log(), 30.0, "the resumed node", graph.logs)
+    _wait_until_rematched(graph, probe, matched_before)
+    graph.signal("mission_clock", signal.SIGCONT)
+    probe.until(lambda: probe.final() is not None, 120.0, "the final estimate of the restarted node", graph.logs)
+    final = probe.final()
+    offline = run_offline(graph.world, SequencerConfig(shortened_points=POINTS, shortened_dwell_s=DWELL_S),
+                          max_calibrations=1).results[0]
+    assert final.samples_used == offline.samples_used > 30
+    assert final.samples_rejected == offline.samples_rejected
+    mean = [*final.value.z1_to_z9_rad, final.value.z10_per_rad, final.value.z11_dbm]
+    np.testing.assert_allclose(mean, offline.mean, rtol=EXACT_RTOL, atol=0.0)
+    cov = np.reshape(np.asarray(final.covariance), (11, 11))
+    np.testing.assert_allclose(cov, offline.cov, rtol=EXACT_RTOL, atol=EXACT_RTOL * float(np.max(np.abs(offline.cov))))
+    log = graph.procs["calibration"].log()
+    assert "Traceback" not in log
+    # No step ran without a message announced as sent (a lost one would make this another campaign).
+    for name, proc in [*graph.procs.items(), *(("calibration (killed)", r) for r in graph.retired)]:
+        assert "gave up" not in proc.log(), (name, proc.log()[-2000:])
