@@ -21,7 +21,7 @@ from hga_pointing.estimation import campaign
 from hga_pointing.estimation.ground_loop import EstimateOut, GroundKnowledge, GroundLoop, PassClosed
 from hga_pointing.model.error_model import N_PARAMS
 from hga_pointing.records import StatusRecord
-from hga_pointing.sequencing.actions import SequencerConfig
+from hga_pointing.sequencing.actions import Phase, SequencerConfig
 from hga_pointing.sim.world import WorldConfig
 
 SHORT = SequencerConfig(shortened_points=4, shortened_dwell_s=120.0)
@@ -131,6 +131,20 @@ def test_the_same_inputs_give_the_same_answer_whatever_the_truth(
         assert np.array_equal(a.result.cov, b.result.cov)
 
 
+Calls = list[tuple[str, tuple[Any, ...]]]
+
+
+def _restored_at(world: WorldConfig, calls: Calls, cut: int) -> tuple[GroundLoop, GroundLoop, list[Any]]:
+    """A loop given the calls up to ``cut`` (a tick), saved as the node saves it (JSON), restored in
+    a new loop and given the calls after it: the two loops, and the second one's outputs."""
+    first = GroundLoop(GroundKnowledge.of(world), SHORT, 2)
+    _replay(first, calls[:cut + 1])
+    state = json.loads(json.dumps(first.to_state_dict(calls[cut][1][0])))
+    second = GroundLoop(GroundKnowledge.of(world), SHORT, 2)
+    second.restore(state)
+    return first, second, _replay(second, calls[cut + 1:])
+
+
 @pytest.mark.parametrize("fraction", [0.15, 0.5, 0.8])
 def test_a_loop_saved_and_restored_mid_campaign_continues(
         world: WorldConfig, recorded: tuple[campaign.CampaignRun, RecordingLoop], fraction: float) -> None:
@@ -140,13 +154,8 @@ def test_a_loop_saved_and_restored_mid_campaign_continues(
     _, loop = recorded
     ticks = [k for k, (name, _) in enumerate(loop.calls) if name == "tick"]
     cut = ticks[int(fraction * len(ticks))]
-    first = GroundLoop(GroundKnowledge.of(world), SHORT, 2)
-    _replay(first, loop.calls[:cut + 1])
-    now_s = loop.calls[cut][1][0]
-    state = json.loads(json.dumps(first.to_state_dict(now_s)))
-    second = GroundLoop(GroundKnowledge.of(world), SHORT, 2)
-    second.restore(state)
-    finals = _finals(_replay(second, loop.calls[cut + 1:]))
+    first, second, outputs = _restored_at(world, loop.calls, cut)
+    finals = _finals(outputs)
     straight = _finals(loop.outputs)
     done_before = first.ground.calibrations_done
     assert [c.result.plan.number for c in finals] == [c.result.plan.number for c in straight[done_before:]]
@@ -156,3 +165,30 @@ def test_a_loop_saved_and_restored_mid_campaign_continues(
         assert a.result.samples_used == b.result.samples_used
         assert np.array_equal(a.result.mean, b.result.mean)
         assert np.array_equal(a.result.cov, b.result.cov)
+
+
+def test_a_restart_anywhere_in_a_pattern_or_its_reduction_changes_no_bit(
+        world: WorldConfig, recorded: tuple[campaign.CampaignRun, RecordingLoop]) -> None:
+    """Lockstep's restart of the calibration node: no sim time passes while it is down, so cut at
+    any tick of the pattern or the reduction, the restored loop ends on the uninterrupted answer
+    exactly.  (A restart during the set-up slews or the acquisition search starts the calibration
+    again, by design: the backlash state is re-established, Fig. 7.)"""
+    _, loop = recorded
+    probe = GroundLoop(GroundKnowledge.of(world), SHORT, 2)
+    cuts = []
+    for k, (name, args) in enumerate(loop.calls):
+        getattr(probe, name)(*args)
+        if (name == "tick" and probe.ground.calibrations_done == 0
+                and probe.sequencer.phase in (Phase.PATTERN, Phase.REDUCING)):
+            cuts.append(k)
+    assert len(cuts) > 500  # the pattern of calibration 1, and the ticks it waits for its last inputs
+    straight = _finals(loop.outputs)
+    for cut in cuts[:: len(cuts) // 8]:
+        _, _, outputs = _restored_at(world, loop.calls, cut)
+        finals = _finals(outputs)
+        assert [c.result.plan.number for c in finals] == [c.result.plan.number for c in straight]
+        for a, b in zip(straight, finals, strict=True):
+            assert (a.result.samples_used, a.result.samples_rejected) == \
+                (b.result.samples_used, b.result.samples_rejected), cut
+            assert np.array_equal(a.result.mean, b.result.mean), cut
+            assert np.array_equal(a.result.cov, b.result.cov), cut
