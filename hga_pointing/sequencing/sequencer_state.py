@@ -26,7 +26,9 @@ if TYPE_CHECKING:
 
 
 def state_marker(seq: CalibrationSequencer) -> tuple[Any, ...]:
-    """What :meth:`CalibrationSequencer.state_marker` returns: changes whenever :func:`to_state_dict` would."""
+    """What :meth:`CalibrationSequencer.state_marker` returns: changes whenever :func:`to_state_dict`
+    would, except for what comes with each input (the link's arrival times, the acquire slot's
+    levels): the node saves that with the inputs, which change with it."""
     assert seq.link is not None
     rec = seq._recovery
     return (seq.index, int(seq.phase), len(seq._pending), tuple(sorted(seq._in_flight)), len(seq.degraded),
@@ -72,6 +74,7 @@ def to_state_dict(seq: CalibrationSequencer) -> dict[str, Any]:
         "skipped_commands": seq.skipped_commands, "actuator_restarts": seq.actuator_restarts,
         "recoveries": seq.recoveries, "link": seq.link.to_state_dict(),
         "level": None if seq._level is None else list(seq._level), "judged": seq._judged,
+        "setup_levels": [list(pair) for pair in seq._setup_levels],
     }
 
 
@@ -102,7 +105,8 @@ def restore(seq: CalibrationSequencer, state: dict[str, Any], time_s: float) -> 
     seq._level = None if level is None else (float(level[0]), float(level[1]))
     seq._judged = bool(state.get("judged", True))
     seq._search = None
-    seq._setup_levels = []
+    # The levels of the acquire slot, which the set-up point is judged on at the slot's end.
+    seq._setup_levels = [(float(t), float(v)) for t, v in state.get("setup_levels", [])]
     if plan is None or seq.phase in (Phase.WAITING, Phase.DONE):
         seq.phase = Phase.WAITING if seq.current is not None else Phase.DONE
         seq.plan = None

@@ -10,6 +10,7 @@ after it was commanded and an AGC that reports that sky every 5 s.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 
@@ -285,6 +286,24 @@ def test_off_the_main_lobe_it_searches_re_centres_and_flies_the_pattern_there(na
     probes = [a for _, a in craft.actions if isinstance(a, IssueCommand) and a.purpose == "acquisition"]
     assert len(probes) == 2 * (len(result.probes) - 1)
     assert {(a.command.mode, a.command.rate_rad_per_s) for a in probes} == {("position", 1.0 * DEG)}
+
+
+def test_a_restart_in_the_acquire_slot_keeps_its_levels_and_judges_the_set_up_point_alike(
+        nav_first: NavRecord) -> None:
+    """The set-up point is judged at the end of the pattern's first slot on the levels of that
+    slot: a node restarted within it (state saved and restored) must still have them."""
+    seq, craft, _ = _start(nav_first, (3.0, -2.0))
+    craft.fly(FIRST_START_S + 3.0, FIRST_START_S + 20000.0, until=lambda s: s.phase is Phase.PATTERN)
+    assert seq._slots is not None and seq.pattern_start_s is not None
+    judged_at = seq._slots.starts_s[1]
+    saved_at = craft.fly(seq.pattern_start_s, judged_at - 3.0)  # 2 s before the judging: its levels noted
+    restored = _sequencer()
+    restored.restore(json.loads(json.dumps(seq.to_state_dict())), saved_at)
+    again = Craft(restored, nav_first, craft.level, (craft.angle["boom"], craft.angle["dish"]))
+    again.sequence = craft.sequence  # the same APS, its telemetry numbered on
+    for who in (craft, again):
+        who.fly(saved_at + 1.0, saved_at + 20000.0, until=lambda s: s.phase is Phase.ACQUIRING)
+    assert seq.phase is restored.phase is Phase.ACQUIRING  # both found no main lobe, and search
 
 
 def test_without_the_predicted_level_or_when_disabled_it_never_searches(nav_first: NavRecord) -> None:
