@@ -760,6 +760,8 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     raw, raw_count, _ = raw_read(bag_dir, cfg.raw_repeats, "library")
     indexed_raw, _, _ = raw_read(bag_dir, cfg.raw_repeats, "indexed")
     trials, rates, publish_rates = [], [], []
+    lost_by_topic: dict[str, int] = {}
+    """Messages a trial's recorder lacks, per topic, summed over the trials."""
     for k in range(cfg.replay_repeats):
         out_dir = ctx["work"] / f"replay_{k}"
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -779,6 +781,10 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
             stop_process(recorder)
         counts, times = recorded_counts(out_dir / RECORDER_CAMPAIGN, wanted)
         received = sum(counts.values())
+        for topic in wanted:
+            short = info.counts()[topic] - counts.get(topic, 0)
+            if short > 0:
+                lost_by_topic[topic] = lost_by_topic.get(topic, 0) + short
         span_s = (max(times) - min(times)) / 1e9 if len(times) > 1 else math.nan
         rate = received / span_s if span_s > 0 else math.nan
         rates.append(rate)
@@ -796,9 +802,12 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     ratio = publish_rate_spread["median"] / raw["median"]
     return {"bag": str(bag_dir), "bag_messages": info.message_count, "replayed_topics": sorted(wanted),
             "all_trials_complete": all(t["complete"] for t in trials),
-            "note_on_loss": "an incomplete trial lost messages between replay and recorder: as fast as possible, "
-                            "the replay publishers' keep-last depth (the graph's depth per topic) overwrites "
-                            "samples before DDS delivers them", "raw_read_messages": raw_count,
+            "note_on_loss": "an incomplete trial lost messages between replay and recorder, on the latched topics "
+                            "only (status, navigation: reliable, transient-local, keep-last 1, as recorded): as "
+                            "fast as possible a sample the transport has to repair is overwritten by the next one "
+                            "before it can be resent; the volatile topics' writers keep 10,000 samples "
+                            "(resend_depth) and lose none", "lost_by_topic": lost_by_topic,
+            "raw_read_messages": raw_count,
             "raw_read_msgs_per_s": raw, "indexed_raw_read_msgs_per_s": indexed_raw,
             "replay_to_indexed_raw_ratio": publish_rate_spread["median"] / indexed_raw["median"],
             "replay_publish_msgs_per_s": publish_rate_spread,
