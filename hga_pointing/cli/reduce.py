@@ -25,6 +25,8 @@ import json
 import os
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -83,14 +85,27 @@ collecting; at the default, the collections rescanning them took a sixth of a ca
 reduction time."""
 
 
+@contextmanager
+def _few_collections() -> Iterator[None]:
+    """:data:`GC_THRESHOLDS` inside, with what is alive on entry (the imports, the configuration)
+    frozen out of every rescan; the caller's collector settings are back on exit."""
+    before = gc.get_threshold()
+    gc.freeze()
+    gc.set_threshold(*GC_THRESHOLDS)
+    try:
+        yield
+    finally:
+        gc.set_threshold(*before)
+        gc.unfreeze()
+
+
 def _reduce_unit(unit: tuple[Any, Any, list[Path], set[int] | None]) -> tuple[list[ReducedPass], list[str]]:
     """Reduce the passes of one unit (a worker's job); with the problems found in its bags."""
     world, settings, paths, only = unit
-    gc.freeze()  # what is alive now (the imports, the configuration) is never rescanned
-    gc.set_threshold(*GC_THRESHOLDS)
-    readers = open_bags(paths, report=False)
-    problems = [f"hga-reduce: {reader.path}: {problem}" for reader in readers for problem in reader.info.problems]
-    return reduce_messages(world, settings, read_messages(readers), recorded_ends(readers), only=only), problems
+    with _few_collections():
+        readers = open_bags(paths, report=False)
+        problems = [f"hga-reduce: {reader.path}: {problem}" for reader in readers for problem in reader.info.problems]
+        return reduce_messages(world, settings, read_messages(readers), recorded_ends(readers), only=only), problems
 
 
 def reduce_source(source: Path, world: Any, settings: Any, jobs: int) -> list[ReducedPass]:

@@ -363,3 +363,13 @@ def test_a_problem_of_a_segment_two_passes_read_is_printed_once(recorded: Record
     lines = [line for line in capsys.readouterr().err.splitlines() if "cruise_day019_after_cal01" in line]
     assert len(lines) == 1, lines
     assert lines[0].startswith(f"hga-reduce: {campaign / 'cruise_day019_after_cal01'}: ")
+
+
+def test_a_reduction_leaves_the_callers_collector_as_it_was(recorded: Recorded) -> None:
+    """The reduction raises Python's collector thresholds for itself; a caller (this test
+    process, a notebook) gets its own settings back, nothing left frozen."""
+    import gc
+
+    before = gc.get_threshold()
+    reduce_source(PASS_BAG, recorded.world, recorded.settings, jobs=1)
+    assert gc.get_threshold() == before and gc.get_freeze_count() == 0
