@@ -689,24 +689,30 @@ def run_graph_campaign(args: Any) -> int:
 
 def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0,
               stacks_dir: Path | None = None) -> dict[str, int]:
-    """SIGINT every process (calibration first, recorder last) and wait.
+    """Stop every process, one after the other: SIGINT, and wait for it to exit before the next.
+
+    The clock goes first (sim time stops, so the others have nothing more to do) and the
+    recorder last.  One at a time, because Fast DDS can deadlock when a participant is being
+    destroyed while another one's endpoints are being removed: the stopping node's main thread
+    waits in ``DomainParticipant::set_listener`` (inside ``rcl_node_fini``, holding the GIL, so
+    no Python watchdog can run) for a discovery callback that waits for the lock it holds.
+    With every node stopping at once, that hung a node's exit in the test suite.
 
     A node still running after ``timeout_s`` is asked for its threads' stacks
     (:data:`~hga_pointing.nodes.process.STACKS_SIGNAL`, written to its log, and
     the native ones from gdb when there is one, written to
     ``<stacks_dir>/<node>.native-stacks.txt``) and then SIGKILLed; its exit
     code is then -9."""
-    order = [n for n in ("calibration", "dss14_agc", "aps_emulator", "attitude_control", "navigation",
-                         "mission_clock", "foxglove_bridge", "recorder") if n in procs]
-    for name in order:
-        if procs[name].poll() is None:
-            procs[name].send_signal(signal.SIGINT)
+    order = [n for n in ("mission_clock", "calibration", "dss14_agc", "aps_emulator", "attitude_control",
+                         "navigation", "foxglove_bridge", "recorder") if n in procs]
+    order += [n for n in procs if n not in order]
     codes = {}
-    deadline = time.monotonic() + timeout_s
     for name in order:
         proc = procs[name]
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
         try:
-            proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            proc.wait(timeout=timeout_s)
         except subprocess.TimeoutExpired:
             print(f"hga-campaign: {name} did not stop within {timeout_s:.0f} s of SIGINT: its threads' stacks "
                   "go to its log, then it is killed", file=sys.stderr, flush=True)

@@ -266,18 +266,20 @@ class Graph:
                                                                     *(("retired", r) for r in self.retired)])
 
     def stop(self) -> dict[str, int]:
-        """SIGINT every node at once (as hga-campaign does, recorder last) and collect the exit codes."""
-        order = [n for n in ("calibration", "dss14_agc", "aps_emulator", "attitude_control", "navigation",
-                             "mission_clock", "recorder") if n in self.procs]
+        """SIGINT the nodes one after the other, as hga-campaign does (the clock first, the
+        recorder last; one at a time, see the orchestrator's ``_stop_all``), and collect the exit codes."""
+        order = [n for n in ("mission_clock", "calibration", "dss14_agc", "aps_emulator", "attitude_control",
+                             "navigation", "recorder") if n in self.procs]
+        for name in order:
+            if self.procs[name].proc.poll() is None:
+                os.killpg(self.procs[name].proc.pid, signal.SIGCONT)  # a node the test left stopped
+        codes = {}
         for name in order:
             proc = self.procs[name].proc
             if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGCONT)
                 proc.send_signal(signal.SIGINT)
-        codes = {}
-        for name in order:
             try:
-                self.procs[name].proc.wait(timeout=20.0)
+                proc.wait(timeout=20.0)
             except subprocess.TimeoutExpired:
                 self.procs[name].kill()
             codes[name] = self.procs[name].stop()  # closes the log (the process has ended)
