@@ -628,7 +628,7 @@ def run_graph_campaign(args: Any) -> int:
         print("hga-campaign: interrupted, stopping every node", file=sys.stderr)
     finally:
         wall = time.perf_counter() - wall0
-        codes = _stop_all(procs, stacks_dir=out_dir)
+        codes = stop_all(procs, stacks_dir=out_dir)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         for log in logs:
@@ -687,7 +687,12 @@ def run_graph_campaign(args: Any) -> int:
     return EXIT_NOT_MEASURED if problems else 0
 
 
-def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0,
+STOP_ORDER = ("mission_clock", "calibration", "dss14_agc", "aps_emulator", "attitude_control", "navigation",
+              "foxglove_bridge", "recorder")
+"""The order :func:`stop_all` stops a graph's nodes in, one at a time."""
+
+
+def stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0,
               stacks_dir: Path | None = None) -> dict[str, int]:
     """Stop every process, one after the other: SIGINT, and wait for it to exit before the next.
 
@@ -703,9 +708,7 @@ def _stop_all(procs: dict[str, subprocess.Popen], timeout_s: float = 20.0,
     the native ones from gdb when there is one, written to
     ``<stacks_dir>/<node>.native-stacks.txt``) and then SIGKILLed; its exit
     code is then -9."""
-    order = [n for n in ("mission_clock", "calibration", "dss14_agc", "aps_emulator", "attitude_control",
-                         "navigation", "foxglove_bridge", "recorder") if n in procs]
-    order += [n for n in procs if n not in order]
+    order = [n for n in STOP_ORDER if n in procs] + [n for n in procs if n not in STOP_ORDER]
     codes = {}
     for name in order:
         proc = procs[name]

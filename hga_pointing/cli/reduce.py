@@ -103,7 +103,7 @@ def _reduce_unit(unit: tuple[Any, Any, list[Path], set[int] | None]) -> tuple[li
     """Reduce the passes of one unit (a worker's job); with the problems found in its bags."""
     world, settings, paths, only = unit
     with _few_collections():
-        readers = open_bags(paths, report=False)
+        readers = open_bags(paths)
         problems = [f"hga-reduce: {reader.path}: {problem}" for reader in readers for problem in reader.info.problems]
         return reduce_messages(world, settings, read_messages(readers), recorded_ends(readers), only=only), problems
 
@@ -157,18 +157,12 @@ def campaign_params(source: Path) -> dict[str, Any]:
     return {}
 
 
-def open_bags(paths: list[Path], report: bool = True) -> list[Any]:
-    """A reader of every bag directory (damage tolerated: what is readable is reduced)."""
+def open_bags(paths: list[Path]) -> list[Any]:
+    """A reader of every bag directory (damage tolerated: what is readable is reduced; what is
+    wrong is in each reader's ``info.problems``)."""
     from hga_pointing.bag.reader import BagReader
 
-    readers = []
-    for path in paths:
-        reader = BagReader(path, allow_unclosed=True)
-        if report:
-            for problem in reader.info.problems:
-                print(f"hga-reduce: {path}: {problem}", file=sys.stderr)
-        readers.append(reader)
-    return readers
+    return [BagReader(path, allow_unclosed=True) for path in paths]
 
 
 def read_messages(readers: list[Any], wanted: tuple[str, ...] = WANTED):  # type: ignore[no-untyped-def]

@@ -89,7 +89,7 @@ class Recorded:
 def recorded() -> Recorded:
     if not PASS_BAG.is_dir():
         pytest.skip(f"no example bag at {PASS_BAG}")
-    readers = open_bags(bag_paths(PASS_BAG), report=False)
+    readers = open_bags(bag_paths(PASS_BAG))
     messages = list(read_messages(readers))
     params = campaign_params(EXAMPLE)
     world = WorldConfig.load()
@@ -325,7 +325,7 @@ def test_only_diagnostics_without_the_calibration_node_go_undecoded() -> None:
     if not PASS_BAG.is_dir():
         pytest.skip(f"no example bag at {PASS_BAG}")
     skipped = kept = 0
-    for reader in open_bags(bag_paths(PASS_BAG), report=False):
+    for reader in open_bags(bag_paths(PASS_BAG)):
         for message in reader.messages([topics.DIAGNOSTICS.name]):
             names = [str(s.name).rsplit("/", 1)[-1] for s in reader.decode(message).status]
             if CALIBRATION_NODE in names:

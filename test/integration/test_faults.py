@@ -55,7 +55,6 @@ import json
 import os
 import re
 import signal
-import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -84,6 +83,7 @@ from hga_pointing.cli.orchestrator import (  # noqa: E402
     GraphWatcher,
     graph_processes,
     required_subscriptions,
+    stop_all,
     write_params,
 )
 from hga_pointing.cli.reduce import CHECK_RELATIVE  # noqa: E402
@@ -266,23 +266,14 @@ class Graph:
                                                                     *(("retired", r) for r in self.retired)])
 
     def stop(self) -> dict[str, int]:
-        """SIGINT the nodes one after the other, as hga-campaign does (the clock first, the
-        recorder last; one at a time, see the orchestrator's ``_stop_all``), and collect the exit codes."""
-        order = [n for n in ("mission_clock", "calibration", "dss14_agc", "aps_emulator", "attitude_control",
-                             "navigation", "recorder") if n in self.procs]
-        for name in order:
-            if self.procs[name].proc.poll() is None:
-                os.killpg(self.procs[name].proc.pid, signal.SIGCONT)  # a node the test left stopped
-        codes = {}
-        for name in order:
-            proc = self.procs[name].proc
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=20.0)
-            except subprocess.TimeoutExpired:
-                self.procs[name].kill()
-            codes[name] = self.procs[name].stop()  # closes the log (the process has ended)
+        """Stop the nodes as hga-campaign does (:func:`~hga_pointing.cli.orchestrator.stop_all`)
+        and collect the exit codes."""
+        for node in self.procs.values():
+            if node.proc.poll() is None:
+                os.killpg(node.proc.pid, signal.SIGCONT)  # a node the test left stopped
+        codes = stop_all({name: node.proc for name, node in self.procs.items()})
+        for node in self.procs.values():
+            node.stop()  # closes the log (the process has ended)
         for proc in self.retired:
             proc.kill()
         return codes

@@ -295,9 +295,9 @@ def test_calibration_pauses_through_a_link_outage_and_finishes(tmp_path: Path) -
             dead = {n.name: n.log()[-2000:] for n in nodes if n.proc.poll() is not None}
             assert dead == {}, f"node(s) died during the run: {dead}"
         finally:
-            stop_order = ("mission_clock", "calibration", "dss14_agc", "aps_emulator", "attitude_control",
-                          "navigation", "recorder")  # the orchestrator's: one at a time, the recorder last
-            for node in sorted(nodes, key=lambda n: stop_order.index(n.name)):
+            from hga_pointing.cli.orchestrator import STOP_ORDER  # one at a time, as hga-campaign stops
+
+            for node in sorted(nodes, key=lambda n: STOP_ORDER.index(n.name)):
                 try:
                     codes[node.name] = node.stop()
                 except AssertionError:
