@@ -471,6 +471,15 @@ def _readers_matched(probe: Probe) -> dict[str, int]:
     return totals
 
 
+def _forget_killed_reports(probe: Probe) -> None:
+    """Drop the killed calibration node's /diagnostics, once its last ones have arrived.
+
+    Call it after a spin of more than a /diagnostics period following the SIGKILL: a
+    dead writer sends nothing more, so what follows is the restarted node's.
+    """
+    probe.diagnostics.pop("/calibration", None)
+
+
 def _wait_until_rematched(graph: Graph, probe: Probe, before: dict[str, int]) -> None:
     """Wait until every input's publisher has matched the restarted node's reader, and it theirs.
 
@@ -480,7 +489,9 @@ def _wait_until_rematched(graph: Graph, probe: Probe, before: dict[str, int]) ->
     probe's graph) says nothing about when each writer matches it, which on
     a loaded machine can take over a second (30 attitude samples at 30x).
     The writers' match totals only grow, so a new match shows even while DDS
-    still counts the killed reader.
+    still counts the killed reader.  The readers' side is read from the
+    restarted node's own reports only: the caller forgot the killed node's
+    (:func:`_forget_killed_reports`), whose last one says "matched" too.
     """
 
     def matched() -> bool:
@@ -507,6 +518,7 @@ def test_calibration_sigkill_resumes_without_losing_or_double_counting_samples(g
     graph.retired.append(graph.procs.pop("calibration"))
     probe.spin(1.5)  # a /diagnostics round from every node after the kill
     matched_before = _readers_matched(probe)
+    _forget_killed_reports(probe)
     assert min(matched_before.values()) >= 1, matched_before
     graph.start("calibration")
     probe.until(lambda: "resumed from" in graph.procs["calibration"].log(), 30.0, "the resumed node", graph.logs)
@@ -540,6 +552,8 @@ def test_calibration_sigkill_resumes_without_losing_or_double_counting_samples(g
     bag = next(c for c in json.loads(reduced_json.read_text())["calibrations"] if c["number"] == 1)
     assert bag["recorded_samples_used"] == live.samples_used  # the bag holds the restarted node's final
     assert bag["samples_used"] == live.samples_used, (bag["samples_used"], live.samples_used)
+    # The restarted node heard every message: the wait above saw each input matched on both sides.
+    assert not bag["live_lost"], bag["live_lost"]
     assert bag["max_relative_difference"] <= SAME_DATA_RELATIVE, bag["max_relative_difference"]
     assert not bag["live_lost"], bag["live_lost"]  # the restarted node lost no message (and says so)
 
@@ -562,6 +576,7 @@ def test_lockstep_calibration_sigkill_resumes_to_the_uninterrupted_estimate(grap
     graph.retired.append(graph.procs.pop("calibration"))
     probe.spin(1.5)
     matched_before = _readers_matched(probe)
+    _forget_killed_reports(probe)
     graph.start("calibration")
     probe.until(lambda: "resumed from" in graph.procs["calibration"].log(), 30.0, "the resumed node", graph.logs)
     _wait_until_rematched(graph, probe, matched_before)
