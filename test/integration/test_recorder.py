@@ -163,14 +163,25 @@ and the restart take about 3 s of start-up (more on a loaded machine), and with 
 (pass 1 ending 3.25 s after the kill) a restart that came late began the next segment instead."""
 
 
+def _shm_ports(pid: int) -> list[str]:
+    """The Fast DDS shared-memory port queues process ``pid`` maps (its listening ports among them)."""
+    try:
+        maps = Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return []
+    return sorted({line.rsplit("/", 1)[1] for line in maps.splitlines() if "/dev/shm/fastdds_port" in line})
+
+
 def test_sigkill_keeps_everything_up_to_the_last_flush_and_a_restart_continues(tmp_path: Path) -> None:
     campaign_dir = tmp_path / CAMPAIGN
     recorder = NodeProcess("recorder", recorder_args(tmp_path), log_dir=tmp_path)
     peer = start_publisher(SIGKILL_TICKS, TICK_RATE_HZ)
     restarted: NodeProcess | None = None
+    ports: dict[str, list[str]] = {}
     try:
         time.sleep(0.2 * SIGKILL_TICKS / TICK_RATE_HZ + 0.5)  # 0.5 s into pass 1
         killed_at_s = time.time()
+        ports["killed"] = _shm_ports(recorder.proc.pid)
         recorder.kill()  # SIGKILL
         killed_segment = campaign_dir / passes.load_index(campaign_dir).segments[-1].name
         with pytest.raises(BagError, match="was not closed"):
@@ -186,6 +197,7 @@ def test_sigkill_keeps_everything_up_to_the_last_flush_and_a_restart_continues(t
         if peer.poll() is None:
             peer.kill()
         if restarted is not None:
+            ports["restarted"] = _shm_ports(restarted.proc.pid)
             assert restarted.stop() == 0, restarted.log()
     ticks = published["tick_wall_s"]
     must_have = {tick for tick, wall_s in enumerate(ticks, start=1)
@@ -205,7 +217,14 @@ def test_sigkill_keeps_everything_up_to_the_last_flush_and_a_restart_continues(t
     final = on_disk_sequences(campaign_dir, topics.ATTITUDE_TELEMETRY.name)
     # The restarted recorder records the rest of the stream (how soon after the restart it is
     # subscribed again depends on the machine's load, so only the end is required).
-    assert SIGKILL_TICKS in final and final - after_kill
+    # Seen once: the restarted recorder matched the peer yet heard nothing from it for the
+    # whole stream (only its own /rosout and /diagnostics).  Which shared-memory ports each
+    # recorder mapped tells whether the new one took over the killed one's listening port.
+    assert SIGKILL_TICKS in final and final - after_kill, (
+        f"the restarted recorder has ticks {min(final - after_kill, default=None)}.."
+        f"{max(final - after_kill, default=None)} of {SIGKILL_TICKS}; per split: "
+        f"{[split.counts for split in bag.info.splits]}; Fast DDS ports mapped: {ports}\n"
+        f"{restarted.log() if restarted else ''}")
 
 
 def test_a_publisher_with_weaker_qos_joining_later_is_recorded_too(tmp_path: Path) -> None:
