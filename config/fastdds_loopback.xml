@@ -3,7 +3,11 @@
   Fast DDS profile of the project: every participant uses shared memory and
   UDPv4 on the loopback interface only, so no DDS packet leaves the machine.
   scripts/env.sh points FASTDDS_DEFAULT_PROFILES_FILE here unless the user
-  set it; ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST is set as well.
+  set it; ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST is set as well.  With that
+  range rmw_fastrtps (9.3) replaces the profile's transports by its own
+  localhost pair, shared memory and UDPv4 (checked: a participant of a
+  UDP-only copy of this profile still maps its shared-memory ports); the
+  profile is what keeps DDS on loopback when a user picks another range.
 -->
 <dds xmlns="http://www.eprosima.com">
   <profiles>
