@@ -40,8 +40,12 @@ $(STAMPS)/hga_msgs.built: $(STAMPS)/venv.ok $(MSG_SOURCES)
 	$(COLCON) --packages-select hga_msgs --cmake-args -DBUILD_TESTING=OFF
 	@touch $@
 
+# Byte-compiled once here: with PYTHONDONTWRITEBYTECODE set (this machine sets it) neither
+# setuptools' install nor an import writes bytecode, and every node, tool and test process
+# would compile the package's modules again at its start (0.1-0.15 s each, measured).
 $(STAMPS)/hga_pointing.built: $(STAMPS)/hga_msgs.built $(PY_SOURCES)
 	$(COLCON) --packages-select hga_pointing
+	$(WITH_ENV) python -m compileall -q -j 0 hga_pointing install/hga_pointing/lib
 	@touch $@
 
 build: setup
