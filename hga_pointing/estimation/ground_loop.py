@@ -465,6 +465,13 @@ class GroundLoop:
         return {
             "time_s": now_s, "sequencer": self.sequencer.to_state_dict(), "ground": self.ground.to_state_dict(),
             "held": [[kind, dataclasses.asdict(record)] for kind, record, _ in self._held],
+            "loop": {
+                "nav": None if self.nav is None else dataclasses.asdict(self.nav),
+                "last_gimbal": None if self.last_gimbal is None else dataclasses.asdict(self.last_gimbal),
+                "last_agc_s": self.last_agc_s, "gimbal_monitor": self._gimbal_monitor.to_state_dict(),
+                "agc_monitor": self._agc_monitor.to_state_dict(), "status_sequence": self._status_seq,
+                "last_point": self._last_point, "fed": self.fed,
+            },
             "acquisitions": [a.to_json() for a in self.acquisitions.values()],
             "pass": None if self.current is None else {
                 **self.current.to_state_dict(),
@@ -477,6 +484,19 @@ class GroundLoop:
         inputs when the state was saved is finished at the next tick."""
         self.ground.restore(state["ground"])
         self._held = [(kind, _record_from_dict(kind, fields), None) for kind, fields in state.get("held", [])]
+        # The sequencer's view of the spacecraft (the navigation product in effect and the last
+        # gimbal telemetry), so that a restart before a pass opens decides as the uninterrupted
+        # loop; a state without it (written before it was saved) starts from none, as before.
+        loop = state.get("loop") or {}
+        self.nav = None if loop.get("nav") is None else _record_from_dict("nav", loop["nav"])
+        self.last_gimbal = None if loop.get("last_gimbal") is None else _record_from_dict("gimbal", loop["last_gimbal"])
+        self.last_agc_s = loop.get("last_agc_s")
+        if "gimbal_monitor" in loop:
+            self._gimbal_monitor = StreamMonitor.from_state_dict(loop["gimbal_monitor"])
+            self._agc_monitor = StreamMonitor.from_state_dict(loop["agc_monitor"])
+        self._status_seq = int(loop.get("status_sequence", 0))
+        self._last_point = int(loop.get("last_point", 0))
+        self.fed = int(loop.get("fed", 0))
         self.acquisitions = {int(a["calibration"]): AcquisitionResult.from_json(a)
                              for a in state.get("acquisitions", [])}
         self.sequencer.restore(state["sequencer"], float(state["time_s"]))

@@ -167,6 +167,37 @@ def test_a_loop_saved_and_restored_mid_campaign_continues(
         assert np.array_equal(a.result.cov, b.result.cov)
 
 
+def test_a_restart_while_waiting_for_a_pass_changes_no_bit(
+        world: WorldConfig, recorded: tuple[campaign.CampaignRun, RecordingLoop]) -> None:
+    """Cut in WAITING, up to the tick before each pass opens: the state holds the navigation
+    product in effect and the last gimbal telemetry, so the restored loop opens the pass at
+    the same tick with the same product and ends on the uninterrupted answers exactly."""
+    _, loop = recorded
+    probe = GroundLoop(GroundKnowledge.of(world), SHORT, 2)
+    waiting: list[int] = []
+    opened: list[int] = []
+    for k, (name, args) in enumerate(loop.calls):
+        getattr(probe, name)(*args)
+        if name == "tick":
+            if probe.sequencer.phase is Phase.WAITING:
+                waiting.append(k)
+            elif waiting and (not opened or opened[-1] < waiting[-1]):
+                opened.append(waiting[-1])  # the last WAITING tick before this calibration began
+    assert len(opened) == 2 and probe.nav is not None
+    cuts = sorted({*opened, *[k for k in waiting if k < opened[0]][-3:], *waiting[:: max(1, len(waiting) // 4)]})
+    straight = _finals(loop.outputs)
+    for cut in cuts:
+        _, second, outputs = _restored_at(world, loop.calls, cut)
+        finals = _finals(outputs)
+        done_before = len(straight) - len(finals)
+        assert [c.result.plan.number for c in finals] == [c.result.plan.number for c in straight[done_before:]], cut
+        for a, b in zip(straight[done_before:], finals, strict=True):
+            assert (a.result.samples_used, a.result.samples_rejected) == \
+                (b.result.samples_used, b.result.samples_rejected), cut
+            assert np.array_equal(a.result.mean, b.result.mean), cut
+            assert np.array_equal(a.result.cov, b.result.cov), cut
+
+
 def test_a_restart_anywhere_in_a_pattern_or_its_reduction_changes_no_bit(
         world: WorldConfig, recorded: tuple[campaign.CampaignRun, RecordingLoop]) -> None:
     """Lockstep's restart of the calibration node: no sim time passes while it is down, so cut at
