@@ -46,7 +46,7 @@ from hga_pointing import topics
 from hga_pointing.monitoring.health import SampleRate, stream_values
 from hga_pointing.records import seconds_of, stamp_ns, stamp_parts
 from hga_pointing.sequencing.streams import StreamMonitor
-from hga_pointing.sim.lockstep import COUNTED, SETTLING, Step, StepGate, channel_state
+from hga_pointing.sim.lockstep import COUNTED, SETTLING, UNMATCHED, Step, StepGate, channel_state
 
 SUBSCRIBER_DEPTH = 50000
 """Reader-side depth of the ground's sample subscriptions: DDS threads fill it
@@ -105,7 +105,8 @@ waits for its messages (with a message heard since: :func:`hga_pointing.sim.lock
 WRITER_SETTLE_S = 1.0
 """Wall seconds after which a publisher matched on this side has matched this node too, heard
 from or not (:func:`hga_pointing.sim.lockstep.channel_state`); until then a step that is not the
-node's first waits for it.  On one host both sides of a match come within milliseconds."""
+node's first waits for it.  On a quiet host both sides of a match come within milliseconds; a
+writer that lags by more is found by :meth:`HgaNode._forgive_writers_behind`."""
 LOST_MESSAGE_WAIT_S = 30.0
 """Wall seconds a lockstep step waits for a message announced as sent before it runs without it."""
 LOCKSTEP_PARAM = ParamSpec("lockstep", True, "take part in lockstep sim time: run each step of the mission "
@@ -363,6 +364,8 @@ class HgaNode(Node):
         self.create_subscription(LockstepStep, topics.LOCKSTEP_STEP.name, self._on_lockstep,
                                  qos_profile(topics.LOCKSTEP_STEP.qos, 10))
         self._step_since_wall_s = 0.0
+        self._writer_behind: set[str] = set()
+        """Consumed topics whose writer has not matched this node yet (:meth:`_check_lockstep_wait`)."""
         self._lockstep_deferred: list[Any] = []
         """Steps received while a consumed topic's publisher was settling, in order."""
         self._lockstep_retry: Any = None
@@ -379,6 +382,9 @@ class HgaNode(Node):
             if matches is None:
                 continue  # not a topic of this node (a Slew goal or result): always counted
             since = [m.matched_since for m in matches if m.matched_since is not None]
+            if channel in self._writer_behind:
+                states[channel] = UNMATCHED  # until a message of it arrives (lockstep_received)
+                continue
             states[channel] = channel_state(min(since) if since else None, self._lockstep_heard_s.get(channel), now,
                                             MATCH_SETTLE_S, WRITER_SETTLE_S)
         return states
@@ -425,12 +431,23 @@ class HgaNode(Node):
         the graph for ever: after :data:`LOST_MESSAGE_WAIT_S` the step runs without it."""
         gate = self.lockstep
         assert gate is not None
-        if gate.pending is None or time.monotonic() - self._step_since_wall_s < LOST_MESSAGE_WAIT_S:
+        if gate.pending is None:
+            return
+        if time.monotonic() - self._step_since_wall_s < LOST_MESSAGE_WAIT_S:
+            if (self._on_lockstep_step is not None and not gate.ready()
+                    and time.monotonic() - self._step_since_wall_s >= WRITER_SETTLE_S):
+                self._forgive_writers_behind()
+                if gate.ready():
+                    self._run_lockstep()
             return
         if self._on_lockstep_step is None:
             self._answer_overdue_step(gate.pending)
             return
         if gate.ready():
+            return
+        self._forgive_writers_behind()
+        if gate.ready():
+            self._run_lockstep()
             return
         lost = gate.forgive()
         self.get_logger().warning(
@@ -438,12 +455,36 @@ class HgaNode(Node):
             + ", ".join(f"{n} message(s) on {c}" for c, n in lost.items()) + " that never arrived")
         self._run_lockstep()
 
+    def _forgive_writers_behind(self) -> None:
+        """Stop waiting on topics counted without a message heard since their writer matched
+        here: a step has waited :data:`WRITER_SETTLE_S` for such a topic's messages, so its writer
+        has not matched this node yet (DDS matches the two sides apart; on a loaded host the
+        writer's side can lag by seconds) and nothing it sent has reached it.  The topic is not
+        waited for until a message of it arrives."""
+        gate = self.lockstep
+        assert gate is not None and gate.pending is not None
+        behind = {}
+        for channel, n in gate.missing().items():
+            topic, heard = self._matches.get(f"{channel}.publishers"), self._lockstep_heard_s.get(channel)
+            since = [m.matched_since for m in topic or () if m.matched_since is not None]
+            if topic is not None and since and (heard is None or heard < min(since)):
+                behind[channel] = n
+        if not behind:
+            return
+        gate.forgive(list(behind))
+        self._writer_behind.update(behind)
+        self.get_logger().info(
+            f"lockstep step at {gate.pending.time_s:.1f} s: nothing heard from the writer(s) of "
+            f"{', '.join(sorted(behind))} since they matched this node; they have not matched it yet "
+            f"on their side, so {sum(behind.values())} message(s) sent before that are not waited for")
+
     def lockstep_received(self, channel: str, stamp_s: float | None = None) -> None:
         """One message arrived on ``channel``, stamped with the sim time ``stamp_s`` of the step
         that sent it (None for a Slew goal or result); a step waiting for it may now run."""
         gate = self.lockstep
         if gate is not None:
             self._lockstep_heard_s[channel] = time.monotonic()
+            self._writer_behind.discard(channel)
             gate.receive(channel, stamp_s=stamp_s)
             if gate.pending is not None:
                 self._run_lockstep()

@@ -119,10 +119,14 @@ class StepGate:
             return {}
         return {c: self.due(c) - n for c, n in self.received.items() if n < self.due(c)}
 
-    def forgive(self) -> dict[str, int]:
+    def forgive(self, channels: Iterable[str] | None = None) -> dict[str, int]:
         """Stop waiting for the messages the pending step still misses (their sender
-        died before they left it); returns what was given up, per channel."""
+        died before they left it, or had not matched this node when it sent them), on
+        ``channels`` (default: every channel); returns what was given up, per channel."""
         missing = self.missing()
+        if channels is not None:
+            wanted = set(channels)
+            missing = {c: n for c, n in missing.items() if c in wanted}
         if self._offset is not None:
             for channel, n in missing.items():
                 self._offset[channel] = self._offset.get(channel, 0) + n

@@ -162,6 +162,23 @@ def test_an_early_message_is_told_from_the_stamps_not_from_the_order_of_arrival(
     assert gate.missing() == {TM: 1}
 
 
+def test_forgiving_some_channels_leaves_the_others_waited_for() -> None:
+    """A writer that has not matched this node yet: its messages are given up, and only
+    theirs; the next step waits for its messages again."""
+    nav = "/ground/navigation"
+    gate = StepGate([TM, nav])
+    gate.announce(Step(1, 1.0, {}))
+    gate.take()
+    gate.announce(Step(2, 2.0, {TM: 1, nav: 1}))
+    assert gate.forgive([TM]) == {TM: 1}
+    assert gate.missing() == {nav: 1} and gate.forgiven == {TM: 1}
+    gate.receive(nav)
+    assert gate.ready()
+    gate.take()
+    gate.announce(Step(3, 3.0, {TM: 2, nav: 1}))
+    assert gate.missing() == {TM: 1}
+
+
 def test_a_topic_is_counted_once_its_writer_has_matched_this_reader_too() -> None:
     settle, writer = 0.5, 1.0
 
