@@ -46,7 +46,7 @@ from hga_pointing import topics
 from hga_pointing.monitoring.health import SampleRate, stream_values
 from hga_pointing.records import seconds_of, stamp_ns, stamp_parts
 from hga_pointing.sequencing.streams import StreamMonitor
-from hga_pointing.sim.lockstep import COUNTED, SETTLING, UNMATCHED, Step, StepGate, channel_state
+from hga_pointing.sim.lockstep import COUNTED, SETTLING, Step, StepGate, channel_state, heard_since_match
 
 SUBSCRIBER_DEPTH = 50000
 """Reader-side depth of the ground's sample subscriptions: DDS threads fill it
@@ -371,6 +371,15 @@ class HgaNode(Node):
         self._lockstep_retry: Any = None
         self.create_timer(1.0, self._check_lockstep_wait, clock=self._wall)
 
+    def _matched_since(self, channel: str) -> tuple[bool, float | None]:
+        """Whether ``channel`` is a topic of this node, and since when a writer of it has been
+        matched here (None: none now)."""
+        matches = self._matches.get(f"{channel}.publishers")
+        if matches is None:
+            return False, None  # a Slew goal or result
+        since = [m.matched_since for m in matches if m.matched_since is not None]
+        return True, min(since) if since else None
+
     def _input_states(self) -> dict[str, str]:
         """Per consumed topic, whether a step may wait for its messages
         (:func:`~hga_pointing.sim.lockstep.channel_state`); Slew goals and results are always counted."""
@@ -378,15 +387,10 @@ class HgaNode(Node):
         now = time.monotonic()
         states = {}
         for channel in self.lockstep.received:
-            matches = self._matches.get(f"{channel}.publishers")
-            if matches is None:
-                continue  # not a topic of this node (a Slew goal or result): always counted
-            since = [m.matched_since for m in matches if m.matched_since is not None]
-            if channel in self._writer_behind:
-                states[channel] = UNMATCHED  # until a message of it arrives (lockstep_received)
-                continue
-            states[channel] = channel_state(min(since) if since else None, self._lockstep_heard_s.get(channel), now,
-                                            MATCH_SETTLE_S, WRITER_SETTLE_S)
+            topic, since = self._matched_since(channel)
+            if topic:
+                states[channel] = channel_state(since, self._lockstep_heard_s.get(channel), now, MATCH_SETTLE_S,
+                                                WRITER_SETTLE_S, writer_behind=channel in self._writer_behind)
         return states
 
     def _on_lockstep(self, msg: Any) -> None:
@@ -465,9 +469,8 @@ class HgaNode(Node):
         assert gate is not None and gate.pending is not None
         behind = {}
         for channel, n in gate.missing().items():
-            topic, heard = self._matches.get(f"{channel}.publishers"), self._lockstep_heard_s.get(channel)
-            since = [m.matched_since for m in topic or () if m.matched_since is not None]
-            if topic is not None and since and (heard is None or heard < min(since)):
+            topic, since = self._matched_since(channel)
+            if topic and since is not None and not heard_since_match(since, self._lockstep_heard_s.get(channel)):
                 behind[channel] = n
         if not behind:
             return

@@ -152,8 +152,14 @@ COUNTED, SETTLING, UNMATCHED = "counted", "settling", "unmatched"
 """The states of a consumed topic for a lockstep step (:func:`channel_state`)."""
 
 
+def heard_since_match(matched_since_s: float | None, heard_s: float | None) -> bool:
+    """A message of the topic has arrived since its writer matched this reader (wall times, s):
+    proof that the writer has matched the reader on its side too."""
+    return matched_since_s is not None and heard_s is not None and heard_s >= matched_since_s
+
+
 def channel_state(matched_since_s: float | None, heard_s: float | None, now_s: float, settle_s: float,
-                  writer_settle_s: float) -> str:
+                  writer_settle_s: float, writer_behind: bool = False) -> str:
     """Whether a step may wait for the messages of one consumed topic (all times wall, s).
 
     A message reaches a reader only if its writer had matched that reader when
@@ -171,7 +177,9 @@ def channel_state(matched_since_s: float | None, heard_s: float | None, now_s: f
       on the same host that is still unmatched after that long is not running
       (if it is, the step waits for its message and gives up with a warning).
 
-    Until then it is :data:`SETTLING`, and a step waits (at most
+    A topic whose writer is known not to have matched this reader yet
+    (``writer_behind``: a step waited for its messages and none came) is
+    :data:`UNMATCHED` until a message of it arrives.  Until then it is :data:`SETTLING`, and a step waits (at most
     ``writer_settle_s``) rather than run without messages that may already be
     on their way: a node that restarts, whose first steps would otherwise run
     before the telemetry of the step before them arrived.  A topic with no
@@ -179,10 +187,10 @@ def channel_state(matched_since_s: float | None, heard_s: float | None, now_s: f
     graph on it (``uncounted`` in :meth:`StepGate.announce`), as it does when
     it joins.
     """
-    if matched_since_s is None:
+    if matched_since_s is None or writer_behind:
         return UNMATCHED
     age_s = now_s - matched_since_s
-    if age_s >= writer_settle_s or (age_s >= settle_s and heard_s is not None and heard_s >= matched_since_s):
+    if age_s >= writer_settle_s or (age_s >= settle_s and heard_since_match(matched_since_s, heard_s)):
         return COUNTED
     return SETTLING
 

@@ -194,6 +194,8 @@ def test_a_topic_is_counted_once_its_writer_has_matched_this_reader_too() -> Non
     assert state(9.3, 9.2) == SETTLING  # heard from the writer before this match
     assert state(9.0, None) == COUNTED
     assert state(9.3, 9.3) == state(9.3, 9.9) == COUNTED  # heard since: the writer has matched
+    # A writer known to be behind (a step waited for its messages, none came) is not waited for.
+    assert channel_state(9.0, None, 10.0, settle, writer, writer_behind=True) == UNMATCHED
 
 
 def _paced_steps(due, stepped, period: float, lag_s: float, seconds: float) -> int:  # noqa: ANN001
