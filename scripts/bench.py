@@ -746,6 +746,30 @@ def campaign_raw_read(campaign_dir: Path, repeats: int, how: str) -> tuple[dict[
     return spread(totals), count
 
 
+def replay_recorder(out_dir: Path) -> subprocess.Popen:
+    """The recorder a replay trial delivers to (wall log times)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return start_node("recorder", ["--ros-args", "-p", f"output_dir:={out_dir}", "-p",
+                                   f"campaign:={RECORDER_CAMPAIGN}", "-p", "discovery_period_s:=0.2",
+                                   "-p", "log_time:=wall", "-p", "flush_period_s:=0.2"], out_dir / "recorder.log")
+
+
+def publish_ceiling_trial(out_dir: Path, bag_dir: Path, wanted: set[str]) -> dict[str, Any]:
+    """One run of the publish-only peer into a recorder: published, span, received."""
+    recorder = replay_recorder(out_dir)
+    try:
+        done = subprocess.run([sys.executable, str(PEERS / "publish_ceiling.py"), str(bag_dir),
+                               ",".join(sorted(wanted)), ",".join(LIVE_TOPICS)],
+                              capture_output=True, text=True, timeout=300, env=dict(os.environ))
+    finally:
+        stop_process(recorder)
+    if done.returncode != 0:
+        raise RuntimeError(f"publish_ceiling.py exit code {done.returncode}: {done.stderr[-600:]}")
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    counts, _ = recorded_counts(out_dir / RECORDER_CAMPAIGN, wanted)
+    return {**result, "received": sum(counts.values())}
+
+
 def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     """Replay as fast as possible (delivered to a recorder) vs a raw mcap read of the same bag."""
     from hga_pointing.bag.reader import BagReader
@@ -764,11 +788,7 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     """Messages a trial's recorder lacks, per topic, summed over the trials."""
     for k in range(cfg.replay_repeats):
         out_dir = ctx["work"] / f"replay_{k}"
-        out_dir.mkdir(parents=True, exist_ok=True)
-        recorder = start_node("recorder", ["--ros-args", "-p", f"output_dir:={out_dir}", "-p",
-                                           f"campaign:={RECORDER_CAMPAIGN}", "-p", "discovery_period_s:=0.2",
-                                           "-p", "log_time:=wall", "-p", "flush_period_s:=0.2"],
-                              out_dir / "recorder.log")
+        recorder = replay_recorder(out_dir)
         try:
             replay = start_node("replay", ["--ros-args", "-p", f"bag:={bag_dir}", "-p", "rate:=1000000.0",
                                            "-p", "start_delay_s:=1.0", "-p", "linger_s:=1.0",
@@ -797,16 +817,25 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
                        "receive_span_s": span_s, "msgs_per_s": rate, "published": int(published["n"]),
                        "publish_span_s": float(published["s"]), "publish_msgs_per_s": publish_rate,
                        "replay_exit_code": replay.returncode})
+    ceiling = [publish_ceiling_trial(ctx["work"] / f"ceiling_{k}", bag_dir, wanted)
+               for k in range(cfg.replay_repeats)]
+    ceiling_rate = spread([c["published"] / c["span_s"] for c in ceiling])
     replay_rate = spread(rates)
     publish_rate_spread = spread(publish_rates)
     ratio = publish_rate_spread["median"] / raw["median"]
     return {"bag": str(bag_dir), "bag_messages": info.message_count, "replayed_topics": sorted(wanted),
             "all_trials_complete": all(t["complete"] for t in trials),
-            "note_on_loss": "an incomplete trial lost messages between replay and recorder, on the latched topics "
-                            "only (status, navigation: reliable, transient-local, keep-last 1, as recorded): as "
-                            "fast as possible a sample the transport has to repair is overwritten by the next one "
-                            "before it can be resent; the volatile topics' writers keep 10,000 samples "
-                            "(resend_depth) and lose none", "lost_by_topic": lost_by_topic,
+            "note_on_loss": "every reliable writer of the replay keeps 10,000 samples (resend_depth, "
+                            "latched_depth), so a sample the transport drops as fast as possible can be resent; "
+                            "with latched_depth 1 the latched topics (status, navigation) lost some that way",
+            "lost_by_topic": lost_by_topic,
+            "publish_ceiling_msgs_per_s": ceiling_rate,
+            "publish_ceiling_to_raw_ratio": ceiling_rate["median"] / raw["median"],
+            "publish_ceiling_trials": ceiling,
+            "publish_ceiling_what": "the bag's messages read into memory first, then published one after the other "
+                                    "with the replay's QoS to the same recorder (test/integration/peers/"
+                                    "publish_ceiling.py): rclpy publish() into Fast DDS alone, the most any "
+                                    "Python replay reaches here",
             "raw_read_messages": raw_count,
             "raw_read_msgs_per_s": raw, "indexed_raw_read_msgs_per_s": indexed_raw,
             "replay_to_indexed_raw_ratio": publish_rate_spread["median"] / indexed_raw["median"],
@@ -975,6 +1004,9 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, A
         rows.append(("replay", "replay / raw", p["replay_to_raw_ratio"], None, None, None, f">= 0.5 {met(p)}"))
         rows.append(("replay", "delivered / raw", p["delivered_to_raw_ratio"], None, None, None, ""))
         rows.append(("replay", "replay / indexed raw", p["replay_to_indexed_raw_ratio"], None, None, None, ""))
+        if "publish_ceiling_msgs_per_s" in p:
+            add("replay", "publish only (ceiling) msgs/s", p["publish_ceiling_msgs_per_s"])
+            rows.append(("replay", "publish only / raw", p["publish_ceiling_to_raw_ratio"], None, None, None, ""))
         rows.append(("replay", "every replay trial complete", p["all_trials_complete"], None, None,
                      len(p["trials"]), ""))
     if "result" in sec.get("planning", {}):

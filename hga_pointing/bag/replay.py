@@ -12,12 +12,14 @@ Selection: ``include``/``exclude`` are shell-style globs on topic names
 the replay publishes ``/clock`` from bag time itself, so the bag's own
 ``/clock`` is left out.  ``loop`` starts again after the last message; the
 due times keep increasing across loops (bag time starts again).
-Pure Python.
+:class:`ReadAhead` reads the first messages before the replay starts, so that
+an as-fast-as-possible replay publishes instead of reading.  Pure Python.
 """
 
 from __future__ import annotations
 
 import fnmatch
+import itertools
 import math
 import re
 from collections.abc import Callable, Iterable, Iterator
@@ -163,3 +165,49 @@ def clock_between(previous: Scheduled[T] | None, upcoming: Scheduled[T], wall_s:
         return upcoming.bag_time_ns
     advanced = previous.bag_time_ns + round(max(0.0, wall_s - previous.due_s) * rate * NS_PER_S)
     return min(advanced, upcoming.bag_time_ns)
+
+
+class ReadAhead(Generic[T]):
+    """A message source whose first ``limit`` messages are read at construction.
+
+    Calling it gives the messages in order, as ``source()`` would: the ones
+    read ahead, then the rest read on demand.  A source that fits is kept
+    whole and not read again by later calls (the loops of a looping replay);
+    one that does not is read afresh by them.  If the source fails while
+    read ahead (a damaged bag: :class:`~hga_pointing.errors.BagError`), the
+    messages before the failure still come first and the failure is raised
+    after them, where the plain source raises it.
+    """
+
+    def __init__(self, source: Callable[[], Iterable[T]], limit: int) -> None:
+        self._source = source
+        self._first = True
+        self.failure: BagError | None = None
+        """The source's failure while read ahead, raised after the messages before it."""
+        self.messages: list[T] = []
+        """The messages read ahead."""
+        rest = iter(source())
+        try:
+            # One more than the limit tells whether the source ends inside it.
+            self.messages.extend(itertools.islice(rest, limit + 1 if limit > 0 else 0))
+        except BagError as exc:
+            self.failure = exc
+        self.whole = self.failure is not None or (0 < limit and len(self.messages) <= limit)
+        """True when the whole source was read ahead (up to its failure, if any)."""
+        self._rest: Iterator[T] | None = None if self.whole else rest
+
+    def __call__(self) -> Iterator[T]:
+        if self._first:
+            self._first = False
+            return self._first_pass()
+        if self.whole and self.failure is None:
+            return iter(self.messages)
+        return iter(self._source())
+
+    def _first_pass(self) -> Iterator[T]:
+        yield from self.messages
+        if self.failure is not None:
+            raise self.failure
+        if self._rest is not None:
+            self.messages = []  # not kept: a later call reads the source afresh
+            yield from self._rest

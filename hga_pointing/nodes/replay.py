@@ -3,14 +3,18 @@
 Each topic gets a publisher with the reliability and durability its
 publishers offered when it was recorded (latched topics stay latched) and
 the graph's depth for it (:mod:`hga_pointing.topics`), raised to
-``resend_depth`` on the volatile reliable topics (:func:`replay_qos`).  The CDR bytes are
+``resend_depth`` on the volatile reliable topics and to ``latched_depth`` on the
+latched ones (:func:`replay_qos`).  The CDR bytes are
 published as recorded.  Timing, selection, offsets, loop and gap shortening
 are :mod:`hga_pointing.bag.replay`; with ``publish_clock`` this node
 publishes ``/clock`` = bag time (sim time when recorded on the sim time
 base), so a node with use_sim_time processes the pass as if live.
 
 Messages are published from a worker thread that sleeps until each due
-time; the executor keeps serving diagnostics and parameters.  After the
+time; the executor keeps serving diagnostics and parameters.  The worker
+first reads up to ``read_ahead_messages`` of the bag into memory
+(:class:`~hga_pointing.bag.replay.ReadAhead`), so that a fast replay spends
+its time publishing.  After the
 last message it waits until the subscribers have acknowledged every
 reliable message (``drain_timeout_s`` at most) and, without ``loop``,
 lingers ``linger_s`` and stops.
@@ -30,12 +34,22 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from hga_pointing import topics
 from hga_pointing.bag.reader import BagMessage, BagReader, TopicInfo
-from hga_pointing.bag.replay import CLOCK_TOPIC, ReplayOptions, Scheduled, clock_between, parse_topic_list, schedule
+from hga_pointing.bag.replay import (
+    CLOCK_TOPIC,
+    ReadAhead,
+    ReplayOptions,
+    Scheduled,
+    clock_between,
+    parse_topic_list,
+    schedule,
+)
 from hga_pointing.errors import BagError, ConfigError
 from hga_pointing.nodes.common import HgaNode, ParamSpec, qos_profile
 from hga_pointing.nodes.process import run_node
 from hga_pointing.nodes.recorder import message_class
 
+READ_AHEAD_MESSAGES = 100000
+"""Default read-ahead of the replay, messages (a pass bag holds about 15,000, some 5 MB)."""
 RESEND_DEPTH = 10000
 """Default keep-last depth of the replay's volatile reliable publishers (the recorder's
 subscription depth: a bag's pass holds a few thousand messages per topic)."""
@@ -68,19 +82,29 @@ PARAMS = (
               read_only=True),
     ParamSpec("drain_timeout_s", 10.0, "after the last message, wait this long at most for the subscribers to "
               "acknowledge every reliable message, s", 0.0, 3600.0, read_only=True),
+    ParamSpec("read_ahead_messages", READ_AHEAD_MESSAGES, "messages read into memory before the first one is "
+              "published (while the replay waits for its subscribers); a bag with no more is read once, also "
+              "when looping; 0: read as it plays", 0, 100000000, read_only=True),
     ParamSpec("resend_depth", RESEND_DEPTH, "keep-last depth of the volatile reliable publishers (how many samples "
-              "each can still resend; latched topics keep the graph's depth)", 1, 1000000, read_only=True),
+              "each can still resend)", 1, 1000000, read_only=True),
+    ParamSpec("latched_depth", RESEND_DEPTH, "keep-last depth of the latched (transient-local) publishers: how many "
+              "samples each can still resend, and how many past ones a subscriber joining during the replay "
+              "receives (1: the last only, as in the graph, but a subscriber that falls behind an as-fast-as-"
+              "possible replay can then miss latched samples)", 1, 1000000, read_only=True),
 )
 
 
-def replay_qos(topic: TopicInfo, resend_depth: int = RESEND_DEPTH) -> QoSProfile:
+def replay_qos(topic: TopicInfo, resend_depth: int = RESEND_DEPTH, latched_depth: int = RESEND_DEPTH) -> QoSProfile:
     """Reliability and durability as recorded; depth from the graph's table (1000 / 1 if unknown).
 
-    A volatile reliable topic gets at least ``resend_depth``: a writer's depth is not matched
-    against its readers' (history is not a request-offered policy), and it is what the writer can
-    still resend, so an as-fast-as-possible replay does not overwrite a sample the transport
-    dropped before it could be repaired.  A latched topic keeps the graph's depth, which is what a
-    late subscriber receives."""
+    A reliable topic gets at least ``resend_depth`` (volatile) or ``latched_depth``
+    (transient-local): a writer's depth is not matched against its readers' (history is not a
+    request-offered policy), and it is what the writer can still resend, so an
+    as-fast-as-possible replay does not overwrite a sample the transport dropped before it could
+    be repaired.  On a latched topic it is also what a subscriber joining during the replay
+    receives: the last ``latched_depth`` samples, where the graph's writer hands over its last
+    one.  (rosbag2's player does not keep the recorded depth either: it offers its default
+    keep-last 10.)"""
     offers = topic.offered_qos
     reliable = not offers or all(o.reliability == "reliable" for o in offers)
     latched = bool(offers) and all(o.durability == "transient_local" for o in offers)
@@ -88,8 +112,8 @@ def replay_qos(topic: TopicInfo, resend_depth: int = RESEND_DEPTH) -> QoSProfile
         depth = qos_profile(topics.by_name(topic.name).qos).depth
     except KeyError:
         depth = 1 if latched else 1000
-    if reliable and not latched:
-        depth = max(depth, resend_depth)
+    if reliable:
+        depth = max(depth, latched_depth if latched else resend_depth)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
@@ -142,17 +166,19 @@ class ReplayNode(HgaNode):
             self._unplayable[topic.name] = str(exc)
             self.get_logger().error(f"cannot replay {topic.name}: {exc}")
             return
-        qos = replay_qos(topic, int(self.param("resend_depth")))
+        qos = replay_qos(topic, int(self.param("resend_depth")), int(self.param("latched_depth")))
         self._replay_pubs[topic.name] = self.create_publisher(msg_type, topic.name, qos)
 
     # -- the worker ------------------------------------------------------------------------
     def _run(self) -> None:
         try:
+            selected = sorted(self._replay_pubs)
+            source = ReadAhead(lambda: self.bag.messages(topics=selected), int(self.param("read_ahead_messages")))
             self._wait_for_subscribers()
             if self._stop.wait(float(self.param("start_delay_s"))):
                 return
             self.mark_running("publishing the bag")
-            self._play()
+            self._play(source)
             total = sum(self.published.values())
             span_s = self._last_publish_s - self._first_publish_s
             self.get_logger().info(
@@ -189,13 +215,11 @@ class ReplayNode(HgaNode):
         if wanted:
             self.get_logger().warning(f"starting without subscribers on {', '.join(wanted)}")
 
-    def _play(self) -> None:
-        selected = sorted(self._replay_pubs)
+    def _play(self, source: ReadAhead[BagMessage]) -> None:
         start = time.monotonic()
         self._first_publish_s = self._last_publish_s = start
         previous: Scheduled[BagMessage] | None = None
-        for item in schedule(lambda: self.bag.messages(topics=selected), lambda m: m.log_time_ns, self.options,
-                             self.bag.info.start_ns):
+        for item in schedule(source, lambda m: m.log_time_ns, self.options, self.bag.info.start_ns):
             if not self._sleep_until(start, previous, item):
                 return
             now = time.monotonic()

@@ -7,6 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hga_pointing.bag.replay import (
+    ReadAhead,
     ReplayOptions,
     Scheduled,
     clock_between,
@@ -107,3 +108,49 @@ def test_schedule_invariants(steps: list[int], rate: float, max_gap_s: float) ->
         expected = compressed_delta_ns(step, max_gap_s) / NS / rate
         assert b.due_s - a.due_s == pytest.approx(expected, rel=1e-9, abs=1e-9)
         assert b.due_s >= a.due_s
+
+
+class CountedSource:
+    """A bag's message source that counts its reads and may fail after ``fail_after`` messages."""
+
+    def __init__(self, messages: list[int], fail_after: int | None = None) -> None:
+        self.messages, self.fail_after, self.reads = messages, fail_after, 0
+
+    def __call__(self):  # noqa: ANN204 - a generator
+        self.reads += 1
+        for k, message in enumerate(self.messages):
+            if k == self.fail_after:
+                raise BagError(f"damaged after message {k}")
+            yield message
+
+
+@given(st.integers(0, 40), st.integers(0, 50), st.integers(1, 3))
+def test_read_ahead_gives_the_source_s_messages_in_order_on_every_call(count: int, limit: int, calls: int) -> None:
+    source = CountedSource(list(range(count)))
+    ahead = ReadAhead(source, limit)
+    assert ahead.messages[:limit] == list(range(min(count, limit)))
+    for _ in range(calls):
+        assert list(ahead()) == list(range(count))
+    fits = 0 < limit and count <= limit
+    assert ahead.whole is fits
+    # A source that fits is read once; one that does not is read again by every later call.
+    assert source.reads == (1 if fits else calls)
+
+
+def test_a_source_that_ends_at_the_limit_is_whole_and_one_past_it_is_not() -> None:
+    assert ReadAhead(CountedSource([1, 2, 3]), 3).whole
+    longer = ReadAhead(CountedSource([1, 2, 3, 4]), 3)
+    assert not longer.whole and list(longer()) == [1, 2, 3, 4]
+
+
+@pytest.mark.parametrize("fail_after", [0, 2, 5, 8])
+def test_a_source_that_fails_gives_what_came_before_then_raises_as_without_read_ahead(fail_after: int) -> None:
+    """Damage inside the read-ahead (fail_after < 4) or after it: the same messages, then the same error."""
+    plain, got = [], []
+    with pytest.raises(BagError, match=f"after message {fail_after}"):
+        plain.extend(CountedSource(list(range(10)), fail_after)())
+    ahead = ReadAhead(CountedSource(list(range(10)), fail_after), 4)
+    with pytest.raises(BagError, match=f"after message {fail_after}"):
+        got.extend(ahead())
+    assert got == plain == list(range(fail_after))
+    assert ahead.failure is not None if fail_after <= 4 else ahead.failure is None

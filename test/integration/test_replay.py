@@ -140,15 +140,23 @@ def test_replay_delivers_every_message_in_order_with_original_timing(tmp_path: P
     assert min(clock) >= bag_times[0] - NS
 
 
-def test_latched_topic_reaches_a_late_subscriber(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("latched_depth", "expected"), [(None, [1, 2]), (1, [2])])
+def test_latched_topic_reaches_a_late_subscriber(tmp_path: Path, latched_depth: int | None,
+                                                 expected: list[int]) -> None:
+    """A subscriber that joins after the whole bag was published gets the latched navigation:
+    by default every sample (the writer keeps ``latched_depth`` = 10,000, so that none is lost
+    to a subscriber that falls behind), with ``latched_depth:=1`` the last one only, as from
+    the graph's own writer."""
     write_pass_bag(tmp_path / "b", count=20)
-    replay = NodeProcess("replay", replay_args(tmp_path / "b", "rate:=100.0", "start_delay_s:=0.0", "linger_s:=8.0"),
-                         log_dir=tmp_path)
+    params = ["rate:=100.0", "start_delay_s:=0.0", "linger_s:=8.0"]
+    if latched_depth is not None:
+        params.append(f"latched_depth:={latched_depth}")
+    replay = NodeProcess("replay", replay_args(tmp_path / "b", *params), log_dir=tmp_path)
     try:
         time.sleep(3.0)  # the whole bag has been published (0.04 s of replay) before the subscriber exists
         late = result(subscriber(0, 20.0, "--late-latched"))
         nav = [r["sequence"] for r in late["received"] if r["topic"] == topics.NAVIGATION.name]
-        assert nav == [2]  # the last navigation of the bag (transient local, depth 1)
+        assert nav == expected  # in publication order, the bag's last navigation last
     finally:
         replay.kill()
 

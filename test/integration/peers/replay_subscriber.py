@@ -4,8 +4,9 @@ Usage: replay_subscriber.py EXPECTED TIMEOUT_S [--clock] [--late-latched]
 
 Subscribes to /ground/agc/x_band (AgcMeasurement, telemetry QoS) and
 /ground/navigation (Navigation, latched QoS); with --clock also to /clock.
-With --late-latched it subscribes only to /ground/navigation and waits for
-the one latched sample (it joins after the replay published it).  Stops
+With --late-latched it subscribes only to /ground/navigation, with a reader
+depth of 10 so that it keeps every sample the writer hands a late joiner,
+and waits for the latched samples (it joins after the replay published them).  Stops
 after EXPECTED AGC messages or TIMEOUT_S, then prints one JSON line: per
 message (topic, sequence, header stamp ns, wall receive time s), and the
 /clock values received.
@@ -42,8 +43,10 @@ def main() -> int:
                              "stamp_ns": stamp.sec * 1_000_000_000 + stamp.nanosec})
         return callback
 
-    node.create_subscription(Navigation, topics.NAVIGATION.name, keep(topics.NAVIGATION.name),
-                             qos_profile(topics.NAVIGATION.qos))
+    nav_qos = qos_profile(topics.NAVIGATION.qos)
+    if late_latched:
+        nav_qos.depth = 10
+    node.create_subscription(Navigation, topics.NAVIGATION.name, keep(topics.NAVIGATION.name), nav_qos)
     if not late_latched:
         node.create_subscription(AgcMeasurement, topics.AGC_X.name, keep(topics.AGC_X.name),
                                  qos_profile(topics.AGC_X.qos))
