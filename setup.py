@@ -26,7 +26,7 @@ CONSOLE_SCRIPTS = {
     "foxglove_bridge": "hga_pointing.nodes.foxglove_bridge:main",
     # command-line tools
     "hga-campaign": "hga_pointing.cli.campaign:main",
-    "hga-reduce": "hga_pointing.cli.reduce:main",
+    "hga-reduce": "hga_pointing.cli.reduce:run",
     "hga-bag": "hga_pointing.cli.bag:main",
     "hga-monitor": "hga_pointing.cli.monitor:main",
     "hga-report": "hga_pointing.cli.report:main",

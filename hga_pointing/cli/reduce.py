@@ -284,5 +284,15 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def run() -> int:
+    """The executable: :func:`main`, with every object alive at its end frozen out of the
+    interpreter's last collection.  That collection would walk the imports' heap (scipy's,
+    through filterpy) for nothing just before the process ends: 0.2-0.3 s of the tool's wall
+    time, measured.  (Not in :func:`main`, which tests call in their own process.)"""
+    code = main()
+    gc.freeze()
+    return code
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run())
