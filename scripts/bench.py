@@ -147,6 +147,25 @@ def machine() -> dict[str, Any]:
     return info
 
 
+PROBE_ITERATIONS = 10_000_000
+PROBE_REPEATS = 3
+
+
+def speed_probe() -> dict[str, Any]:
+    """Seconds of a fixed pure-Python loop (``PROBE_ITERATIONS`` additions), ``PROBE_REPEATS``
+    times: the machine's speed of the moment.  On this shared machine it has changed by a factor
+    of two within an hour, so each section is probed before and after it, and a figure is read
+    against the probe of its own section."""
+    seconds = []
+    for _ in range(PROBE_REPEATS):
+        t0 = time.perf_counter()
+        total = 0
+        for k in range(PROBE_ITERATIONS):
+            total += k
+        seconds.append(time.perf_counter() - t0)
+    return spread(seconds)
+
+
 def stop_process(proc: subprocess.Popen, timeout_s: float = 20.0) -> int:
     """SIGINT a node started by this script (its own session), then wait; SIGKILL as a last resort."""
     if proc.poll() is None:
@@ -1031,6 +1050,11 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, A
 
 def print_table(results: dict[str, Any]) -> None:
     rows = table_rows(results)
+    for name, entry in results["sections"].items():
+        probe = entry.get("speed_probe_s")
+        if probe:
+            rows.append((name, "speed probe before / after, s", probe["before"]["median"], None, None,
+                         probe["before"]["repeats"], f"after {fmt(probe['after']['median'])} s"))
     header = ("section", "figure", "median", "min", "max", "n", "target")
     cells = [header] + [(a, b, fmt(c), fmt(d), fmt(e), fmt(f), g) for a, b, c, d, e, f, g in rows]
     widths = [max(len(str(row[i])) for row in cells) for i in range(len(header))]
@@ -1073,12 +1097,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.only and name not in args.only:
             continue
         print(f"[bench] {name} ...", flush=True)
+        probe_before = speed_probe()
         t0 = time.perf_counter()
         try:
             entry: dict[str, Any] = {"result": section(cfg, ctx)}
         except Exception as exc:  # noqa: BLE001 - one failing section must not stop the others
             entry = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()[-3000:]}
         entry["section_wall_s"] = time.perf_counter() - t0
+        entry["speed_probe_s"] = {"before": probe_before, "after": speed_probe(),
+                                  "what": f"{PROBE_ITERATIONS:,} additions in a pure-Python loop, "
+                                          f"{PROBE_REPEATS} times (lower is a faster machine)"}
         results["sections"][name] = entry
         print(f"[bench] {name}: {'ERROR ' + entry['error'] if 'error' in entry else 'ok'} "
               f"({entry['section_wall_s']:.1f} s)", flush=True)
