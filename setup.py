@@ -29,7 +29,7 @@ CONSOLE_SCRIPTS = {
     "hga-reduce": "hga_pointing.cli.reduce:run",
     "hga-bag": "hga_pointing.cli.bag:main",
     "hga-monitor": "hga_pointing.cli.monitor:main",
-    "hga-report": "hga_pointing.cli.report:main",
+    "hga-report": "hga_pointing.cli.report:run",
     "hga-plan": "hga_pointing.cli.plan:main",
 }
 

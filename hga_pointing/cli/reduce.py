@@ -34,6 +34,7 @@ import numpy as np
 import yaml
 
 from hga_pointing import topics
+from hga_pointing.cli import frozen_at_exit
 from hga_pointing.errors import HgaError
 from hga_pointing.estimation.campaign import pass_settings
 from hga_pointing.estimation.reduction import ReducedPass, needs_decoding, pass_ends, reduce_messages
@@ -285,13 +286,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> int:
-    """The executable: :func:`main`, with every object alive at its end frozen out of the
-    interpreter's last collection.  That collection would walk the imports' heap (scipy's,
-    through filterpy) for nothing just before the process ends: 0.2-0.3 s of the tool's wall
-    time, measured.  (Not in :func:`main`, which tests call in their own process.)"""
-    code = main()
-    gc.freeze()
-    return code
+    """The executable (:func:`hga_pointing.cli.frozen_at_exit`)."""
+    return frozen_at_exit(main)
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hga_pointing.cli import frozen_at_exit
 from hga_pointing.errors import HgaError
 
 
@@ -73,5 +74,10 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def run() -> int:
+    """The executable (:func:`hga_pointing.cli.frozen_at_exit`)."""
+    return frozen_at_exit(main)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run())
