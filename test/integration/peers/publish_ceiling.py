@@ -14,7 +14,6 @@ the publishing wall span.
 
 from __future__ import annotations
 
-import fnmatch
 import json
 import sys
 import time
@@ -24,18 +23,20 @@ import rclpy
 from rclpy.duration import Duration
 
 from hga_pointing.bag.reader import BagReader
+from hga_pointing.bag.replay import ReplayOptions, parse_topic_list
 from hga_pointing.nodes.recorder import message_class
 from hga_pointing.nodes.replay import replay_qos
 from hga_pointing.ros_env import ensure_loopback_dds
 
 
 def main() -> int:
-    bag_path, wait_for, exclude = Path(sys.argv[1]), sys.argv[2].split(","), sys.argv[3].split(",")
+    bag_path, wait_for = Path(sys.argv[1]), sys.argv[2].split(",")
+    options = ReplayOptions(exclude=parse_topic_list(sys.argv[3]))  # the replay's own selection
     ensure_loopback_dds()
     rclpy.init()
     node = rclpy.create_node("bench_publish_ceiling")
     bag = BagReader(bag_path)
-    selected = [t for t in bag.info.topics.values() if not any(fnmatch.fnmatchcase(t.name, g) for g in exclude)]
+    selected = [t for t in bag.info.topics.values() if options.selects(t.name)]
     publishers = {t.name: node.create_publisher(message_class(t.type_name), t.name, replay_qos(t)) for t in selected}
     messages = [(publishers[m.topic], m.data) for m in bag.messages(sorted(publishers))]
     deadline = time.monotonic() + 20.0
