@@ -24,7 +24,7 @@ import math
 import re
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from typing import Generic, NamedTuple, TypeVar
 
 from hga_pointing import topics
 from hga_pointing.errors import BagError
@@ -91,9 +91,8 @@ class ReplayOptions:
         return start, stop
 
 
-@dataclass(frozen=True)
-class Scheduled(Generic[T]):
-    """One message with its due time.
+class Scheduled(NamedTuple, Generic[T]):
+    """One message with its due time (a named tuple: one is made per message replayed).
 
     Attributes:
         due_s: wall seconds after the replay started.
@@ -129,6 +128,9 @@ def schedule(source: Callable[[], Iterable[T]], time_of: Callable[[T], int], opt
         bag_start_ns: the bag's start (offsets are from here).
     """
     window_start, window_stop = options.window_ns(bag_start_ns)
+    # compressed_delta_ns, inlined: this loop runs once per message replayed.
+    max_gap_ns = round(options.max_gap_s * NS_PER_S) if options.max_gap_s > 0.0 else None
+    rate = options.rate
     loop_start_s = 0.0
     loop_index = 0
     while True:
@@ -141,13 +143,15 @@ def schedule(source: Callable[[], Iterable[T]], time_of: Callable[[T], int], opt
                 continue
             if window_stop is not None and bag_time > window_stop:
                 break
-            elapsed_ns += compressed_delta_ns(bag_time - previous_ns, options.max_gap_s)
-            previous_ns = max(previous_ns, bag_time)
+            if bag_time > previous_ns:
+                step_ns = bag_time - previous_ns
+                elapsed_ns += step_ns if max_gap_ns is None or step_ns < max_gap_ns else max_gap_ns
+                previous_ns = bag_time
             emitted = True
-            yield Scheduled(loop_start_s + elapsed_ns / NS_PER_S / options.rate, bag_time, loop_index, item)
+            yield Scheduled(loop_start_s + elapsed_ns / NS_PER_S / rate, bag_time, loop_index, item)
         if not (options.loop and emitted):
             return
-        loop_start_s += elapsed_ns / NS_PER_S / options.rate
+        loop_start_s += elapsed_ns / NS_PER_S / rate
         loop_index += 1
 
 

@@ -13,8 +13,8 @@ base), so a node with use_sim_time processes the pass as if live.
 Messages are published from a worker thread that sleeps until each due
 time; the executor keeps serving diagnostics and parameters.  The worker
 first reads up to ``read_ahead_messages`` of the bag into memory
-(:class:`~hga_pointing.bag.replay.ReadAhead`), so that a fast replay spends
-its time publishing.  After the
+(:class:`~hga_pointing.bag.replay.ReadAhead`), and the due times of a bag
+read whole, so that a fast replay spends its time publishing.  After the
 last message it waits until the subscribers have acknowledged every
 reliable message (``drain_timeout_s`` at most) and, without ``loop``,
 lingers ``linger_s`` and stops.
@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -216,20 +217,41 @@ class ReplayNode(HgaNode):
             self.get_logger().warning(f"starting without subscribers on {', '.join(wanted)}")
 
     def _play(self, source: ReadAhead[BagMessage]) -> None:
+        """Publish each message at its due time.  One pass of this loop per message: an as-fast-
+        as-possible replay spends in it what it does not spend in ``publish`` (so the lookups are
+        local, and the sleep is entered only for a message not due yet)."""
+        items: Iterable[Scheduled[BagMessage]] = schedule(source, lambda m: m.log_time_ns, self.options,
+                                                          self.bag.info.start_ns)
+        if source.whole and source.failure is None and not self.options.loop:
+            items = list(items)  # due times too, before the first publish (a damaged bag: as it plays)
         start = time.monotonic()
         self._first_publish_s = self._last_publish_s = start
+        publishers, published, monotonic = self._replay_pubs, self.published, time.monotonic
+        clock = self._clock_pub is not None
         previous: Scheduled[BagMessage] | None = None
-        for item in schedule(source, lambda m: m.log_time_ns, self.options, self.bag.info.start_ns):
-            if not self._sleep_until(start, previous, item):
-                return
-            now = time.monotonic()
+        for item in items:
+            now_s = monotonic() - start
+            if now_s < item.due_s:
+                if not self._sleep_until(start, previous, item):
+                    self._last_publish_s = start + now_s  # just after the previous publish
+                    return
+                now_s = monotonic() - start
             if previous is None:
-                self._first_publish_s = now
-            self._publish(item, now - start)
-            self._last_publish_s = time.monotonic()
-            if previous is not None and item.loop_index != previous.loop_index:
+                self._first_publish_s = start + now_s
+            elif item.loop_index != previous.loop_index:
                 self.loops += 1
+            message = item.item
+            if clock:
+                self._publish_clock(item.bag_time_ns)
+            publishers[message.topic].publish(message.data)
+            published[message.topic] += 1
+            if now_s > item.due_s:
+                lateness = now_s - item.due_s
+                self._lateness_sum_s += lateness
+                if lateness > self.max_lateness_s:
+                    self.max_lateness_s = lateness
             previous = item
+        self._last_publish_s = monotonic()
 
     def _sleep_until(self, start: float, previous: Scheduled[BagMessage] | None,
                      item: Scheduled[BagMessage]) -> bool:
@@ -244,16 +266,6 @@ class ReplayNode(HgaNode):
                 self._publish_clock(clock_between(previous, item, now_s, self.options.rate))
             if self._stop.wait(min(remaining, period)):
                 return False
-
-    def _publish(self, item: Scheduled[BagMessage], now_s: float) -> None:
-        message = item.item
-        if self._clock_pub is not None:
-            self._publish_clock(item.bag_time_ns)
-        self._replay_pubs[message.topic].publish(message.data)
-        self.published[message.topic] += 1
-        lateness = max(0.0, now_s - item.due_s)
-        self.max_lateness_s = max(self.max_lateness_s, lateness)
-        self._lateness_sum_s += lateness
 
     def _publish_clock(self, bag_time_ns: int) -> None:
         """/clock at ``bag_time_ns``, unless it already reads that (messages logged at the same
