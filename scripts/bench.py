@@ -712,6 +712,8 @@ def bench_recorder(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
 
 PUBLISHED_LINE = re.compile(r"published (?P<n>\d+) messages in (?P<s>[0-9.]+) s of wall time")
 """The replay node's last log line (hga_pointing/nodes/replay.py)."""
+PAIRED_RAW_REPEATS = 3
+"""Raw reads before and after each replay trial (a read of the bag takes about 0.1 s)."""
 LIVE_TOPICS = ("/clock", "/rosout", "/parameter_events", "/diagnostics")
 """Topics the replay node and the receiving recorder also publish themselves (or, /clock, never replay)."""
 
@@ -773,18 +775,40 @@ def replay_recorder(out_dir: Path) -> subprocess.Popen:
                                    "-p", "log_time:=wall", "-p", "flush_period_s:=0.2"], out_dir / "recorder.log")
 
 
-def publish_ceiling_trial(out_dir: Path, bag_dir: Path, wanted: set[str]) -> dict[str, Any]:
-    """One run of the publish-only peer into a recorder: published, span, received."""
-    recorder = replay_recorder(out_dir)
+def replay_run(out_dir: Path, bag_dir: Path, wait_for: set[str]) -> tuple[int, int, float]:
+    """One as-fast-as-possible replay of a bag (waiting for subscribers on ``wait_for``):
+    its exit code, and the messages published and the publishing span from its last log line."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    waits = ["-p", f"wait_for_topics:={','.join(sorted(wait_for))}", "-p", "wait_timeout_s:=20.0"] if wait_for else []
+    replay = start_node("replay", ["--ros-args", "-p", f"bag:={bag_dir}", "-p", "rate:=1000000.0",
+                                   "-p", "start_delay_s:=1.0", "-p", "linger_s:=1.0", *waits,
+                                   "-p", f"exclude:={','.join(LIVE_TOPICS)}"], out_dir / "replay.log")
+    try:
+        replay.wait(timeout=300)
+    finally:
+        stop_process(replay)
+    published = PUBLISHED_LINE.search((out_dir / "replay.log").read_text(errors="replace"))
+    if published is None:
+        raise RuntimeError(f"replay: no 'published ...' line in {out_dir / 'replay.log'}")
+    return replay.returncode, int(published["n"]), float(published["s"])
+
+
+def publish_ceiling_trial(out_dir: Path, bag_dir: Path, wanted: set[str], recorder: bool = True) -> dict[str, Any]:
+    """One run of the publish-only peer (into a recorder, unless not ``recorder``): published, span,
+    received (None without a recorder)."""
+    receiver = replay_recorder(out_dir) if recorder else None
     try:
         done = subprocess.run([sys.executable, str(PEERS / "publish_ceiling.py"), str(bag_dir),
                                ",".join(sorted(wanted)), ",".join(LIVE_TOPICS)],
                               capture_output=True, text=True, timeout=300, env=dict(os.environ))
     finally:
-        stop_process(recorder)
+        if receiver is not None:
+            stop_process(receiver)
     if done.returncode != 0:
         raise RuntimeError(f"publish_ceiling.py exit code {done.returncode}: {done.stderr[-600:]}")
     result = json.loads(done.stdout.strip().splitlines()[-1])
+    if receiver is None:
+        return {**result, "received": None}
     counts, _ = recorded_counts(out_dir / RECORDER_CAMPAIGN, wanted)
     return {**result, "received": sum(counts.values())}
 
@@ -802,20 +826,17 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
     expected = sum(n for t, n in info.counts().items() if t in wanted)
     raw, raw_count, _ = raw_read(bag_dir, cfg.raw_repeats, "library")
     indexed_raw, _, _ = raw_read(bag_dir, cfg.raw_repeats, "indexed")
-    trials, rates, publish_rates = [], [], []
+    trials, rates, publish_rates, ceiling, paired = [], [], [], [], []
     lost_by_topic: dict[str, int] = {}
     """Messages a trial's recorder lacks, per topic, summed over the trials."""
     for k in range(cfg.replay_repeats):
+        # Paired: the machine's speed changes by 2x within minutes here, so each trial's replay
+        # and publish-only peer are read against raw reads of the same minute.
+        raw_before = raw_read(bag_dir, PAIRED_RAW_REPEATS, "library")[0]["median"]
         out_dir = ctx["work"] / f"replay_{k}"
         recorder = replay_recorder(out_dir)
         try:
-            replay = start_node("replay", ["--ros-args", "-p", f"bag:={bag_dir}", "-p", "rate:=1000000.0",
-                                           "-p", "start_delay_s:=1.0", "-p", "linger_s:=1.0",
-                                           "-p", f"wait_for_topics:={','.join(sorted(wanted))}",
-                                           "-p", "wait_timeout_s:=20.0",
-                                           "-p", f"exclude:={','.join(LIVE_TOPICS)}"],
-                                out_dir / "replay.log")
-            replay.wait(timeout=300)
+            exit_code, n_published, publish_span_s = replay_run(out_dir, bag_dir, wanted)
         finally:
             stop_process(recorder)
         counts, times = recorded_counts(out_dir / RECORDER_CAMPAIGN, wanted)
@@ -827,21 +848,30 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
         span_s = (max(times) - min(times)) / 1e9 if len(times) > 1 else math.nan
         rate = received / span_s if span_s > 0 else math.nan
         rates.append(rate)
-        published = PUBLISHED_LINE.search((out_dir / "replay.log").read_text(errors="replace"))
-        if published is None:
-            raise RuntimeError(f"replay trial {k}: no 'published ...' line in {out_dir / 'replay.log'}")
-        publish_rate = int(published["n"]) / float(published["s"])
+        publish_rate = n_published / publish_span_s
         publish_rates.append(publish_rate)
         trials.append({"received": received, "expected": expected, "complete": received >= expected,
-                       "receive_span_s": span_s, "msgs_per_s": rate, "published": int(published["n"]),
-                       "publish_span_s": float(published["s"]), "publish_msgs_per_s": publish_rate,
-                       "replay_exit_code": replay.returncode})
-    ceiling = [publish_ceiling_trial(ctx["work"] / f"ceiling_{k}", bag_dir, wanted)
-               for k in range(cfg.replay_repeats)]
+                       "receive_span_s": span_s, "msgs_per_s": rate, "published": n_published,
+                       "publish_span_s": publish_span_s, "publish_msgs_per_s": publish_rate,
+                       "replay_exit_code": exit_code})
+        ceiling.append(publish_ceiling_trial(ctx["work"] / f"ceiling_{k}", bag_dir, wanted))
+        # The same two with no subscriber: what publishing costs before any delivery.
+        _, alone_n, alone_span_s = replay_run(ctx["work"] / f"replay_alone_{k}", bag_dir, set())
+        ceiling_alone = publish_ceiling_trial(ctx["work"] / f"ceiling_alone_{k}", bag_dir, set(), recorder=False)
+        raw_after = raw_read(bag_dir, PAIRED_RAW_REPEATS, "library")[0]["median"]
+        raw_k = statistics.mean([raw_before, raw_after])
+        paired.append({"raw_read_msgs_per_s_before": raw_before, "raw_read_msgs_per_s_after": raw_after,
+                       "replay_to_raw_ratio": publish_rate / raw_k,
+                       "publish_ceiling_to_raw_ratio": ceiling[-1]["published"] / ceiling[-1]["span_s"] / raw_k,
+                       "replay_to_publish_ceiling_ratio": publish_rate * ceiling[-1]["span_s"]
+                       / ceiling[-1]["published"],
+                       "unsubscribed_replay_to_raw_ratio": alone_n / alone_span_s / raw_k,
+                       "unsubscribed_publish_ceiling_to_raw_ratio":
+                           ceiling_alone["published"] / ceiling_alone["span_s"] / raw_k})
     ceiling_rate = spread([c["published"] / c["span_s"] for c in ceiling])
     replay_rate = spread(rates)
     publish_rate_spread = spread(publish_rates)
-    ratio = publish_rate_spread["median"] / raw["median"]
+    ratio = statistics.median(t["replay_to_raw_ratio"] for t in paired)
     return {"bag": str(bag_dir), "bag_messages": info.message_count, "replayed_topics": sorted(wanted),
             "all_trials_complete": all(t["complete"] for t in trials),
             "note_on_loss": "every reliable writer of the replay keeps 10,000 samples (resend_depth, "
@@ -849,7 +879,18 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
                             "with latched_depth 1 the latched topics (status, navigation) lost some that way",
             "lost_by_topic": lost_by_topic,
             "publish_ceiling_msgs_per_s": ceiling_rate,
-            "publish_ceiling_to_raw_ratio": ceiling_rate["median"] / raw["median"],
+            "publish_ceiling_to_raw_ratio": statistics.median(t["publish_ceiling_to_raw_ratio"] for t in paired),
+            "replay_to_publish_ceiling_ratio": statistics.median(t["replay_to_publish_ceiling_ratio"] for t in paired),
+            "paired_trials": paired,
+            "unsubscribed_replay_to_raw_ratio": statistics.median(t["unsubscribed_replay_to_raw_ratio"]
+                                                                  for t in paired),
+            "unsubscribed_publish_ceiling_to_raw_ratio": statistics.median(
+                t["unsubscribed_publish_ceiling_to_raw_ratio"] for t in paired),
+            "paired_what": "trial k: raw read (3 repeats), replay trial, publish-only trial, both again with no "
+                           "subscriber (unsubscribed_*: no recorder, no delivery), raw read (3 repeats); "
+                           "its ratios are against the mean of its two raw reads, and the section's ratios are "
+                           "the medians of the trials' (raw_read_msgs_per_s is the section's own raw read, before "
+                           "the trials)",
             "publish_ceiling_trials": ceiling,
             "publish_ceiling_what": "the bag's messages read into memory first, then published one after the other "
                                     "with the replay's QoS to the same recorder (test/integration/peers/"
@@ -861,9 +902,10 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
             "replay_publish_msgs_per_s": publish_rate_spread,
             "replay_msgs_per_s": replay_rate, "trials": trials,
             "replay_to_raw_ratio": ratio, "delivered_to_raw_ratio": replay_rate["median"] / raw["median"],
-            "what": "replay node rate:=1e6 -> recorder log_time:=wall. Replay throughput (the ratio against the "
-                    "target) = messages the replay published / its publishing wall span (its own log line: "
-                    "bag read, CRC check, schedule and rclpy publish); delivered = messages the recorder received "
+            "what": "replay node rate:=1e6 -> recorder log_time:=wall. Replay throughput (against the target: the "
+                    "median of the trials' paired ratios) = messages the replay published / its publishing wall "
+                    "span (its own log line: schedule and rclpy publish; the bag is read ahead, before the first "
+                    "message); delivered = messages the recorder received "
                     "/ span of their wall receive times (topics except /clock, /rosout), so it includes DDS and "
                     "the recorder; raw = mcap make_reader().iter_messages() over the same bag's split files (the "
                     "issue's baseline); indexed raw = the bag tools' own reader (hga_pointing.bag.indexed), no "
@@ -1020,12 +1062,22 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, A
         add("replay", "raw indexed read msgs/s", p["indexed_raw_read_msgs_per_s"])
         add("replay", "replay published msgs/s", p["replay_publish_msgs_per_s"])
         add("replay", "delivered to a recorder msgs/s", p["replay_msgs_per_s"])
-        rows.append(("replay", "replay / raw", p["replay_to_raw_ratio"], None, None, None, f">= 0.5 {met(p)}"))
+        rows.append(("replay", "replay / raw (paired)", p["replay_to_raw_ratio"], None, None, None,
+                     f">= 0.5 {met(p)}"))
         rows.append(("replay", "delivered / raw", p["delivered_to_raw_ratio"], None, None, None, ""))
         rows.append(("replay", "replay / indexed raw", p["replay_to_indexed_raw_ratio"], None, None, None, ""))
         if "publish_ceiling_msgs_per_s" in p:
             add("replay", "publish only (ceiling) msgs/s", p["publish_ceiling_msgs_per_s"])
-            rows.append(("replay", "publish only / raw", p["publish_ceiling_to_raw_ratio"], None, None, None, ""))
+            rows.append(("replay", "publish only / raw (paired)", p["publish_ceiling_to_raw_ratio"], None, None,
+                         None, ""))
+        if "unsubscribed_replay_to_raw_ratio" in p:
+            rows.append(("replay", "no subscriber: replay / raw", p["unsubscribed_replay_to_raw_ratio"], None, None,
+                         None, ""))
+            rows.append(("replay", "no subscriber: publish only / raw", p["unsubscribed_publish_ceiling_to_raw_ratio"],
+                         None, None, None, ""))
+        if "replay_to_publish_ceiling_ratio" in p:
+            rows.append(("replay", "replay / publish only (paired)", p["replay_to_publish_ceiling_ratio"], None, None,
+                         None, ""))
         rows.append(("replay", "every replay trial complete", p["all_trials_complete"], None, None,
                      len(p["trials"]), ""))
     if "result" in sec.get("planning", {}):

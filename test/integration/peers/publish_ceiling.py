@@ -4,8 +4,8 @@ Usage: publish_ceiling.py BAG WAIT_FOR_TOPICS EXCLUDE
 
 It makes the publishers the replay node makes (same types, same QoS,
 :func:`hga_pointing.nodes.replay.replay_qos`), reads every selected message
-of the bag into memory, waits until each of WAIT_FOR_TOPICS (comma-separated)
-has a subscriber, and then publishes the CDR bytes one after the other in a
+of the bag into memory, waits until each of WAIT_FOR_TOPICS (comma-separated;
+empty: none) has a subscriber, and then publishes the CDR bytes one after the other in a
 plain loop: no reading, no scheduling, no counting.  The replay's own rate
 can only approach this one.  It then waits (20 s at most) for every reliable
 message to be acknowledged and prints one JSON line: messages published and
@@ -30,7 +30,7 @@ from hga_pointing.ros_env import ensure_loopback_dds
 
 
 def main() -> int:
-    bag_path, wait_for = Path(sys.argv[1]), sys.argv[2].split(",")
+    bag_path, wait_for = Path(sys.argv[1]), parse_topic_list(sys.argv[2])
     options = ReplayOptions(exclude=parse_topic_list(sys.argv[3]))  # the replay's own selection
     ensure_loopback_dds()
     rclpy.init()
