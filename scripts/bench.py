@@ -867,7 +867,9 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
                        / ceiling[-1]["published"],
                        "unsubscribed_replay_to_raw_ratio": alone_n / alone_span_s / raw_k,
                        "unsubscribed_publish_ceiling_to_raw_ratio":
-                           ceiling_alone["published"] / ceiling_alone["span_s"] / raw_k})
+                           ceiling_alone["published"] / ceiling_alone["span_s"] / raw_k,
+                       "unsubscribed_publish_ceiling_cpu_us_per_msg":
+                           ceiling_alone["cpu_s"] / ceiling_alone["published"] * 1e6})
     ceiling_rate = spread([c["published"] / c["span_s"] for c in ceiling])
     replay_rate = spread(rates)
     publish_rate_spread = spread(publish_rates)
@@ -886,6 +888,10 @@ def bench_replay(cfg: BenchConfig, ctx: dict[str, Any]) -> dict[str, Any]:
                                                                   for t in paired),
             "unsubscribed_publish_ceiling_to_raw_ratio": statistics.median(
                 t["unsubscribed_publish_ceiling_to_raw_ratio"] for t in paired),
+            "publish_ceiling_thread_cpu_us_per_msg": spread([c["cpu_s"] / c["published"] * 1e6 for c in ceiling]),
+            "publish_ceiling_thread_wall_us_per_msg": spread([c["span_s"] / c["published"] * 1e6 for c in ceiling]),
+            "unsubscribed_publish_ceiling_thread_cpu_us_per_msg": spread(
+                [t["unsubscribed_publish_ceiling_cpu_us_per_msg"] for t in paired]),
             "paired_what": "trial k: raw read (3 repeats), replay trial, publish-only trial, both again with no "
                            "subscriber (unsubscribed_*: no recorder, no delivery), raw read (3 repeats); "
                            "its ratios are against the mean of its two raw reads, and the section's ratios are "
@@ -1075,6 +1081,10 @@ def table_rows(results: dict[str, Any]) -> list[tuple[str, str, Any, Any, Any, A
                          None, ""))
             rows.append(("replay", "no subscriber: publish only / raw", p["unsubscribed_publish_ceiling_to_raw_ratio"],
                          None, None, None, ""))
+        if "publish_ceiling_thread_cpu_us_per_msg" in p:
+            add("replay", "publish only: thread CPU us/msg", p["publish_ceiling_thread_cpu_us_per_msg"])
+            add("replay", "publish only: wall us/msg", p["publish_ceiling_thread_wall_us_per_msg"])
+            add("replay", "no subscriber: thread CPU us/msg", p["unsubscribed_publish_ceiling_thread_cpu_us_per_msg"])
         if "replay_to_publish_ceiling_ratio" in p:
             rows.append(("replay", "replay / publish only (paired)", p["replay_to_publish_ceiling_ratio"], None, None,
                          None, ""))

@@ -8,8 +8,9 @@ of the bag into memory, waits until each of WAIT_FOR_TOPICS (comma-separated;
 empty: none) has a subscriber, and then publishes the CDR bytes one after the other in a
 plain loop: no reading, no scheduling, no counting.  The replay's own rate
 can only approach this one.  It then waits (20 s at most) for every reliable
-message to be acknowledged and prints one JSON line: messages published and
-the publishing wall span.
+message to be acknowledged and prints one JSON line: messages published, the
+publishing wall span, and the CPU time the publishing thread used in it (what
+is not CPU time, the thread waited: for a core, or for a lock).
 """
 
 from __future__ import annotations
@@ -44,13 +45,13 @@ def main() -> int:
                                               for t in wait_for if t in publishers):
         time.sleep(0.02)
     time.sleep(1.0)  # as the replay's start_delay_s: the subscriber matches every publisher
-    t0 = time.monotonic()
+    t0, cpu0 = time.monotonic(), time.thread_time()
     for publisher, data in messages:
         publisher.publish(data)
-    span_s = time.monotonic() - t0
+    span_s, cpu_s = time.monotonic() - t0, time.thread_time() - cpu0
     for publisher in publishers.values():
         publisher.wait_for_all_acked(Duration(seconds=max(0.0, deadline + 20.0 - time.monotonic())))
-    print(json.dumps({"published": len(messages), "span_s": span_s}), flush=True)
+    print(json.dumps({"published": len(messages), "span_s": span_s, "cpu_s": cpu_s}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
