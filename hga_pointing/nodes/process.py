@@ -204,9 +204,13 @@ def run_node(factory: Callable[[], Node], argv: list[str] | None = None) -> int:
             # executor's wait generator suspended with the node's entity handles held, and
             # destroy_node then waits on them.  shutdown() drops that generator.
             try:
-                executor.shutdown(timeout_sec=5.0)
-            except Exception:  # noqa: BLE001 - a context already shut down: nothing is held
-                pass
+                if executor.shutdown(timeout_sec=5.0) is False:
+                    print(f"[{name}] the executor was still spinning 5 s into its shutdown", file=sys.stderr,
+                          flush=True)
+            except Exception as exc:  # noqa: BLE001 - reported, and the stop goes on
+                # Named in the log: rclpy's EventsExecutor aborts the process when it is destroyed
+                # with entity callbacks still registered, which a shutdown cut short leaves.
+                print(f"[{name}] executor shutdown: {exc!r}", file=sys.stderr, flush=True)
         if node is not None:
             leave = getattr(node, "leave_lockstep", None)
             if callable(leave):

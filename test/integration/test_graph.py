@@ -159,9 +159,11 @@ def test_sigint_stops_a_node_started_with_sigint_ignored(when: str, tmp_path: Pa
     else:
         _wait_until_it_waits(proc, log)  # /lockstep/step (the default) or /clock
     code = _signal_and_wait(proc, signal.SIGINT)
-    assert code in (0, -signal.SIGINT), (code, log.read_text())
+    # A string message, shown whole (a tuple's repr is cut, and with it the stacks faulthandler
+    # writes to the log when the node aborts).
+    assert code in (0, -signal.SIGINT), f"exit {code}:\n{log.read_text()}"
     if when == "running":
-        assert code == 0 and "Traceback" not in log.read_text(), log.read_text()
+        assert code == 0 and "Traceback" not in log.read_text(), f"exit {code}:\n{log.read_text()}"
 
 
 def test_a_sigint_at_any_moment_of_start_up_stops_the_node_cleanly(tmp_path: Path) -> None:
@@ -184,8 +186,9 @@ def test_a_sigint_at_any_moment_of_start_up_stops_the_node_cleanly(tmp_path: Pat
         text = log.read_text()
         # Stopped by the signal (0, or the SIGINT status), never a crash: the only traceback allowed
         # is Python's KeyboardInterrupt inside the imports, before rclpy runs.
-        assert code in (0, -signal.SIGINT), (fraction, code, text)
-        assert "Traceback" not in text or ("KeyboardInterrupt" in text and "Error" not in text), (fraction, text)
+        assert code in (0, -signal.SIGINT), f"SIGINT at {fraction:.2f} of the start-up: exit {code}:\n{text}"
+        assert "Traceback" not in text or ("KeyboardInterrupt" in text and "Error" not in text), \
+            f"SIGINT at {fraction:.2f} of the start-up:\n{text}"
 
 
 def test_a_node_that_crashes_leaves_every_thread_s_stack_in_its_log(tmp_path: Path) -> None:
