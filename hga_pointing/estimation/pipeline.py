@@ -220,7 +220,9 @@ class CalibrationPass:
             if self._covered_past_end(self._status):
                 return
             self._status.append(rec)
-            self._prune(self._status, rec.time_s, keep=HISTORY_S * 4)
+            # As the other telemetry: a sample needs the status of its averaging window and the
+            # one before it (_point_at), and the state saved during a pass holds this buffer.
+            self._prune(self._status, rec.time_s)
             self._drain()
 
     def on_agc(self, rec: AgcRecord) -> None:
