@@ -359,6 +359,7 @@ class HgaNode(Node):
         (the topic is latched), so the answer of a node that joins late may reach it only after a
         later one has replaced it."""
         self._ack_type = LockstepAck
+        self._step_time_source()
         self._ack_pub = self.create_publisher(LockstepAck, topics.LOCKSTEP_ACK.name,
                                               qos_profile(topics.LOCKSTEP_ACK.qos))
         self.create_subscription(LockstepStep, topics.LOCKSTEP_STEP.name, self._on_lockstep,
@@ -393,8 +394,29 @@ class HgaNode(Node):
                                                 WRITER_SETTLE_S, writer_behind=channel in self._writer_behind)
         return states
 
+    def _step_time_source(self) -> None:
+        """A participant's sim time comes from the steps, not from /clock: each step sets the
+        node's ROS clock to its stamp (the stamp the mission clock also puts on /clock with it),
+        through the node's own rclpy ``TimeSource``, detached from the node so that it no
+        longer subscribes to /clock.  Taking /clock too cost each participant a message a step,
+        a third of what navigation, say, does in a step; its sim time is also the step's
+        exactly, where a /clock message could come just before or just after the step's.
+        ``use_sim_time`` stays true (the clock is on ROS time)."""
+        from rosgraph_msgs.msg import Clock as ClockMsg
+
+        self._clock_msg_type = ClockMsg
+        source = getattr(self, "_time_source", None)
+        if source is not None and source.ros_time_is_active:
+            source.detach_node()  # destroys its /clock subscription; the node's clocks stay on ROS time
+            self._matches.pop(f"{topics.CLOCK.name}.publishers", None)  # nor on /diagnostics
+            self._steps_set_time = source
+        else:
+            self._steps_set_time = None
+
     def _on_lockstep(self, msg: Any) -> None:
         assert self.lockstep is not None
+        if self._steps_set_time is not None:
+            self._steps_set_time.clock_callback(self._clock_msg_type(clock=msg.stamp))
         states = self._input_states()
         settling = sorted(c for c, state in states.items() if state == SETTLING)
         if settling and self.lockstep.last_index is not None:

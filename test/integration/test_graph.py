@@ -269,20 +269,23 @@ def test_calibration_node_never_subscribes_to_truth(ros, tmp_path: Path) -> None
 
 
 def test_diagnostics_count_matched_endpoints_and_a_reconnect_as_a_new_match(ros, tmp_path: Path) -> None:
-    """attitude_control reports its /clock publisher and its telemetry readers; a reader that
+    """attitude_control reports its step publisher and its telemetry readers; a reader that
     leaves and comes back counts as a second match (the total never goes down).  In lockstep it
-    runs on the EventsExecutor (``--executor auto``)."""
+    runs on the EventsExecutor (``--executor auto``), and takes its sim time from the steps: it
+    has no /clock subscription, so none on /diagnostics either."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     from hga_msgs.msg import AttitudeTelemetry
 
     latest: dict[str, str] = {}
+    stamps: list[float] = []
 
     def on_diag(msg) -> None:
         for status in msg.status:
             if status.name == "/attitude_control":
                 latest.clear()
                 latest.update({kv.key: kv.value for kv in status.values})
+                stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
 
     telemetry = topics.ATTITUDE_TELEMETRY.name
     diag = ros.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag,
@@ -301,9 +304,13 @@ def test_diagnostics_count_matched_endpoints_and_a_reconnect_as_a_new_match(ros,
                                          qos_profile(topics.ATTITUDE_TELEMETRY.qos))
         try:
             wait_for(lambda: latest.get(f"{telemetry}.subscribers") == "1"
-                     and latest.get("/clock.publishers") == "1", "one telemetry reader and one /clock publisher")
+                     and latest.get("/lockstep/step.publishers") == "1", "one telemetry reader and one step publisher")
             assert latest[f"{telemetry}.subscribers_matched_total"] == "1"
-            assert latest["/clock.publishers_matched_total"] == "1"
+            assert latest["/lockstep/step.publishers_matched_total"] == "1"
+            assert not any(k.startswith("/clock.") for k in latest), latest
+            # Its ROS clock runs on sim time all the same (the diagnostics' stamp): a whole step of
+            # the mission clock, days after launch, not the wall clock's seconds since 1970.
+            assert 0 < stamps[-1] < 1.0e9 and stamps[-1] == round(stamps[-1]), stamps[-3:]
             assert latest["executor"] == "EventsExecutor"
             assert not any(k.startswith(("/diagnostics.", "/parameter_events.")) for k in latest), latest
             ros.destroy_subscription(reader)
