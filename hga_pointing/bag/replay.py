@@ -128,7 +128,8 @@ def schedule(source: Callable[[], Iterable[T]], time_of: Callable[[T], int], opt
         bag_start_ns: the bag's start (offsets are from here).
     """
     window_start, window_stop = options.window_ns(bag_start_ns)
-    # compressed_delta_ns, inlined: this loop runs once per message replayed.
+    # compressed_delta_ns, inlined: this loop runs once per message replayed (test_replay_schedule
+    # checks the due times against compressed_delta_ns itself).
     max_gap_ns = round(options.max_gap_s * NS_PER_S) if options.max_gap_s > 0.0 else None
     rate = options.rate
     loop_start_s = 0.0

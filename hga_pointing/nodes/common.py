@@ -398,8 +398,8 @@ class HgaNode(Node):
         """A participant's sim time comes from the steps, not from /clock: each step sets the
         node's ROS clock to its stamp (the stamp the mission clock also puts on /clock with it),
         through the node's own rclpy ``TimeSource``, detached from the node so that it no
-        longer subscribes to /clock.  Taking /clock too cost each participant a message a step,
-        a third of what navigation, say, does in a step; its sim time is also the step's
+        longer subscribes to /clock.  Taking /clock too cost each participant one more message
+        a step, for a time the step carries already; and its sim time is now the step's
         exactly, where a /clock message could come just before or just after the step's.
         ``use_sim_time`` stays true (the clock is on ROS time)."""
         from rosgraph_msgs.msg import Clock as ClockMsg
