@@ -30,6 +30,7 @@ set(msg_files
 )
 set(srv_files
   "srv/JumpTo.srv"
+  "srv/Resend.srv"
 )
 set(action_files
   "action/Slew.action"

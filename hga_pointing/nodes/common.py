@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -109,6 +110,10 @@ node's first waits for it.  On a quiet host both sides of a match come within mi
 writer that lags by more is found by :meth:`HgaNode._forgive_writers_behind`."""
 LOST_MESSAGE_WAIT_S = 30.0
 """Wall seconds a lockstep step waits for a message announced as sent before it runs without it."""
+RESEND_DEPTH = 256
+"""Messages a lockstep participant keeps of each topic it publishes, to resend them to a ground
+node that restarted (``~/resend``, ``hga_msgs/srv/Resend``).  With the clock held by the dead
+node, what it lost is at most the messages of two steps (a few per topic)."""
 LOCKSTEP_PARAM = ParamSpec("lockstep", True, "take part in lockstep sim time: run each step of the mission "
                                               "clock's /lockstep/step and answer it (false: follow /clock as it runs)",
                            read_only=True)
@@ -170,6 +175,10 @@ class HgaNode(Node):
         overrides.append(Parameter("use_sim_time", Parameter.Type.BOOL, use_sim_time))
         self._matches: dict[str, list[MatchCount]] = {}  # before super(): rclpy may create endpoints
         self._published: dict[str, list[int]] = {}
+        self._resend: dict[str, deque[Any]] = {}
+        """In lockstep, the last :data:`RESEND_DEPTH` messages published on each data topic."""
+        self.lockstep_hold: str | None = None
+        """Why a lockstep node does not run a step yet although it may (None: it runs it)."""
         self.lockstep: StepGate | None = None
         """This node's side of lockstep time, once it has joined (:meth:`join_lockstep`)."""
         self.events_executor_ok = False
@@ -230,6 +239,7 @@ class HgaNode(Node):
         if topic not in (topics.DIAGNOSTICS.name, "/parameter_events"):
             count = self._published.setdefault(topic, [0])
             publish = publisher.publish
+            kept = self._resend
 
             def counted_publish(msg: Any) -> None:
                 try:
@@ -241,6 +251,9 @@ class HgaNode(Node):
                     # EventsExecutor logs what a callback raises as FATAL): the node is stopping.
                     return
                 count[0] += 1
+                ring = kept.get(topic)
+                if ring is not None:
+                    ring.append(msg)
 
             publisher.publish = counted_publish  # the instance's own publish, counted
         return publisher
@@ -360,6 +373,7 @@ class HgaNode(Node):
         later one has replaced it."""
         self._ack_type = LockstepAck
         self._step_time_source()
+        self._keep_for_resend()
         self._ack_pub = self.create_publisher(LockstepAck, topics.LOCKSTEP_ACK.name,
                                               qos_profile(topics.LOCKSTEP_ACK.qos))
         self.create_subscription(LockstepStep, topics.LOCKSTEP_STEP.name, self._on_lockstep,
@@ -371,6 +385,36 @@ class HgaNode(Node):
         """Steps received while a consumed topic's publisher was settling, in order."""
         self._lockstep_retry: Any = None
         self.create_timer(1.0, self._check_lockstep_wait, clock=self._wall)
+
+    def _keep_for_resend(self) -> None:
+        """Keep the last :data:`RESEND_DEPTH` messages of every data topic this node publishes
+        (not the truth, not lockstep's own) and answer ``~/resend`` from them."""
+        from hga_msgs.srv import Resend
+
+        for topic in self._published:
+            if not topic.startswith("/truth/") and not topic.startswith("/lockstep/"):
+                self._resend[topic] = deque(maxlen=RESEND_DEPTH)
+        self.create_service(Resend, "~/resend", self._on_resend)
+
+    def _on_resend(self, request: Any, response: Any) -> Any:
+        """``hga_msgs/srv/Resend``: the messages kept of ``request.topic`` stamped after ``request.after``."""
+        from rclpy.serialization import serialize_message
+
+        ring = self._resend.get(request.topic)
+        if ring is None:
+            response.complete = False
+            response.reason = f"{self.get_fully_qualified_name()} keeps no messages of {request.topic}"
+            return response
+        after_ns = stamp_ns(request.after)
+        newer = [m for m in ring if stamp_ns(m.header.stamp) > after_ns]
+        # Complete if nothing was dropped from the ring, or the oldest kept is not newer than asked.
+        response.complete = len(newer) < len(ring) or self._published[request.topic][0] <= len(ring)
+        response.reason = "" if response.complete else (
+            f"{request.topic}: more than the {RESEND_DEPTH} messages kept were published after the time asked")
+        blobs = [serialize_message(m) for m in newer]
+        response.sizes = [len(b) for b in blobs]
+        response.data = b"".join(blobs)
+        return response
 
     def _matched_since(self, channel: str) -> tuple[bool, float | None]:
         """Whether ``channel`` is a topic of this node, and since when a writer of it has been
@@ -457,7 +501,7 @@ class HgaNode(Node):
         the graph for ever: after :data:`LOST_MESSAGE_WAIT_S` the step runs without it."""
         gate = self.lockstep
         assert gate is not None
-        if gate.pending is None:
+        if gate.pending is None or self.lockstep_hold is not None:
             return
         if time.monotonic() - self._step_since_wall_s < LOST_MESSAGE_WAIT_S:
             if (self._on_lockstep_step is not None and not gate.ready()
@@ -519,10 +563,50 @@ class HgaNode(Node):
         if self.lockstep is not None:
             self._lockstep_sent[channel] = self._lockstep_sent.get(channel, 0) + 1
 
+    def lockstep_state(self) -> dict[str, Any]:
+        """This node's side of lockstep as a restarted process continues it (JSON): its gate,
+        what it has sent (the counts its answers carry) and its instance."""
+        assert self.lockstep is not None
+        jump = self.lockstep_jump_to_s
+        return {"gate": self.lockstep.to_state(), "counts": self.lockstep_counts(), "instance": self._lockstep_instance,
+                "jump_to_s": None if math.isnan(jump) else jump}
+
+    def lockstep_counts(self) -> dict[str, dict[str, int]]:
+        """The messages published per topic and sent per other channel so far."""
+        return {"published": {t: c[0] for t, c in self._published.items()}, "sent": dict(self._lockstep_sent)}
+
+    def restore_lockstep_counts(self, counts: dict[str, Any]) -> None:
+        """Count on from :meth:`lockstep_counts` of the process this one replaces."""
+        for topic, n in counts["published"].items():
+            if topic in self._published:
+                self._published[topic][0] = int(n)
+        self._lockstep_sent = {str(c): int(n) for c, n in counts["sent"].items()}
+
+    def restore_lockstep(self, state: dict[str, Any]) -> None:
+        """Continue the lockstep of a process that died (:meth:`lockstep_state`).
+
+        The node answers with its predecessor's instance and counts: the clock then adds only
+        what this process sends beyond them, as if no process had died between (a node that
+        starts afresh answers with a new instance, and the clock counts it from zero)."""
+        assert self.lockstep is not None
+        self.lockstep.restore(state["gate"])
+        self.restore_lockstep_counts(state["counts"])
+        self._lockstep_instance = str(state["instance"])
+        jump = state.get("jump_to_s")
+        self.lockstep_jump_to_s = math.nan if jump is None else float(jump)
+
+    def release_lockstep_hold(self) -> None:
+        """Run the steps that :attr:`lockstep_hold` held back (the waits for lost messages
+        count from now)."""
+        self.lockstep_hold = None
+        if self.lockstep is not None:
+            self._step_since_wall_s = time.monotonic()
+            self._run_lockstep()
+
     def _run_lockstep(self) -> None:
         gate = self.lockstep
         assert gate is not None
-        while gate.ready() and self._on_lockstep_step is not None:
+        while gate.ready() and self._on_lockstep_step is not None and self.lockstep_hold is None:
             step = gate.take()
             self._on_lockstep_step(step.time_s)
             self.lockstep_answer(self._lockstep_stamps.pop(step.index))

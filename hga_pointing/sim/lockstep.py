@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 SLEW_GOAL = "/spacecraft/aps/slew/goal"
 """Channel of the Slew goals the ground sends (counted when the APS queues them)."""
@@ -136,6 +137,34 @@ class StepGate:
     def ready(self) -> bool:
         """A step is pending and every message sent before it has arrived."""
         return self.pending is not None and not self.missing()
+
+    def to_state(self) -> dict[str, Any]:
+        """The counts a restarted node continues from (JSON); a pending step is not kept, the
+        clock announces it again."""
+        current = self.current
+        return {"received": dict(self.received), "offset": None if self._offset is None else dict(self._offset),
+                "last_index": self.last_index, "steps": self.steps, "forgiven": dict(self.forgiven),
+                "current": None if current is None else [current.index, current.time_s, dict(current.sent)]}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Continue from :meth:`to_state`: the same counts, as if no process had died between."""
+        self.received = {c: int(state["received"].get(c, 0)) for c in self.received}
+        offset = state["offset"]
+        self._offset = None if offset is None else {str(c): int(n) for c, n in offset.items()}
+        self.last_index = None if state["last_index"] is None else int(state["last_index"])
+        self.steps = int(state["steps"])
+        self.forgiven = {str(c): int(n) for c, n in state["forgiven"].items()}
+        current = state["current"]
+        self.current = None if current is None else Step(int(current[0]), float(current[1]),
+                                                         {str(c): int(n) for c, n in current[2].items()})
+        self.pending = None
+        self._stamps = {}
+
+    def reopen_last(self) -> None:
+        """Let the last step run be announced again (then answered, not run again): the node
+        restarted from a state saved after running it, and its answer may never have left."""
+        if self.last_index is not None:
+            self.last_index -= 1
 
     def take(self) -> Step:
         """The pending step, now run (call when :meth:`ready`)."""

@@ -64,7 +64,7 @@ def test_the_interface_set_is_the_designed_one() -> None:
         "GimbalTelemetry", "GimbalTruth", "LockstepAck", "LockstepStep", "Navigation", "PointingCorrection",
         "PriorCheck", "TruthParameters",
     ])
-    assert _interface_names("srv") == ["JumpTo"]
+    assert _interface_names("srv") == ["JumpTo", "Resend"]
     assert _interface_names("action") == ["Slew"]
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -248,3 +249,56 @@ def test_the_speed_cap_never_bursts_more_than_its_slack_after_a_hold() -> None:
     assert burst == 10  # 0.1 s of slack at 100 steps/s, then one step per period again
     assert not pace.due(now) and pace.due(now + 0.01)
     assert Pace(0.0).due(0.0)
+
+
+def _run_steps(gate: StepGate, stream: list[tuple[str, object]]) -> list[tuple[int, dict[str, int]]]:
+    """Feed ``stream`` (("recv", channel) or ("step", Step)) to ``gate``; the steps run, with what was due."""
+    ran = []
+    for kind, item in stream:
+        if kind == "recv":
+            gate.receive(str(item))
+        else:
+            assert isinstance(item, Step)
+            gate.announce(item)
+        while gate.ready():
+            step = gate.take()
+            ran.append((step.index, {c: gate.due(c) for c in gate.received}))
+    return ran
+
+
+STREAM: list[tuple[str, object]] = [
+    ("step", Step(1, 100.0, {})), ("recv", TM), ("recv", TM),
+    ("step", Step(2, 101.0, {TM: 2, SLEW_GOAL: 1})), ("recv", SLEW_GOAL), ("recv", TM),
+    ("step", Step(3, 102.0, {TM: 3, SLEW_GOAL: 1})), ("recv", TM), ("recv", SLEW_GOAL),
+    ("step", Step(4, 103.0, {TM: 4, SLEW_GOAL: 2})), ("recv", TM),
+    ("step", Step(5, 104.0, {TM: 5, SLEW_GOAL: 2})),
+]
+
+
+@pytest.mark.parametrize("cut", range(1, len(STREAM)))
+def test_a_gate_restored_from_its_state_runs_the_rest_as_the_uninterrupted_one(cut: int) -> None:
+    whole = StepGate([TM, SLEW_GOAL])
+    expected = _run_steps(whole, STREAM)
+    assert [index for index, _ in expected] == [1, 2, 3, 4, 5]
+    first = StepGate([TM, SLEW_GOAL])
+    before = _run_steps(first, STREAM[:cut])
+    # The state goes through JSON, as in the state file; a step pending at the cut is announced again.
+    second = StepGate([TM, SLEW_GOAL])
+    second.restore(json.loads(json.dumps(first.to_state())))
+    assert second.pending is None and second.received == first.received
+    pending = first.pending
+    rest = ([("step", pending)] if pending is not None else []) + STREAM[cut:]
+    assert before + _run_steps(second, rest) == expected
+
+
+def test_the_last_step_run_reopened_is_announced_again_and_runs_at_once() -> None:
+    gate = StepGate([TM])
+    _run_steps(gate, STREAM[:3])
+    gate.announce(Step(2, 101.0, {TM: 2}))
+    assert gate.take().index == 2
+    restored = StepGate([TM])
+    restored.restore(gate.to_state())
+    assert not restored.announce(Step(2, 101.0, {TM: 2}))  # as the node that ran it: already run
+    restored.reopen_last()
+    assert restored.announce(Step(2, 101.0, {TM: 2})) and restored.ready()
+    assert restored.take().index == 2 and restored.steps == gate.steps + 1
