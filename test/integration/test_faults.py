@@ -47,6 +47,11 @@ the pass ends normally:
   when the first step's truth reached the station before its writers had
   matched it, the station waited 30 s and answered that step without it.
   The run was then no longer the offline campaign, restart or not.)
+- calibration killed anywhere in lockstep: two SIGKILLs with the clock
+  running and nothing drained (as point 3's slew goal goes out, and in
+  mid-dwell of point 5), each restarted at once: the restarted node replays
+  its journal, asks the writers for the inputs it lost and the APS for the
+  result it missed, and the pass ends on the offline answer to 1e-9.
 """
 
 from __future__ import annotations
@@ -562,10 +567,22 @@ EXACT_RTOL = 1e-9
 """Graph against offline in lockstep: the same computation on the same records (README, "Graph versus offline")."""
 
 
-def test_lockstep_calibration_sigkill_resumes_to_the_uninterrupted_estimate(graph: Graph, probe: Probe) -> None:
+def _assert_the_offline_answer(graph: Graph, final: Any) -> None:
+    """The pass's final estimate is the offline campaign's: samples, mean and covariance to 1e-9."""
     from hga_pointing.estimation.campaign import run_offline
     from hga_pointing.sequencing.actions import SequencerConfig
 
+    offline = run_offline(graph.world, SequencerConfig(shortened_points=POINTS, shortened_dwell_s=DWELL_S),
+                          max_calibrations=1).results[0]
+    assert final.samples_used == offline.samples_used > 30
+    assert final.samples_rejected == offline.samples_rejected
+    mean = [*final.value.z1_to_z9_rad, final.value.z10_per_rad, final.value.z11_dbm]
+    np.testing.assert_allclose(mean, offline.mean, rtol=EXACT_RTOL, atol=0.0)
+    cov = np.reshape(np.asarray(final.covariance), (11, 11))
+    np.testing.assert_allclose(cov, offline.cov, rtol=EXACT_RTOL, atol=EXACT_RTOL * float(np.max(np.abs(offline.cov))))
+
+
+def test_lockstep_calibration_sigkill_resumes_to_the_uninterrupted_estimate(graph: Graph, probe: Probe) -> None:
     graph.start()
     _wait_for_point(graph, probe, 4, 50.0)
     graph.signal("mission_clock", signal.SIGSTOP)  # the clock holds; the killed node would hold it too
@@ -582,17 +599,41 @@ def test_lockstep_calibration_sigkill_resumes_to_the_uninterrupted_estimate(grap
     _wait_until_rematched(graph, probe, matched_before)
     graph.signal("mission_clock", signal.SIGCONT)
     probe.until(lambda: probe.final() is not None, 120.0, "the final estimate of the restarted node", graph.logs)
-    final = probe.final()
-    offline = run_offline(graph.world, SequencerConfig(shortened_points=POINTS, shortened_dwell_s=DWELL_S),
-                          max_calibrations=1).results[0]
-    assert final.samples_used == offline.samples_used > 30
-    assert final.samples_rejected == offline.samples_rejected
-    mean = [*final.value.z1_to_z9_rad, final.value.z10_per_rad, final.value.z11_dbm]
-    np.testing.assert_allclose(mean, offline.mean, rtol=EXACT_RTOL, atol=0.0)
-    cov = np.reshape(np.asarray(final.covariance), (11, 11))
-    np.testing.assert_allclose(cov, offline.cov, rtol=EXACT_RTOL, atol=EXACT_RTOL * float(np.max(np.abs(offline.cov))))
+    _assert_the_offline_answer(graph, probe.final())
     log = graph.procs["calibration"].log()
     assert "Traceback" not in log
     # No step ran without a message announced as sent (a lost one would make this another campaign).
     for name, proc in [*graph.procs.items(), *(("calibration (killed)", r) for r in graph.retired)]:
         assert "gave up" not in proc.log(), (name, proc.log()[-2000:])
+
+
+def _kill_and_restart_calibration(graph: Graph, probe: Probe) -> str:
+    """SIGKILL the calibration node where it is (the clock running, its queue as it is) and start
+    it again at once; returns the killed node's log."""
+    killed = graph.procs.pop("calibration")
+    killed.kill()
+    graph.retired.append(killed)
+    graph.start("calibration")
+    probe.until(lambda: "recovered the inputs the killed node had not journaled" in graph.procs["calibration"].log(),
+                60.0, "the restarted node to recover what the killed one lost", graph.logs)
+    return killed.log()
+
+
+def test_lockstep_calibration_killed_anywhere_resumes_to_the_uninterrupted_estimate(graph: Graph,
+                                                                                    probe: Probe) -> None:
+    """Two SIGKILLs with the clock running and nothing drained: one as a point's slew goal goes
+    out (its result then goes to the dead node), one in mid-dwell.  The killed node holds the
+    clock; the restarted one replays its journal, asks the writers for what it lost and the APS
+    for the result it missed, and the pass ends on the offline campaign's answer to 1e-9."""
+    graph.start()
+    _wait_for_point(graph, probe, 3, 0.0)  # the status of point 3's slot: its goal has just gone out
+    _kill_and_restart_calibration(graph, probe)
+    _wait_for_point(graph, probe, 5, 40.0)
+    _kill_and_restart_calibration(graph, probe)
+    probe.until(lambda: probe.final() is not None, 120.0, "the final estimate of the restarted node", graph.logs)
+    _assert_the_offline_answer(graph, probe.final())
+    logs = {name: proc.log() for name, proc in [*graph.procs.items(),
+                                                *((f"killed {k}", r) for k, r in enumerate(graph.retired))]}
+    assert "journal" in logs["calibration"] and "replayed" in logs["calibration"], logs["calibration"][-3000:]
+    for name, log in logs.items():
+        assert "gave up" not in log and "Traceback" not in log, (name, log[-3000:])

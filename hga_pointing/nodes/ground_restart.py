@@ -1,0 +1,300 @@
+"""How the calibration node continues after it was killed: its journal, replayed; what it lost, asked again.
+
+The node saves its state now and then; in lockstep it also keeps a journal
+(:mod:`hga_pointing.sequencing.journal`) of every input it took, every Slew goal
+(written before the goal leaves), every Slew result and every step it ran.  A
+node that resumes from the state file:
+
+1. replays the journal after the state: the inputs are taken again, the steps
+   run again on them with nothing published or sent (the killed node did that),
+   so the loop, the step counts and the goals in flight are the killed node's;
+2. asks the writers of its inputs (``~/resend``, ``hga_msgs/srv/Resend``) for
+   what they published after the newest message it holds: what the killed node
+   had received but not yet journaled, or not yet received, died with it, the
+   topics being volatile.  Steps wait meanwhile (``lockstep_hold``), and live
+   messages are held, then taken after the resent ones;
+3. asks the APS for the result of every goal sent and not yet answered (the
+   action's ``get_result`` service, by the goal's UUID, which the restarted
+   node knows: :meth:`~hga_pointing.sequencing.shell_state.ShellState.goal_uuid`): the APS answered the killed
+   node.  A goal the APS does not know (it left the killed node's journal but not
+   the process) is sent now, with the same UUID.
+
+The step the clock holds is then run as the killed node would have run it: a
+goal that node had sent in it is not sent again (the journal has it), but counted.
+Without a journal (not lockstep, or no state file) only the last step applies.
+"""
+
+from __future__ import annotations
+
+import base64
+import time
+from typing import TYPE_CHECKING, Any
+
+from rclpy.clock import Clock, ClockType
+from rclpy.serialization import deserialize_message, serialize_message
+
+from hga_msgs.action import Slew
+from hga_msgs.srv import Resend
+from hga_pointing import topics
+from hga_pointing.errors import HgaError
+from hga_pointing.nodes.common import LOST_MESSAGE_WAIT_S
+from hga_pointing.sequencing.journal import Journal, read_journal
+
+if TYPE_CHECKING:
+    from hga_pointing.nodes.calibration import CalibrationNode
+
+GOAL_STATUS_UNKNOWN = 0
+"""``action_msgs/GoalStatus.STATUS_UNKNOWN``: the action server holds no goal of that UUID."""
+
+
+class GroundRestart:
+    """The calibration node's journal, and its continuation of a node that was killed.
+
+    Args:
+        node: the calibration node.
+        input_types: its input topics and their message types.
+    """
+
+    def __init__(self, node: CalibrationNode, input_types: dict[str, Any]) -> None:
+        self.node = node
+        self.input_types = input_types
+        self.replaying = False
+        """True while the journal is replayed: the node takes, runs and counts, and sends nothing."""
+        self.serial = 0
+        """Serial of the last journal entry the state includes."""
+        self.journal: Journal | None = None
+        self._again: dict[int, bool] = {}
+        """Goals the killed node journaled in the step it did not answer: token -> sent (False: it
+        found no APS server).  The step runs again and meets them (:meth:`goal_again`)."""
+        self._held: dict[str, list[Any]] | None = None
+        """While recovering, the live input messages held per topic not recovered yet."""
+        self._asked: dict[str, list[Any]] = {}
+        self._since_s = 0.0
+        self._timer: Any = None
+        self._results_client: Any = None
+        self._inherited: set[int] = set()
+        """The goals in flight when the killed node died (asked for their results once)."""
+        self._results_asked: set[int] = set()
+        state_path = node.state_path
+        self.path = (state_path.with_name(state_path.name + ".journal")
+                     if state_path is not None and node.lockstep is not None else None)
+
+    # --- the journal as the node goes ------------------------------------------------
+    @property
+    def _writing(self) -> bool:
+        return self.journal is not None and not self.replaying
+
+    def journal_input(self, topic: str, msg: Any) -> None:
+        if self._writing:
+            assert self.journal is not None
+            self.journal.append({"in": topic, "cdr": base64.b64encode(serialize_message(msg)).decode()})
+
+    def journal_goal(self, token: int, axis: str, goal_id: str, fields: dict[str, Any], sent: bool) -> None:
+        if self._writing:
+            assert self.journal is not None
+            self.journal.append({"goal": token, "axis": axis, "uuid": goal_id, "fields": fields, "sent": sent})
+
+    def journal_result(self, axis: str, token: int, success: bool, reason: str) -> None:
+        if self._writing:
+            assert self.journal is not None
+            self.journal.append({"res": token, "axis": axis, "ok": success, "why": reason})
+
+    def journal_step(self, now_s: float, gate: dict[str, Any]) -> None:
+        """Step ``now_s`` has run and its outputs are out; ``gate`` is the step gate as it ran it."""
+        self._again.clear()
+        if self._writing:
+            assert self.journal is not None
+            self.journal.append({"step": gate["last_index"], "t": now_s, "gate": gate,
+                                 "counts": self.node.lockstep_counts()})
+
+    def goal_again(self, token: int) -> bool | None:
+        """Whether the killed node had sent goal ``token`` (None: it had not journaled it)."""
+        return self._again.pop(token, None)
+
+    def to_state(self) -> dict[str, Any]:
+        """What the saved state holds of the journal."""
+        return {"journal_serial": None if self.journal is None else self.journal.serial,
+                "goals_again": {str(t): sent for t, sent in self._again.items()}}
+
+    def restore(self, node_state: dict[str, Any]) -> None:
+        self.serial = int(node_state.get("journal_serial") or 0)
+        self._again = {int(t): bool(sent) for t, sent in (node_state.get("goals_again") or {}).items()}
+
+    def saved(self) -> None:
+        """A state including every entry so far is on disk: the journal starts again."""
+        if self.journal is not None:
+            self.journal.clear()
+
+    # --- continuing a killed node -----------------------------------------------------
+    def start(self, resumed: bool, replayable: bool) -> None:
+        """Open the journal; after a resume (``resumed``), replay it (when the state can be
+        continued from it: ``replayable``) and recover what the killed node lost."""
+        node = self.node
+        log = node.get_logger()
+        if self.path is not None:
+            entries: list[dict[str, Any]] = []
+            last = self.serial
+            if resumed and replayable:
+                entries, last, note = read_journal(self.path, self.serial)
+                if note:
+                    log.warning(note)
+            elif self.path.is_file():
+                log.info(f"journal {self.path}: not of the state resumed from; emptied")
+            self.journal = Journal(self.path, last)
+            if entries:
+                self._replay(entries)
+            else:
+                self.journal.clear()
+        if not resumed:
+            return
+        if node.lockstep is not None and replayable:
+            node.lockstep.reopen_last()
+            node.lockstep_hold = "recovering the inputs the killed node had not journaled"
+            self._held = {topic: [] for topic in self.input_types}
+            self._since_s = time.monotonic()
+        self._inherited = set(node.book.goals_out)
+        self._results_client = node.create_client(Slew.Impl.GetResultService,
+                                                  f"{topics.SLEW_ACTION}/_action/get_result")
+        self._timer = node.create_timer(0.1, self._recover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _replay(self, entries: list[dict[str, Any]]) -> None:
+        node = self.node
+        assert node.lockstep is not None
+        counts = {"in": 0, "step": 0, "goal": 0, "res": 0}
+        self.replaying = True
+        try:
+            for entry in entries:
+                try:
+                    self._replay_entry(entry, counts)
+                except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+                    raise HgaError(f"journal {self.path}, entry {entry.get('n')}: cannot be replayed "
+                                   f"({type(exc).__name__}: {exc}); move it and the state file aside to "
+                                   "start afresh") from exc
+        finally:
+            self.replaying = False
+        node.get_logger().info(
+            f"journal {self.path}: replayed {counts['in']} inputs, {counts['step']} steps (to "
+            f"{node.resumed_tick_s:.1f} s), {counts['goal']} goals and {counts['res']} results")
+
+    def _replay_entry(self, entry: dict[str, Any], counts: dict[str, int]) -> None:
+        node = self.node
+        assert node.lockstep is not None
+        if "in" in entry:
+            topic = entry["in"]
+            node.take_input(topic, deserialize_message(base64.b64decode(entry["cdr"]), self.input_types[topic]))
+            counts["in"] += 1
+        elif "goal" in entry:
+            token = int(entry["goal"])
+            self._again[token] = bool(entry["sent"])
+            if entry["sent"]:
+                node.book.goals_out[token] = [str(entry["axis"]), str(entry["uuid"]), dict(entry["fields"])]
+            counts["goal"] += 1
+        elif "res" in entry:
+            node.result_in(str(entry["axis"]), int(entry["res"]), bool(entry["ok"]), str(entry["why"]))
+            counts["res"] += 1
+        elif "step" in entry:
+            node.lockstep.restore(entry["gate"])
+            node.run_tick(float(entry["t"]))
+            node.restore_lockstep_counts(entry["counts"])
+            node.resumed_tick_s = float(entry["t"])
+            self._again.clear()
+            counts["step"] += 1
+        else:
+            raise ValueError(f"unknown entry {sorted(entry)}")
+
+    def hold_input(self, topic: str, msg: Any) -> bool:
+        """True if ``msg`` is held until ``topic`` is recovered (the resent messages go first)."""
+        if self._held is not None and topic in self._held:
+            self._held[topic].append(msg)
+            return True
+        return False
+
+    def _recover(self) -> None:
+        """Ask each input's writers for what the killed node lost, and each goal's result."""
+        node = self.node
+        self._ask_results()
+        if self._held is None:
+            if not self._unanswered():
+                node.destroy_timer(self._timer)
+            return
+        waited_s = time.monotonic() - self._since_s
+        for topic in [t for t in self._held if t not in self._asked]:
+            me = (node.get_namespace(), node.get_name())
+            writers = [i for i in node.get_publishers_info_by_topic(topic) if (i.node_namespace, i.node_name) != me]
+            clients = [node.resend_client(f"{i.node_namespace.rstrip('/')}/{i.node_name}/resend") for i in writers]
+            if writers and all(c.service_is_ready() for c in clients):
+                request = Resend.Request(topic=topic)
+                request.after.sec, request.after.nanosec = divmod(max(node.book.frontier.get(topic, 0), 0),
+                                                                  1_000_000_000)
+                self._asked[topic] = [c.call_async(request) for c in clients]
+            elif waited_s > LOST_MESSAGE_WAIT_S:
+                node.get_logger().warning(
+                    f"{topic}: no writer of it answered {'~/resend' if writers else '(none found)'} within "
+                    f"{LOST_MESSAGE_WAIT_S:g} s (wall); what the killed node had not journaled of it is lost")
+                self._asked[topic] = []
+        for topic, futures in list(self._asked.items()):
+            if topic in self._held and all(f.done() for f in futures):
+                self._take_resent(topic, futures)
+        if not self._held:
+            self._held = None
+            node.get_logger().info("recovered the inputs the killed node had not journaled; stepping on")
+            node.release_lockstep_hold()
+
+    def _take_resent(self, topic: str, futures: list[Any]) -> None:
+        node = self.node
+        assert self._held is not None
+        msg_type = self.input_types[topic]
+        resent: list[Any] = []
+        for future in futures:
+            response = future.result()
+            if response is None:
+                continue
+            if not response.complete:
+                node.get_logger().warning(f"{topic}: {response.reason}; the oldest of them are lost")
+            data = bytes(response.data)
+            offset = 0
+            for size in response.sizes:
+                resent.append(deserialize_message(data[offset:offset + size], msg_type))
+                offset += size
+        resent.sort(key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))
+        held = self._held.pop(topic)
+        taken = 0
+        for msg in (*resent, *held):
+            before = node.book.frontier.get(topic, -1)
+            node.take_input(topic, msg)
+            taken += node.book.frontier.get(topic, -1) != before
+        if resent:
+            node.get_logger().info(f"{topic}: {len(resent)} message(s) resent by its writer, {taken} taken "
+                                   f"with the {len(held)} held")
+
+    def _unanswered(self) -> dict[int, list[Any]]:
+        return {t: g for t, g in self.node.book.goals_out.items()
+                if t in self._inherited and t not in self._results_asked}
+
+    def _ask_results(self) -> None:
+        client = self._results_client
+        if client is None or not self._unanswered() or not client.service_is_ready():
+            return
+        for token, (axis, goal_id, fields) in self._unanswered().items():
+            request = Slew.Impl.GetResultService.Request()
+            request.goal_id.uuid = list(bytes.fromhex(goal_id))
+            self._results_asked.add(token)
+            client.call_async(request).add_done_callback(
+                lambda f, axis=axis, token=token, goal_id=goal_id, fields=fields:
+                self._result(f, axis, token, goal_id, fields))
+
+    def _result(self, future: Any, axis: str, token: int, goal_id: str, fields: dict[str, Any] | None) -> None:
+        node = self.node
+        response = future.result()
+        if response is None:
+            return
+        if response.status == GOAL_STATUS_UNKNOWN and fields is None:
+            node.book.goals_out.pop(token, None)  # abandoned, and the APS has forgotten it (it restarted)
+            return
+        if response.status == GOAL_STATUS_UNKNOWN:
+            node.get_logger().warning(f"the APS holds no goal {goal_id} ({axis}, sent before the restart): "
+                                      "sent again with the same UUID")
+            node.send_goal(axis, token, goal_id, fields)
+            return
+        node.get_logger().info(f"result of goal {goal_id} ({axis}, sent before the restart) asked and received")
+        node.result_in(axis, token, bool(response.result.success), str(response.result.reason))
