@@ -39,6 +39,7 @@ from hga_pointing import topics
 from hga_pointing.errors import HgaError
 from hga_pointing.nodes.common import LOST_MESSAGE_WAIT_S
 from hga_pointing.sequencing.journal import Journal, read_journal
+from hga_pointing.sim.lockstep import STAMP_RESOLUTION_S
 
 if TYPE_CHECKING:
     from hga_pointing.nodes.calibration import CalibrationNode
@@ -224,8 +225,7 @@ class GroundRestart:
             clients = [node.resend_client(f"{i.node_namespace.rstrip('/')}/{i.node_name}/resend") for i in writers]
             if writers and all(c.service_is_ready() for c in clients):
                 request = Resend.Request(topic=topic)
-                request.after.sec, request.after.nanosec = divmod(max(node.book.frontier.get(topic, 0), 0),
-                                                                  1_000_000_000)
+                request.after.sec, request.after.nanosec = divmod(self._after_ns(topic), 1_000_000_000)
                 self._asked[topic] = [c.call_async(request) for c in clients]
             elif waited_s > LOST_MESSAGE_WAIT_S:
                 node.get_logger().warning(
@@ -233,12 +233,22 @@ class GroundRestart:
                     f"{LOST_MESSAGE_WAIT_S:g} s (wall); what the killed node had not journaled of it is lost")
                 self._asked[topic] = []
         for topic, futures in list(self._asked.items()):
-            if topic in self._held and all(f.done() for f in futures):
+            if topic in self._held and (all(f.done() for f in futures) or waited_s > 2.0 * LOST_MESSAGE_WAIT_S):
                 self._take_resent(topic, futures)
         if not self._held:
             self._held = None
             node.get_logger().info("recovered the inputs the killed node had not journaled; stepping on")
             node.release_lockstep_hold()
+
+    def _after_ns(self, topic: str) -> int:
+        """From when (stamp, ns) the killed node may have lost messages of ``topic``: after the
+        newest it took, or, if it took none, from the last step it ran (what was sent before,
+        it never waited for: it had joined later)."""
+        taken = self.node.book.frontier.get(topic)
+        if taken is not None:
+            return taken
+        current = self.node.lockstep.current if self.node.lockstep is not None else None
+        return 0 if current is None else max(0, round(current.time_s * 1e9) - round(STAMP_RESOLUTION_S * 1e9))
 
     def _take_resent(self, topic: str, futures: list[Any]) -> None:
         node = self.node
@@ -246,8 +256,9 @@ class GroundRestart:
         msg_type = self.input_types[topic]
         resent: list[Any] = []
         for future in futures:
-            response = future.result()
+            response = future.result() if future.done() else None
             if response is None:
+                node.get_logger().warning(f"{topic}: a writer asked for what the killed node lost never answered")
                 continue
             if not response.complete:
                 node.get_logger().warning(f"{topic}: {response.reason}; the oldest of them are lost")
