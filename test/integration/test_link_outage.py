@@ -18,7 +18,13 @@ emulators stand still while cut off and restart at the ground's time.
   checks the outage contract of the calibration node: status PHASE_PAUSED
   with "link lost ...", diagnostics link_state lost then ok and
   link_outages >= 1, degraded points, a final estimate, no crash, and a
-  recorded bag with the gap in the APS telemetry.
+  recorded bag with the gap in the APS telemetry;
+- the third makes the same cut in lockstep (the clock started last, once a
+  waiter in the ground namespace has seen every writer matched, as
+  hga-campaign does): the clock holds while the spacecraft cannot answer,
+  with a WARN naming the silent nodes, DDS resends what was in flight after
+  the restore, and the pass ends on the offline campaign's samples, estimate
+  and covariance to 1e-9.
 
 Run as a script (``python test_link_outage.py probe``) this file is the
 ground-side probe: it prints what it receives as JSON lines.
@@ -30,8 +36,10 @@ import json
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rclpy", reason="needs the colcon-built environment (make test)")
@@ -85,12 +93,15 @@ def _probe_main() -> int:
 
     def on_estimate(msg: CalibrationEstimate) -> None:
         emit("estimate", stamp=stamp_to_s(msg.header.stamp), final=bool(msg.final), used=int(msg.samples_used),
-             number=int(msg.calibration_number))
+             rejected=int(msg.samples_rejected), number=int(msg.calibration_number),
+             mean=[*msg.value.z1_to_z9_rad, msg.value.z10_per_rad, msg.value.z11_dbm],
+             covariance=[float(v) for v in msg.covariance])
 
     def on_diagnostics(msg: DiagnosticArray) -> None:
         for status in msg.status:
-            if status.name == "/calibration":
-                emit("diagnostics", level=int.from_bytes(status.level, "little") if isinstance(status.level, bytes)
+            if status.name in ("/calibration", "/mission_clock"):
+                emit("diagnostics" if status.name == "/calibration" else "clock_diagnostics",
+                     level=int.from_bytes(status.level, "little") if isinstance(status.level, bytes)
                      else int(status.level), message=status.message, values={kv.key: kv.value for kv in status.values})
 
     node.create_subscription(Clock, topics.CLOCK.name, on_clock, qos_profile(topics.CLOCK.qos))
@@ -162,6 +173,21 @@ class ProbeLog:
             raise AssertionError(f"no /clock around wall time {wall_s}")
         a, b = before[-1], after[0]
         return a["sim"] + (b["sim"] - a["sim"]) * (wall_s - a["wall"]) / (b["wall"] - a["wall"])
+
+
+def _stop(nodes: list[NodeProcess], probe: ProbeLog) -> dict[str, int]:
+    """Stop the nodes one at a time, as hga-campaign stops them, then the probe; the exit codes
+    (-9: did not stop)."""
+    from hga_pointing.cli.orchestrator import STOP_ORDER
+
+    codes: dict[str, int] = {}
+    for node in sorted(nodes, key=lambda n: STOP_ORDER.index(n.name)):
+        try:
+            codes[node.name] = node.stop()
+        except AssertionError:
+            codes[node.name] = -9
+    probe.node.stop()
+    return codes
 
 
 def _start_probe(link: SegmentLink) -> ProbeLog:
@@ -276,7 +302,6 @@ def test_calibration_pauses_through_a_link_outage_and_finishes(tmp_path: Path) -
         nodes = [link.start(link.ground, name, ros_args) for name in GROUND_NODES]
         nodes += [link.start(link.spacecraft, name, ros_args) for name in SPACECRAFT_NODES]
         probe.watched += nodes
-        codes: dict[str, int] = {}
         try:
             probe.wait_for(lambda r: r["topic"] == "status" and r["phase"] == CalibrationStatus.PHASE_PATTERN
                            and r["point"] >= 2, 90.0, "pattern point 2")
@@ -295,14 +320,7 @@ def test_calibration_pauses_through_a_link_outage_and_finishes(tmp_path: Path) -
             dead = {n.name: n.log()[-2000:] for n in nodes if n.proc.poll() is not None}
             assert dead == {}, f"node(s) died during the run: {dead}"
         finally:
-            from hga_pointing.cli.orchestrator import STOP_ORDER  # one at a time, as hga-campaign stops
-
-            for node in sorted(nodes, key=lambda n: STOP_ORDER.index(n.name)):
-                try:
-                    codes[node.name] = node.stop()
-                except AssertionError:
-                    codes[node.name] = -9
-            probe.node.stop()
+            codes = _stop(nodes, probe)
     logs = {n.name: n.log() for n in nodes}
     assert codes == {name: 0 for name in (*GROUND_NODES, *SPACECRAFT_NODES)}, codes
     assert not [name for name, log in logs.items() if "Traceback" in log]
@@ -328,7 +346,93 @@ def test_calibration_pauses_through_a_link_outage_and_finishes(tmp_path: Path) -
     assert any(t < sim_cut for t in stamps) and any(t > sim_restore for t in stamps)
 
 
+def _wait_for_matches_main(required_json: str, publishers_json: str) -> int:
+    """Inside the ground namespace: wait as hga-campaign does until every writer has matched the
+    readers that need its first messages (then the test starts the clock)."""
+    import rclpy
+
+    from hga_pointing.cli.orchestrator import STARTUP_TIMEOUT_S, GraphWatcher
+    from hga_pointing.ros_env import ensure_loopback_dds
+
+    ensure_loopback_dds()
+    rclpy.init()
+    watcher = GraphWatcher()
+    try:
+        watcher.wait_for_matches({k: tuple(v) for k, v in json.loads(required_json).items()},
+                                 frozenset(json.loads(publishers_json)), STARTUP_TIMEOUT_S)
+    finally:
+        watcher.close()
+        rclpy.try_shutdown()
+    print("matched", flush=True)
+    return 0
+
+
+def test_in_lockstep_a_network_cut_holds_the_clock_and_the_pass_ends_on_the_offline_answer(tmp_path: Path) -> None:
+    """The same cut in lockstep: the clock holds while the spacecraft cannot answer (WARN on
+    /diagnostics naming the silent nodes), DDS resends what was in flight when the link came back
+    (the cut is shorter than the lease), and the pass ends on the offline campaign's samples,
+    estimate and covariance to 1e-9: the outage cost wall time, not data."""
+    from hga_msgs.msg import CalibrationStatus
+    from hga_pointing.cli.campaign import load_world
+    from hga_pointing.cli.orchestrator import graph_processes, required_subscriptions, write_params
+    from hga_pointing.estimation.campaign import run_offline
+    from hga_pointing.sequencing.actions import SequencerConfig
+
+    args = SimpleNamespace(seed=3, truth=None, schedule=None, prior=None, models=None, mission=None, faults=None,
+                           short=SHORT_POINTS, short_dwell=SHORT_DWELL_S, max_calibrations=1, speedup=SPEEDUP,
+                           free_running=False, bags=str(tmp_path / "bags"))
+    out_dir = tmp_path / "bags" / "outage"
+    out_dir.mkdir(parents=True)
+    world = load_world(args)
+    processes = graph_processes(args, world, out_dir, record=False)
+    params = tmp_path / "params.yaml"
+    write_params(processes, params)
+    ros_args = ["--ros-args", "--params-file", str(params)]
+    required = required_subscriptions(processes)
+    publishers = sorted(p.executable for p in processes)
+    with segment_link(tmp_path, lease_s=OUTAGE_LEASE_S, announce_s=ANNOUNCE_S) as link:
+        probe = _start_probe(link)
+        ground = [name for name in GROUND_NODES if name not in ("recorder", "mission_clock")]
+        nodes = [link.start(link.ground, name, ros_args) for name in ground]
+        nodes += [link.start(link.spacecraft, name, ros_args) for name in SPACECRAFT_NODES]
+        probe.watched += nodes
+        waiter = link.start(link.ground, "match_waiter", [str(THIS), "wait-matches", json.dumps(required),
+                                                          json.dumps(publishers)], executable=sys.executable)
+        try:
+            deadline = time.monotonic() + 120.0
+            while waiter.proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.2)
+            assert waiter.proc.poll() == 0 and "matched" in waiter.log(), waiter.log()[-3000:]
+            nodes.append(link.start(link.ground, "mission_clock", ros_args))
+            probe.watched.append(nodes[-1])
+            probe.wait_for(lambda r: r["topic"] == "status" and r["phase"] == CalibrationStatus.PHASE_PATTERN
+                           and r["point"] >= 2, 120.0, "pattern point 2")
+            cut_wall = link.cut()
+            held = probe.wait_for(lambda r: r["topic"] == "clock_diagnostics" and r["wall"] > cut_wall + 2.0
+                                  and "waiting for" in r["message"], 2.0 * CUT_WALL_S, "the clock holding")
+            time.sleep(max(0.0, cut_wall + CUT_WALL_S - time.time()))
+            link.restore()
+            final = probe.wait_for(lambda r: r["topic"] == "estimate" and r["final"], 180.0, "the final estimate")
+        finally:
+            codes = _stop(nodes, probe)
+            waiter.stop()
+    logs = {n.name: n.log() for n in nodes}
+    assert codes == {n.name: 0 for n in nodes}, codes
+    for name, log in logs.items():
+        assert "Traceback" not in log and "gave up" not in log, (name, log[-3000:])
+    assert held["level"] == 1 and any(n in held["message"] for n in SPACECRAFT_NODES), held
+    offline = run_offline(world, SequencerConfig(shortened_points=SHORT_POINTS, shortened_dwell_s=SHORT_DWELL_S),
+                          max_calibrations=1).results[0]
+    assert (final["used"], final["rejected"]) == (offline.samples_used, offline.samples_rejected)
+    assert offline.samples_used > 10  # 21 for seed 3 and this shortened box: the data, not the prior alone
+    np.testing.assert_allclose(final["mean"], offline.mean, rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(np.reshape(final["covariance"], (11, 11)), offline.cov, rtol=1e-9,
+                               atol=1e-9 * float(np.max(np.abs(offline.cov))))
+
+
 if __name__ == "__main__":
     if sys.argv[1:] == ["probe"]:
         sys.exit(_probe_main())
-    sys.exit(f"usage: {sys.argv[0]} probe")
+    if sys.argv[1:2] == ["wait-matches"] and len(sys.argv) == 4:
+        sys.exit(_wait_for_matches_main(sys.argv[2], sys.argv[3]))
+    sys.exit(f"usage: {sys.argv[0]} probe | wait-matches REQUIRED_JSON PUBLISHERS_JSON")
