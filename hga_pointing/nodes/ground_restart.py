@@ -21,7 +21,7 @@ node that resumes from the state file:
 
 The step the clock holds is then run as the killed node would have run it: a
 goal that node had sent in it is not sent again (the journal has it), but counted.
-Without a journal (not lockstep, or no state file) only the last step applies.
+Free-running there is no journal, and a resumed node does the third only.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ import base64
 import time
 from typing import TYPE_CHECKING, Any
 
+from action_msgs.msg import GoalStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.serialization import deserialize_message, serialize_message
 
@@ -43,10 +44,6 @@ from hga_pointing.sim.lockstep import STAMP_RESOLUTION_S
 
 if TYPE_CHECKING:
     from hga_pointing.nodes.calibration import CalibrationNode
-
-GOAL_STATUS_UNKNOWN = 0
-"""``action_msgs/GoalStatus.STATUS_UNKNOWN``: the action server holds no goal of that UUID."""
-
 
 class GroundRestart:
     """The calibration node's journal, and its continuation of a node that was killed.
@@ -299,10 +296,10 @@ class GroundRestart:
         response = future.result()
         if response is None:
             return
-        if response.status == GOAL_STATUS_UNKNOWN and fields is None:
+        if response.status == GoalStatus.STATUS_UNKNOWN and fields is None:
             node.book.goals_out.pop(token, None)  # abandoned, and the APS has forgotten it (it restarted)
             return
-        if response.status == GOAL_STATUS_UNKNOWN:
+        if response.status == GoalStatus.STATUS_UNKNOWN:
             node.get_logger().warning(f"the APS holds no goal {goal_id} ({axis}, sent before the restart): "
                                       "sent again with the same UUID")
             node.send_goal(axis, token, goal_id, fields)
