@@ -171,17 +171,16 @@ class CalibrationNode(HgaNode):
         if not self.restart.hold_input(topic, msg):
             self.take_input(topic, msg)
 
-    def take_input(self, topic: str, msg: Any) -> None:
-        """One input message: to the loop, to the journal, counted for the step (in lockstep an
-        input no newer than the newest taken of its topic, ``book.frontier``, was taken already)."""
-        if self._lockstep:
-            stamp = stamp_ns(msg.header.stamp)
-            if stamp <= self.book.frontier.get(topic, -1):
-                return
-            self.book.frontier[topic] = stamp
+    def take_input(self, topic: str, msg: Any, resent: bool = False) -> bool:
+        """One input message: to the loop, to the journal, counted for the step; False if it was
+        taken already (in lockstep: :meth:`~hga_pointing.sequencing.shell_state.ShellState.taken_already`;
+        ``resent``: resent by its writer, or held while a restarted node recovered)."""
+        if self._lockstep and self.book.taken_already(topic, stamp_ns(msg.header.stamp), int(msg.sequence), resent):
+            return False
         self._feeds[topic](msg)
         self.restart.journal_input(topic, msg)
         self.lockstep_received(topic, stamp_s(msg.header))
+        return True
 
     def _feed_nav(self, msg: Navigation) -> None:
         problem = self.loop.feed_nav(nav_record(msg))

@@ -243,7 +243,7 @@ class GroundRestart:
         it never waited for: it had joined later)."""
         taken = self.node.book.frontier.get(topic)
         if taken is not None:
-            return taken
+            return taken[0]
         current = self.node.lockstep.current if self.node.lockstep is not None else None
         return 0 if current is None else max(0, round(current.time_s * 1e9) - round(STAMP_RESOLUTION_S * 1e9))
 
@@ -268,9 +268,7 @@ class GroundRestart:
         held = self._held.pop(topic)
         taken = 0
         for msg in (*resent, *held):
-            before = node.book.frontier.get(topic, -1)
-            node.take_input(topic, msg)
-            taken += node.book.frontier.get(topic, -1) != before
+            taken += node.take_input(topic, msg, resent=True)
         if resent:
             node.get_logger().info(f"{topic}: {len(resent)} message(s) resent by its writer, {taken} taken "
                                    f"with the {len(held)} held")

@@ -29,7 +29,8 @@ class ShellState:
         results: Slew results received, waiting for the step that may see them (lockstep):
             (axis, token, success, reason).
         results_applied: results the steps have seen so far.
-        frontier: in lockstep, per input topic, the stamp (ns) of the newest message taken.
+        frontier: in lockstep, per input topic, the stamp (ns) and sequence number of the newest
+            message taken (:meth:`taken_already`).
     """
 
     session: str = field(default_factory=lambda: uuid.uuid4().hex)
@@ -39,7 +40,7 @@ class ShellState:
     goals_out: dict[int, list[Any]] = field(default_factory=dict)
     results: list[tuple[str, int, bool, str]] = field(default_factory=list)
     results_applied: int = 0
-    frontier: dict[str, int] = field(default_factory=dict)
+    frontier: dict[str, list[int]] = field(default_factory=dict)
 
     def new_token(self) -> int:
         self.next_goal_token += 1
@@ -49,6 +50,21 @@ class ShellState:
         """The UUID (hex) of this campaign's goal ``token``: the same for the node that sent it
         and for the one that replaced it, so that the APS is asked for its result, not sent it twice."""
         return uuid.uuid5(uuid.UUID(self.session), str(token)).hex
+
+    def taken_already(self, topic: str, stamp_ns: int, sequence: int, resent: bool = False) -> bool:
+        """Whether a message of ``topic`` was taken already; if not, it is taken now.
+
+        A message equal to the newest taken (the same stamp and sequence number) is that message
+        handed over again: a latched topic gives a restarted reader its last message.  A message
+        its writer resent to a restarted node, or that came while it recovered (``resent``), was
+        taken already when it is not newer.  Any other message is new, a stale one too: the
+        stream monitors judge it and say what is wrong with it."""
+        last = self.frontier.get(topic)
+        if last is not None and ((stamp_ns, sequence) == (last[0], last[1]) or (resent and stamp_ns <= last[0])):
+            return True
+        if last is None or stamp_ns > last[0]:
+            self.frontier[topic] = [stamp_ns, sequence]
+        return False
 
     def abandon(self, axes: Any) -> None:
         """The sequencer gave up the goals on ``axes`` (an APS restart, a lost result): a late
@@ -77,4 +93,4 @@ class ShellState:
                               for t, g in state["goals_out"].items()},
                    results=[(str(a), int(t), bool(ok), str(why)) for a, t, ok, why in state["results"]],
                    results_applied=int(state["results_applied"]),
-                   frontier={str(t): int(ns) for t, ns in state["frontier"].items()})
+                   frontier={str(t): [int(key[0]), int(key[1])] for t, key in state["frontier"].items()})

@@ -43,6 +43,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from hga_msgs.action import Slew  # noqa: E402
 from hga_msgs.msg import AgcMeasurement, AttitudeTelemetry, GimbalTelemetry, Navigation  # noqa: E402
 from hga_msgs.srv import JumpTo  # noqa: E402
+from hga_pointing import topics  # noqa: E402
 from hga_pointing.constants import (  # noqa: E402
     INCREMENTAL_MAX_STEPS,
     SLEW_RATE_HIGH_RAD_PER_S,
@@ -308,9 +309,9 @@ def _agc_msg(time_s: float, sequence: int, signal_dbm: float = -130.0, valid: bo
 
 
 STREAMS = {
-    "gimbal": ("_on_gimbal", "_gimbal", lambda t, s, x, flag: _gimbal_msg(t, s, x, -x, flag)),
-    "attitude": ("_on_attitude", "_attitude", lambda t, s, x, flag: _attitude_msg(t, s, x)),
-    "agc_x": ("_on_agc", "_agc_pending", lambda t, s, x, flag: _agc_msg(t, s, x, flag)),
+    "gimbal": (topics.GIMBAL_TELEMETRY.name, "_gimbal", lambda t, s, x, flag: _gimbal_msg(t, s, x, -x, flag)),
+    "attitude": (topics.ATTITUDE_TELEMETRY.name, "_attitude", lambda t, s, x, flag: _attitude_msg(t, s, x)),
+    "agc_x": (topics.AGC_X.name, "_agc_pending", lambda t, s, x, flag: _agc_msg(t, s, x, flag)),
 }
 
 
@@ -349,14 +350,14 @@ def test_pass_inputs_never_raise_and_a_dropped_sample_changes_no_buffer(ros, inp
 def _feed_pass(calibration: Any, inputs: list[tuple[str, float, int, float, bool]]) -> None:
     start_s = _open_pass(calibration)
     for name, offset_s, sequence, value, flag in inputs:
-        callback, buffer_name, make = STREAMS[name]
+        topic, buffer_name, make = STREAMS[name]
         time_s = start_s + offset_s
         if not -2**31 < time_s < 2**31 - 1:
             continue
         monitor = calibration.loop.current.monitors[name]
         buffer_before = list(getattr(calibration.loop.current, buffer_name))
         dropped_before, received_before = monitor.dropped, monitor.received
-        getattr(calibration, callback)(make(time_s, sequence, value, flag))
+        calibration._on_input(topic, make(time_s, sequence, value, flag))
         calibration.loop.take_inputs(math.inf)  # what the next tick does first
         if monitor.dropped > dropped_before:
             assert monitor.last_problem.strip()
@@ -385,7 +386,7 @@ def test_calibration_takes_any_navigation_message_without_raising(ros, values, s
     with _fresh_calibration() as calibration:
         start_s = _open_pass(calibration) if open_pass else 1.6e6
         for i, (a, b, c) in enumerate(values):
-            calibration._on_nav(_nav_msg(start_s + i, sequence, a, b, c, days))
+            calibration._on_input(topics.NAVIGATION.name, _nav_msg(start_s + i, sequence, a, b, c, days))
             calibration.loop.take_inputs(math.inf)
         if open_pass:
             assert all(k.strip() for k in calibration.loop.current.rejections)
@@ -395,9 +396,10 @@ def test_calibration_takes_any_navigation_message_without_raising(ros, values, s
 def test_a_stale_gimbal_sample_does_not_replace_the_current_one(ros) -> None:
     with _fresh_calibration() as calibration:
         start_s = _open_pass(calibration)
-        calibration._on_gimbal(_gimbal_msg(start_s + 10.0, 10, 0.1, -0.2))
+        calibration._on_input(topics.GIMBAL_TELEMETRY.name, _gimbal_msg(start_s + 10.0, 10, 0.1, -0.2))
         calibration.loop.take_inputs(math.inf)  # a tick between the two (one tick sorts by stamp)
-        calibration._on_gimbal(_gimbal_msg(start_s + 5.0, 5, 2.5, 2.5))  # older: the pass drops it
+        # Older: the pass drops it.
+        calibration._on_input(topics.GIMBAL_TELEMETRY.name, _gimbal_msg(start_s + 5.0, 5, 2.5, 2.5))
         calibration.loop.take_inputs(math.inf)
         assert calibration.loop.current.monitors["gimbal"].dropped == 1
         assert calibration.loop.last_gimbal.time_s == start_s + 10.0
@@ -406,9 +408,9 @@ def test_a_stale_gimbal_sample_does_not_replace_the_current_one(ros) -> None:
 def test_a_dropped_agc_sample_does_not_move_the_agc_frontier(ros) -> None:
     with _fresh_calibration() as calibration:
         start_s = _open_pass(calibration)
-        calibration._on_agc(_agc_msg(start_s + 10.0, 2))
+        calibration._on_input(topics.AGC_X.name, _agc_msg(start_s + 10.0, 2))
         calibration.loop.take_inputs(math.inf)  # a tick between the two (one tick sorts by stamp)
-        calibration._on_agc(_agc_msg(start_s + 1e7, 2))  # the same sequence again: dropped
+        calibration._on_input(topics.AGC_X.name, _agc_msg(start_s + 1e7, 2))  # the same sequence again: dropped
         calibration.loop.take_inputs(math.inf)
         assert calibration.loop.current.monitors["agc_x"].dropped == 1
         assert calibration.loop.last_agc_s == start_s + 10.0
@@ -420,7 +422,7 @@ def test_a_non_finite_navigation_message_is_not_kept(ros) -> None:
     with _fresh_calibration() as calibration:
         good = TrueNavigation(WorldConfig.load()).record(1.6e6)
         calibration.loop.nav = good
-        calibration._on_nav(_nav_msg(1.6e6 + 10.0, 3, math.nan, 1e11, -130.0, math.nan))
+        calibration._on_input(topics.NAVIGATION.name, _nav_msg(1.6e6 + 10.0, 3, math.nan, 1e11, -130.0, math.nan))
         calibration.loop.take_inputs(math.inf)
         assert calibration.loop.nav is good
 
@@ -428,9 +430,10 @@ def test_a_non_finite_navigation_message_is_not_kept(ros) -> None:
 def test_a_restarted_gimbal_stream_with_an_older_stamp_does_not_raise(ros) -> None:
     with _fresh_calibration() as calibration:
         start_s = _open_pass(calibration)
-        calibration._on_gimbal(_gimbal_msg(start_s + 100.0, 10, moving=True))
+        calibration._on_input(topics.GIMBAL_TELEMETRY.name, _gimbal_msg(start_s + 100.0, 10, moving=True))
         calibration.loop.take_inputs(math.inf)  # a tick between the two (one tick sorts by stamp)
-        calibration._on_gimbal(_gimbal_msg(start_s + 50.0, 1, moving=False))  # restart, older stamp
+        # A restart, with an older stamp.
+        calibration._on_input(topics.GIMBAL_TELEMETRY.name, _gimbal_msg(start_s + 50.0, 1, moving=False))
         calibration.loop.take_inputs(math.inf)
         assert calibration.loop.current.rejections["stale gimbal telemetry"] == 1
 

@@ -16,7 +16,7 @@ def test_the_bookkeeping_comes_back_from_the_state_file_as_it_was() -> None:
     book.goals_out[first] = ["boom", book.goal_uuid(first), {"axis": 0, "mode": 1, "steps": 4}]
     book.results.append(("dish", 7, False, "out of range"))
     book.results_applied, book.sequence["estimate"] = 3, 12
-    book.frontier["/ground/agc/x_band"] = 1_641_489_000_000_000
+    book.frontier["/ground/agc/x_band"] = [1_641_489_000_000_000, 17]
     again = ShellState.from_dict(json.loads(json.dumps(book.to_dict())))
     assert again == book
     # The same goal gets the same UUID in the restarted node; another token or campaign, another.
@@ -46,3 +46,16 @@ def test_an_abandoned_goal_is_kept_for_its_result_but_never_sent_again() -> None
     assert book.goal_tokens == {"dish": dish}
     assert book.goals_out[boom][2] is None and book.goals_out[dish][2] == {"axis": 1}
     assert ShellState.from_dict(json.loads(json.dumps(book.to_dict()))) == book
+
+
+def test_a_message_handed_over_again_or_resent_is_taken_once_and_a_stale_one_goes_on_to_the_checks() -> None:
+    book, agc = ShellState(), "/ground/agc/x_band"
+    assert not book.taken_already(agc, 100, 1)
+    assert book.taken_already(agc, 100, 1)  # the same message again (a latched topic's last one)
+    assert not book.taken_already(agc, 200, 2)
+    # Stale or repeated sequences are new messages: the stream monitors judge them, not this.
+    assert not book.taken_already(agc, 150, 9) and not book.taken_already(agc, 300, 2)
+    assert book.frontier[agc] == [300, 2]
+    # Resent to a restarted node (or held while it recovers): taken already unless newer.
+    assert book.taken_already(agc, 300, 2, resent=True) and book.taken_already(agc, 250, 3, resent=True)
+    assert not book.taken_already(agc, 400, 4, resent=True)
