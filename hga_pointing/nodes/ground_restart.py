@@ -27,6 +27,7 @@ Free-running there is no journal, and a resumed node does the third only.
 from __future__ import annotations
 
 import base64
+import math
 import time
 from typing import TYPE_CHECKING, Any
 
@@ -38,12 +39,17 @@ from hga_msgs.action import Slew
 from hga_msgs.srv import Resend
 from hga_pointing import topics
 from hga_pointing.errors import HgaError
-from hga_pointing.nodes.common import LOST_MESSAGE_WAIT_S
+from hga_pointing.nodes.common import LOST_MESSAGE_WAIT_S, MATCH_SETTLE_S
 from hga_pointing.sequencing.journal import Journal, read_journal
 from hga_pointing.sim.lockstep import STAMP_RESOLUTION_S
 
 if TYPE_CHECKING:
     from hga_pointing.nodes.calibration import CalibrationNode
+
+ASK_AGAIN_S = 3.0
+"""Wall seconds after which a resend or result request not yet answered is sent again (the
+answers are the same; a second one is ignored)."""
+
 
 class GroundRestart:
     """The calibration node's journal, and its continuation of a node that was killed.
@@ -66,13 +72,16 @@ class GroundRestart:
         found no APS server).  The step runs again and meets them (:meth:`goal_again`)."""
         self._held: dict[str, list[Any]] | None = None
         """While recovering, the live input messages held per topic not recovered yet."""
-        self._asked: dict[str, list[Any]] = {}
+        self._asked: dict[str, tuple[float, list[Any]]] = {}
+        """Per input topic, when its writers were last asked (wall, monotonic s) and their answers."""
         self._since_s = 0.0
         self._timer: Any = None
         self._results_client: Any = None
         self._inherited: set[int] = set()
         """The goals in flight when the killed node died (asked for their results once)."""
-        self._results_asked: set[int] = set()
+        self._results_asked: dict[int, float] = {}
+        """When (wall, monotonic s) each inherited goal's result was last asked for."""
+        self._ready_since: dict[int, float] = {}
         state_path = node.state_path
         self.path = (state_path.with_name(state_path.name + ".journal")
                      if state_path is not None and node.lockstep is not None else None)
@@ -207,29 +216,43 @@ class GroundRestart:
             return True
         return False
 
+    def _settled(self, client: Any) -> bool:
+        """The service has been ready for :data:`MATCH_SETTLE_S`: a request sent sooner can be lost,
+        the server's side of the match coming a little after the client's."""
+        if not client.service_is_ready():
+            self._ready_since.pop(id(client), None)
+            return False
+        since = self._ready_since.setdefault(id(client), time.monotonic())
+        return time.monotonic() - since >= MATCH_SETTLE_S
+
     def _recover(self) -> None:
-        """Ask each input's writers for what the killed node lost, and each goal's result."""
+        """Ask each input's writers for what the killed node lost, and each goal's result; ask again
+        what has not been answered after :data:`ASK_AGAIN_S` (a request can be lost to discovery)."""
         node = self.node
         self._ask_results()
         if self._held is None:
             if not self._unanswered():
                 node.destroy_timer(self._timer)
             return
-        waited_s = time.monotonic() - self._since_s
-        for topic in [t for t in self._held if t not in self._asked]:
+        now = time.monotonic()
+        waited_s = now - self._since_s
+        for topic in list(self._held):
+            asked = self._asked.get(topic)
+            if asked is not None and (not asked[1] or all(f.done() for f in asked[1]) or now - asked[0] < ASK_AGAIN_S):
+                continue
             me = (node.get_namespace(), node.get_name())
             writers = [i for i in node.get_publishers_info_by_topic(topic) if (i.node_namespace, i.node_name) != me]
             clients = [node.resend_client(f"{i.node_namespace.rstrip('/')}/{i.node_name}/resend") for i in writers]
-            if writers and all(c.service_is_ready() for c in clients):
+            if writers and all(self._settled(c) for c in clients):
                 request = Resend.Request(topic=topic)
                 request.after.sec, request.after.nanosec = divmod(self._after_ns(topic), 1_000_000_000)
-                self._asked[topic] = [c.call_async(request) for c in clients]
-            elif waited_s > LOST_MESSAGE_WAIT_S:
+                self._asked[topic] = (now, [c.call_async(request) for c in clients])
+            elif waited_s > LOST_MESSAGE_WAIT_S and asked is None:
                 node.get_logger().warning(
                     f"{topic}: no writer of it answered {'~/resend' if writers else '(none found)'} within "
                     f"{LOST_MESSAGE_WAIT_S:g} s (wall); what the killed node had not journaled of it is lost")
-                self._asked[topic] = []
-        for topic, futures in list(self._asked.items()):
+                self._asked[topic] = (now, [])
+        for topic, (_, futures) in list(self._asked.items()):
             if topic in self._held and (all(f.done() for f in futures) or waited_s > 2.0 * LOST_MESSAGE_WAIT_S):
                 self._take_resent(topic, futures)
         if not self._held:
@@ -274,17 +297,20 @@ class GroundRestart:
                                    f"with the {len(held)} held")
 
     def _unanswered(self) -> dict[int, list[Any]]:
-        return {t: g for t, g in self.node.book.goals_out.items()
-                if t in self._inherited and t not in self._results_asked}
+        """The goals in flight at the kill whose result has not come yet."""
+        return {t: g for t, g in self.node.book.goals_out.items() if t in self._inherited}
 
     def _ask_results(self) -> None:
         client = self._results_client
-        if client is None or not self._unanswered() or not client.service_is_ready():
+        if client is None or not self._unanswered() or not self._settled(client):
             return
+        now = time.monotonic()
         for token, (axis, goal_id, fields) in self._unanswered().items():
+            if now - self._results_asked.get(token, -math.inf) < ASK_AGAIN_S:
+                continue
             request = Slew.Impl.GetResultService.Request()
             request.goal_id.uuid = list(bytes.fromhex(goal_id))
-            self._results_asked.add(token)
+            self._results_asked[token] = now
             client.call_async(request).add_done_callback(
                 lambda f, axis=axis, token=token, goal_id=goal_id, fields=fields:
                 self._result(f, axis, token, goal_id, fields))
@@ -292,14 +318,15 @@ class GroundRestart:
     def _result(self, future: Any, axis: str, token: int, goal_id: str, fields: dict[str, Any] | None) -> None:
         node = self.node
         response = future.result()
-        if response is None:
-            return
+        if response is None or token not in self._inherited or token not in node.book.goals_out:
+            return  # answered already (the request was sent again), or sent again itself
         if response.status == GoalStatus.STATUS_UNKNOWN and fields is None:
             node.book.goals_out.pop(token, None)  # abandoned, and the APS has forgotten it (it restarted)
             return
         if response.status == GoalStatus.STATUS_UNKNOWN:
             node.get_logger().warning(f"the APS holds no goal {goal_id} ({axis}, sent before the restart): "
                                       "sent again with the same UUID")
+            self._inherited.discard(token)  # its result now comes to the action client
             node.send_goal(axis, token, goal_id, fields)
             return
         node.get_logger().info(f"result of goal {goal_id} ({axis}, sent before the restart) asked and received")
