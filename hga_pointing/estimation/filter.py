@@ -2,13 +2,15 @@
 
 Each AGC sample is a scalar measurement, linearised "at the most updated
 values of parameters" (Eq. 13): an extended Kalman filter on z (SI units,
-:mod:`hga_pointing.model.error_model`), filterpy's Joseph-form update or a
-plain-numpy twin (:func:`numpy_update`), with an optional iterated update.
+:mod:`hga_pointing.model.error_model`), with an optional iterated update.
+The Joseph-form update is :func:`numpy_update` by default, a plain-numpy
+twin of filterpy's ``ExtendedKalmanFilter.update`` that gives the same bits
+(tests hold them equal), or filterpy's own (``backend="filterpy"``).
 Between calibrations the posterior is the next prior except z11, re-centred
 at the predicted link level (Section V,
 :meth:`CalibrationFilter.next_calibration`); the flip-flop reset is a choice,
 :class:`ResetPolicy`.  One class, the filter and its state, is most of the
-module's 690 lines.
+module.
 
 Design notes: docs/design.md, "estimation/filter.py: the Kalman filter".
 """
@@ -22,7 +24,6 @@ from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 from numpy.typing import ArrayLike, NDArray
 
 from hga_pointing.config import ResetPolicy
@@ -123,7 +124,13 @@ def _map_cost(
 def numpy_update(
     x: FloatArray, P: FloatArray, h: float, H: FloatArray, y: float, R: float
 ) -> tuple[FloatArray, FloatArray]:
-    """One scalar EKF update in plain numpy, Joseph form (same algebra as filterpy).
+    """One scalar EKF update in plain numpy, Joseph form: filterpy's
+    ``ExtendedKalmanFilter.update`` (filterpy 2.0.0, ``kalman/EKF.py``) for one
+    measurement, with its products taken in the same order, so the same bits:
+    ``K = P H' S^-1``, ``x + K y``, ``(I - K H) P (I - K H)' + (K R) K'``.
+    It skips what that method does besides (a 1x1 matrix inverse, copies of
+    z and of the Jacobian functions' results), 1.5x its rate, and needs no
+    import of filterpy, whose package imports ``scipy.stats``.
 
     Args:
         x: prior state (n,).
@@ -142,7 +149,7 @@ def numpy_update(
     gain = pht * (1.0 / innovation_variance)
     x_post = x + gain * (y - h)
     i_kh = np.eye(x.shape[0]) - np.outer(gain, H)
-    p_post = i_kh @ P @ i_kh.T + R * np.outer(gain, gain)
+    p_post = i_kh @ P @ i_kh.T + np.outer(gain * R, gain)
     return x_post, p_post
 
 
@@ -233,7 +240,8 @@ class CalibrationFilter:
             sigma of sqrt(HPH' + R) (config/models.yaml, ``filter.gate_sigma``).
         process_noise_rate: optional (11,) random-walk variances per second
             (SI^2/s), default all zero (constant parameters).
-        backend: ``"filterpy"`` (default) or ``"numpy"``.
+        backend: ``"numpy"`` (default, :func:`numpy_update`) or ``"filterpy"``
+            (its ``ExtendedKalmanFilter``, imported only then); the same bits.
         alpha_x_rad: clock angle of the spacecraft +X axis.
 
     Raises:
@@ -249,7 +257,7 @@ class CalibrationFilter:
         noise_sigma_db: float,
         gate_sigma: float,
         process_noise_rate: ArrayLike | None = None,
-        backend: Backend | str = Backend.FILTERPY,
+        backend: Backend | str = Backend.NUMPY,
         alpha_x_rad: float = ALPHA_X_RAD,
     ) -> None:
         if not (math.isfinite(noise_sigma_db) and noise_sigma_db > 0.0):
@@ -273,8 +281,12 @@ class CalibrationFilter:
         self._P = _as_covariance(prior_cov, "prior_cov")
         if self._x[Z10] <= 0.0:
             raise ConfigError(f"prior_mean z10 (k2) must be positive, got {self._x[Z10]}")
-        self._ekf = ExtendedKalmanFilter(dim_x=N_PARAMS, dim_z=1)
-        self._ekf.R = np.array([[self.noise_variance_db2]])
+        self._ekf: Any = None
+        if self._backend is Backend.FILTERPY:
+            from filterpy.kalman import ExtendedKalmanFilter  # imports scipy.stats: only when chosen
+
+            self._ekf = ExtendedKalmanFilter(dim_x=N_PARAMS, dim_z=1)
+            self._ekf.R = np.array([[self.noise_variance_db2]])
         self.last_time_s: float | None = None
         self.reset_statistics()
 

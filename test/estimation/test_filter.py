@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from filterpy.kalman import ExtendedKalmanFilter
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.stats import chi2
 
 from hga_pointing.constants import MRAD, Z11_PRIOR_VARIANCE_DBM2
@@ -31,6 +36,7 @@ from hga_pointing.model.frames import HgaMounting
 from hga_pointing.model.pointing import a_to_n, boresight_in_n
 from hga_pointing.sim.world import WorldConfig
 
+REPO_ROOT = Path(__file__).resolve().parents[2]
 MOUNTING = HgaMounting(clock_alpha_rad=np.radians(30.0), cone_beta_rad=np.radians(100.0))
 BETA_S_RAD = np.radians(95.0)
 SHIPPED_GATE_SIGMA = WorldConfig.load(seed=0).models.filter.gate_sigma
@@ -96,33 +102,54 @@ def small_prior_filter(**kwargs) -> CalibrationFilter:
     return _kf(PRIOR_MEAN, np.diag(SMALL_PRIOR_SIGMA**2), **kwargs)
 
 
-def test_numpy_update_equals_filterpy_update_to_1e12() -> None:
-    rng = np.random.default_rng(3)
-    for _ in range(20):
-        root = rng.normal(size=(11, 11)) * np.r_[[1e-3] * 9, 1e-2, 1.0]
-        cov = root @ root.T + np.eye(11) * 1e-8
-        x = rng.normal(size=11)
-        jac = rng.normal(size=11) * np.r_[[300.0] * 9, 0.05, 1.0]
-        prediction, measured, noise_var = -130.2, -129.7, 0.03
-        ekf = ExtendedKalmanFilter(dim_x=11, dim_z=1)
-        ekf.x, ekf.P, ekf.R = x.copy(), cov.copy(), np.array([[noise_var]])
-        ekf.update(np.array([measured]), lambda _x, jac=jac: jac.reshape(1, 11),
-                   lambda _x, prediction=prediction: np.array([prediction]))
-        x_np, p_np = numpy_update(x, cov, prediction, jac, measured, noise_var)
-        np.testing.assert_allclose(x_np, ekf.x, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(p_np, ekf.P, rtol=1e-12, atol=1e-12 * np.max(np.abs(cov)))
+@settings(max_examples=300, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), cov_scale=st.floats(-8.0, 0.0), jac_scale=st.floats(-2.0, 3.0),
+       noise_var=st.floats(1.0e-3, 10.0))
+def test_numpy_update_gives_filterpy_update_bit_for_bit(seed: int, cov_scale: float, jac_scale: float,
+                                                         noise_var: float) -> None:
+    """The default backend is filterpy's Joseph-form update with the same products in the same
+    order: not close to it, equal to it."""
+    rng = np.random.default_rng(seed)
+    root = rng.normal(size=(11, 11)) * np.r_[[1e-3] * 9, 1e-2, 1.0]
+    cov = (root @ root.T + np.eye(11) * 1e-8) * 10.0**cov_scale
+    x = rng.normal(size=11)
+    jac = rng.normal(size=11) * np.r_[[300.0] * 9, 0.05, 1.0] * 10.0**jac_scale
+    prediction, measured = -130.0 + rng.normal(), -130.0 + rng.normal()
+    ekf = ExtendedKalmanFilter(dim_x=11, dim_z=1)
+    ekf.x, ekf.P = x.copy(), cov.copy()
+    ekf.update(np.array([measured]), lambda _x: jac.reshape(1, 11), lambda _x: np.array([prediction]),
+               R=np.array([[noise_var]]))
+    x_np, p_np = numpy_update(x, cov, prediction, jac, measured, noise_var)
+    np.testing.assert_array_equal(x_np, ekf.x)
+    np.testing.assert_array_equal(p_np, ekf.P)
 
 
-def test_backends_give_the_same_calibration() -> None:
+def test_backends_give_the_same_calibration_to_the_last_bit() -> None:
     rng = np.random.default_rng(5)
     z_true = PRIOR_MEAN + SMALL_PRIOR_SIGMA * rng.normal(size=11)
     observations = synthetic_calibration(z_true, rng, samples_per_point=10)
-    with_filterpy, with_numpy = small_prior_filter(), small_prior_filter(backend="numpy")
-    with_filterpy.process(observations)
-    with_numpy.process(observations)
-    assert with_filterpy.backend is Backend.FILTERPY
-    np.testing.assert_allclose(with_numpy.x, with_filterpy.x, rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(with_numpy.P, with_filterpy.P, rtol=1e-9, atol=1e-20)
+    with_numpy, with_filterpy = small_prior_filter(), small_prior_filter(backend="filterpy")
+    results_numpy = with_numpy.process(observations)
+    results_filterpy = with_filterpy.process(observations)
+    assert (with_numpy.backend, with_filterpy.backend) == (Backend.NUMPY, Backend.FILTERPY)
+    np.testing.assert_array_equal(with_numpy.x, with_filterpy.x)
+    np.testing.assert_array_equal(with_numpy.P, with_filterpy.P)
+    assert results_numpy == results_filterpy
+    assert with_numpy.n_accepted > 0
+
+
+def test_the_default_filter_does_not_import_filterpy_or_scipy_stats() -> None:
+    """filterpy's package imports scipy.stats, most of a reduction tool's start-up; the default
+    backend needs neither."""
+    probe = ("import sys, numpy as np; from hga_pointing.estimation.filter import CalibrationFilter; "
+             "from hga_pointing.estimation import campaign, reduction, ground; "
+             "from hga_pointing.model.frames import HgaMounting; "
+             "CalibrationFilter(HgaMounting(0.5, 1.7), [0.0] * 9 + [1.0, -130.0], np.eye(11), "
+             "noise_sigma_db=0.1, gate_sigma=5.0); "
+             "print(sorted(m for m in ('filterpy', 'scipy.stats') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", probe], cwd=REPO_ROOT, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
 
 
 def test_update_and_process_agree() -> None:
