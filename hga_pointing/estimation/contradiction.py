@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import chdtrc
 
 from hga_pointing.model.error_model import PARAMETER_NAMES
 
@@ -56,8 +57,9 @@ class ShiftTest:
 
 def shift_test(prior_mean: NDArray[np.float64], prior_cov: NDArray[np.float64],
                mean: NDArray[np.float64], cov: NDArray[np.float64]) -> ShiftTest:
-    """T over the observed directions, its degrees of freedom and its chi-square tail probability."""
-    from scipy import stats
+    """T over the observed directions, its degrees of freedom and its chi-square tail probability
+    (``scipy.special.chdtrc``, the function ``scipy.stats.chi2.sf`` evaluates, without importing
+    ``scipy.stats``: a third of a reduction tool's start-up)."""
 
     sigma = np.sqrt(np.diag(prior_cov))
     scale = np.outer(sigma, sigma)
@@ -70,7 +72,7 @@ def shift_test(prior_mean: NDArray[np.float64], prior_cov: NDArray[np.float64],
     components = vectors[:, observed].T @ (inverse @ whitened)
     chi2 = float(np.sum(components**2 / fractions[observed]))
     dof = int(np.count_nonzero(observed))
-    p_value = float(stats.chi2.sf(chi2, dof)) if dof else 1.0
+    p_value = float(chdtrc(dof, chi2)) if dof else 1.0
     return ShiftTest(chi2, dof, p_value, whitened)
 
 

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from hga_pointing.errors import HgaError
 
@@ -157,6 +156,8 @@ def solve_lambert(
         z_lo *= 2.0
         if z_lo < -1.0e5:
             raise LambertError("solve_lambert: could not bracket the hyperbolic root")
+    from scipy.optimize import brentq  # here: the reduction tools import this module, never solve
+
     z = float(brentq(time_residual, z_lo, z_hi, xtol=1.0e-14, rtol=1.0e-15, maxiter=500))
     y = y_of_z(z)
     f = 1.0 - y / r1_norm
