@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import math
 import shutil
+import subprocess
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -373,3 +375,14 @@ def test_a_reduction_leaves_the_callers_collector_as_it_was(recorded: Recorded) 
     before = gc.get_threshold()
     reduce_source(PASS_BAG, recorded.world, recorded.settings, jobs=1)
     assert gc.get_threshold() == before and gc.get_freeze_count() == 0
+
+
+def test_a_reduction_imports_neither_filterpy_nor_scipy_stats() -> None:
+    """Importing filterpy's package (it imports scipy.stats) was most of hga-reduce's start-up; the
+    default filter and the pass verdicts need neither, nor the Lambert solver's scipy.optimize."""
+    probe = ("import sys; from hga_pointing.cli.reduce import main; "
+             f"code = main([{str(EXAMPLE)!r}, '--jobs', '1', '--check']); "
+             "print(code, sorted(m for m in ('filterpy', 'scipy.stats', 'scipy.optimize') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "0 []"
