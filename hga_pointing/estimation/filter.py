@@ -148,9 +148,14 @@ def numpy_update(
     innovation_variance = H @ pht + R
     gain = pht * (1.0 / innovation_variance)
     x_post = x + gain * (y - h)
-    i_kh = np.eye(x.shape[0]) - np.outer(gain, H)
-    p_post = i_kh @ P @ i_kh.T + np.outer(gain * R, gain)
+    # a[:, None] * b is np.outer(a, b) (one product per entry) without its argument handling.
+    i_kh = (_IDENTITY if x.shape[0] == N_PARAMS else np.eye(x.shape[0])) - gain[:, None] * H
+    p_post = i_kh @ P @ i_kh.T + (gain * R)[:, None] * gain
     return x_post, p_post
+
+
+_IDENTITY = np.eye(N_PARAMS)
+_IDENTITY.flags.writeable = False
 
 
 def _as_vector(values: ArrayLike, what: str) -> FloatArray:
@@ -494,7 +499,7 @@ class CalibrationFilter:
 
     def _propagate(self, time_s: float) -> None:
         """Add the random-walk process noise for the time since the last sample."""
-        if self.last_time_s is not None and np.any(self.process_noise_rate > 0.0):
+        if self.last_time_s is not None and self.process_noise_rate.any():  # every rate is >= 0
             elapsed_s = time_s - self.last_time_s
             if elapsed_s < 0.0:
                 raise MeasurementError(

@@ -46,7 +46,14 @@ from hga_pointing.constants import (
 )
 from hga_pointing.errors import MeasurementError
 from hga_pointing.model.actuator import quantise
-from hga_pointing.model.error_model import N_GEOMETRIC, N_PARAMS, Z10, Z11, epsilon_matrix, error_vector_matrices
+from hga_pointing.model.error_model import (
+    N_GEOMETRIC,
+    N_PARAMS,
+    Z10,
+    Z11,
+    epsilon_matrix,
+    error_vector_matrices_batch,
+)
 from hga_pointing.model.frames import HgaMounting, frame_chain, rot
 from hga_pointing.model.pattern import (
     gain_k2_sensitivity_db_rad,
@@ -213,13 +220,6 @@ def _rot_batch(angles_rad: FloatArray, axis: int) -> FloatArray:
     return out
 
 
-def _error_maps_batch(beta_s_rad: FloatArray, alpha_x_rad: float) -> tuple[FloatArray, ...]:
-    """error_vector_matrices for every beta_s, computed once per distinct value."""
-    distinct, inverse = np.unique(beta_s_rad, return_inverse=True)
-    per_value = [error_vector_matrices(float(b), alpha_x_rad) for b in distinct]
-    return tuple(np.stack([maps[i] for maps in per_value])[inverse] for i in range(5))
-
-
 def geometry_batch(
     observations: Sequence[Observation], mounting: HgaMounting, alpha_x_rad: float = ALPHA_X_RAD
 ) -> MeasurementGeometry:
@@ -256,7 +256,7 @@ def geometry_from_columns(
     t52 = t53 @ t32
     t51 = t52 @ t21
     xi0 = np.einsum("nij,nj->ni", t51 @ t10, earth)
-    l1, l2, l3, l4, l5 = _error_maps_batch(beta_s, alpha_x_rad)
+    l1, l2, l3, l4, l5 = error_vector_matrices_batch(beta_s, alpha_x_rad)
     m_matrix = t51 @ l1 + t52 @ l2 + t53 @ l3 + t54 @ l4 + l5
     return MeasurementGeometry(xi0=xi0, xi_jacobian=_skew_cross(xi0) @ m_matrix)
 

@@ -121,24 +121,49 @@ def error_vector_matrices(
             determination; must not be a multiple of pi (cot diverges).
         alpha_x_rad: clock angle of the spacecraft +X axis.
     """
+    l1, l2, l3, l4, l5 = (m.copy() for m in _CONSTANT_MAPS)
+    l1[2, 0], l1[2, 1] = _e1_z_row(beta_s_rad, alpha_x_rad)
+    return l1, l2, l3, l4, l5
+
+
+def error_vector_matrices_batch(
+    beta_s_rad: NDArray[np.float64], alpha_x_rad: float = ALPHA_X_RAD
+) -> tuple[NDArray[np.float64], ...]:
+    """:func:`error_vector_matrices` for n cone angles, each map stacked (n, 3, 9).
+
+    The two entries that depend on beta_s are worked out once per distinct value, with the
+    same scalar expressions as one call of :func:`error_vector_matrices`: the same bits.
+    """
+    beta = np.asarray(beta_s_rad, dtype=np.float64)
+    distinct, inverse = np.unique(beta, return_inverse=True)
+    rows = np.array([_e1_z_row(float(b), alpha_x_rad) for b in distinct]).reshape(len(distinct), 2)
+    maps = tuple(np.broadcast_to(m, (beta.size, 3, N_GEOMETRIC)).copy() for m in _CONSTANT_MAPS)
+    maps[0][:, 2, 0:2] = rows[inverse.reshape(-1)]
+    return maps
+
+
+def _e1_z_row(beta_s_rad: float, alpha_x_rad: float) -> tuple[float, float]:
+    """The z1 and z2 coefficients of e1's third component (Eq. 7)."""
     cot_b = np.cos(beta_s_rad) / np.sin(beta_s_rad)
-    l1 = np.zeros((3, N_GEOMETRIC))
-    l1[0, 0] = 1.0
-    l1[1, 1] = 1.0
-    l1[2, 2] = 1.0
-    l1[2, 0] = np.cos(alpha_x_rad) * cot_b
-    l1[2, 1] = -np.sin(alpha_x_rad) * cot_b
-    l2 = np.zeros((3, N_GEOMETRIC))
+    return np.cos(alpha_x_rad) * cot_b, -np.sin(alpha_x_rad) * cot_b
+
+
+def _constant_maps() -> tuple[NDArray[np.float64], ...]:
+    """The maps of Eqs. 7-11 with e1's beta_s terms left at zero."""
+    l1, l2, l3, l4, l5 = (np.zeros((3, N_GEOMETRIC)) for _ in range(5))
+    l1[0, 0] = l1[1, 1] = l1[2, 2] = 1.0
     l2[2, 3] = 1.0
-    l3 = np.zeros((3, N_GEOMETRIC))
     l3[1, 4] = 1.0
-    l4 = np.zeros((3, N_GEOMETRIC))
     l4[0, 6] = 1.0
     l4[2, 5] = 1.0
-    l5 = np.zeros((3, N_GEOMETRIC))
     l5[0, 7] = 1.0
     l5[1, 8] = 1.0
+    for m in (l1, l2, l3, l4, l5):
+        m.flags.writeable = False
     return l1, l2, l3, l4, l5
+
+
+_CONSTANT_MAPS = _constant_maps()
 
 
 def epsilon_matrix(

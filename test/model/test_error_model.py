@@ -24,6 +24,7 @@ from hga_pointing.model.error_model import (
     epsilon,
     epsilon_matrix,
     error_vector_matrices,
+    error_vector_matrices_batch,
     from_table_units,
     skew_e,
     to_table_units,
@@ -48,6 +49,18 @@ def test_eq7_couples_the_roll_null_through_cot_beta_s() -> None:
     np.testing.assert_allclose(l1 @ z, [1.0, 2.0, 3.0 + 0.5 * 1.0 + math.sqrt(3.0) / 2.0 * 2.0], atol=1e-15)
     l1_90 = error_vector_matrices(math.pi / 2.0)[0]  # cot 90 deg = 0: no coupling
     np.testing.assert_allclose(l1_90 @ z, [1.0, 2.0, 3.0], atol=1e-15)
+
+
+@given(st.lists(st.sampled_from([0.3, 1.2, 1.65, 1.6580627893946132, 2.9, -1.1]) | st.floats(0.05, 3.1),
+                min_size=1, max_size=12), st.floats(-math.pi, math.pi))
+def test_the_batch_maps_are_the_single_ones_bit_for_bit(betas: list[float], alpha_x_rad: float) -> None:
+    """Stacked for n cone angles (repeats among them), each (3, 9) map is the one a single call
+    gives: the batch geometry and the per-sample geometry see the same numbers."""
+    batch = error_vector_matrices_batch(np.array(betas), alpha_x_rad)
+    for k, beta in enumerate(betas):
+        for stacked, single in zip(batch, error_vector_matrices(beta, alpha_x_rad), strict=True):
+            np.testing.assert_array_equal(stacked[k], single)
+    assert all(m.shape == (len(betas), 3, N_GEOMETRIC) and m.flags.c_contiguous for m in batch)
 
 
 def test_eqs_8_to_11_put_each_parameter_on_its_axis() -> None:
