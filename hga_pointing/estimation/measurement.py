@@ -28,7 +28,9 @@ Noise n: 0.14 dB antenna noise and 0.1 dB pattern-model residual, both 1 sigma
 
 from __future__ import annotations
 
+import functools
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import cast
@@ -67,6 +69,40 @@ FloatArray = NDArray[np.float64]
 
 MEASUREMENT_NOISE_SIGMA_DB = math.hypot(ANTENNA_NOISE_DB, PATTERN_MODEL_RESIDUAL_DB)
 """1-sigma of n(t): sqrt(0.14^2 + 0.1^2) = 0.172 dB (Section III)."""
+
+
+_NUMBER_FIELDS = ("time_s", "signal_dbm", "boom_rad", "dish_rad", "pitch_rad", "yaw_rad", "roll_rad", "beta_s_rad",
+                  "backlash_offset_boom_rad", "backlash_offset_dish_rad", "extra_variance_db2", "pitch_sigma_rad",
+                  "yaw_sigma_rad", "roll_sigma_rad")
+"""The scalar fields of :class:`Observation` that must be finite, in the order they are checked."""
+
+
+_EARTH_BYTES = struct.Struct("<3d")
+
+
+def _checked_earth(earth: object) -> tuple[tuple[float, float, float], float] | None:
+    """(earth / |earth| as a float 3-tuple, |earth|), or None unless 3 finite numbers.
+
+    Every copy of an observation (``dataclasses.replace``) normalises its vector again, so the
+    result for three given floats is looked up by their bytes (-0.0 is not 0.0 there) rather
+    than worked out again: the same function of the same bits."""
+    if type(earth) is tuple and len(earth) == 3 and all(type(v) is float for v in earth):
+        return _normalised_bytes(_EARTH_BYTES.pack(*earth))
+    return _normalised(earth)
+
+
+@functools.lru_cache(maxsize=4096)
+def _normalised_bytes(key: bytes) -> tuple[tuple[float, float, float], float] | None:
+    return _normalised(_EARTH_BYTES.unpack(key))
+
+
+def _normalised(earth: object) -> tuple[tuple[float, float, float], float] | None:
+    vector = np.asarray(earth, dtype=float)
+    if vector.shape != (3,) or not np.all(np.isfinite(vector)):
+        return None
+    norm = float(np.linalg.norm(vector))
+    unit = vector / norm
+    return (float(unit[0]), float(unit[1]), float(unit[2])), norm
 
 
 @dataclass(frozen=True)
@@ -118,16 +154,15 @@ class Observation:
 
     def __post_init__(self) -> None:
         """Check every field and store earth_unit_a as a normalised tuple."""
-        for name in (
-            "time_s", "signal_dbm", "boom_rad", "dish_rad", "pitch_rad", "yaw_rad", "roll_rad",
-            "beta_s_rad", "backlash_offset_boom_rad", "backlash_offset_dish_rad", "extra_variance_db2",
-            "pitch_sigma_rad", "yaw_sigma_rad", "roll_sigma_rad",
-        ):
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                raise MeasurementError(f"Observation at t={self.time_s!r} s: {name} is not finite ({value!r})")
-        earth = np.asarray(self.earth_unit_a, dtype=float)
-        if earth.shape != (3,) or not np.all(np.isfinite(earth)):
+        numbers = (self.time_s, self.signal_dbm, self.boom_rad, self.dish_rad, self.pitch_rad, self.yaw_rad,
+                   self.roll_rad, self.beta_s_rad, self.backlash_offset_boom_rad, self.backlash_offset_dish_rad,
+                   self.extra_variance_db2, self.pitch_sigma_rad, self.yaw_sigma_rad, self.roll_sigma_rad)
+        if not all(map(math.isfinite, numbers)):
+            for name, value in zip(_NUMBER_FIELDS, numbers, strict=True):
+                if not math.isfinite(value):
+                    raise MeasurementError(f"Observation at t={self.time_s!r} s: {name} is not finite ({value!r})")
+        checked = _checked_earth(self.earth_unit_a)
+        if checked is None:
             raise MeasurementError(
                 f"Observation at t={self.time_s} s: earth_unit_a must be 3 finite numbers, got {self.earth_unit_a!r}"
             )
@@ -135,15 +170,14 @@ class Observation:
             raise MeasurementError(
                 f"Observation at t={self.time_s} s: extra_variance_db2 must be >= 0, got {self.extra_variance_db2}"
             )
-        norm = float(np.linalg.norm(earth))
+        unit, norm = checked
         if abs(norm - 1.0) > UNIT_NORM_TOLERANCE:
             raise MeasurementError(f"Observation at t={self.time_s} s: earth_unit_a has norm {norm}, expected 1")
         if abs(math.sin(self.beta_s_rad)) < 1.0e-9:
             raise MeasurementError(
                 f"Observation at t={self.time_s} s: beta_s_rad={self.beta_s_rad} makes cot(beta_s) diverge (Eq. 7)"
             )
-        unit = earth / norm
-        object.__setattr__(self, "earth_unit_a", (float(unit[0]), float(unit[1]), float(unit[2])))
+        object.__setattr__(self, "earth_unit_a", unit)
 
     @property
     def boom_corrected_rad(self) -> float:

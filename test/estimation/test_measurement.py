@@ -302,3 +302,26 @@ def test_pot_frame_angle_needs_one_telemetered_target() -> None:
     assert pot_frame_angle([reading] * 3, [math.nan] * 3) is None
     assert pot_frame_angle([reading] * 3, [target, target, target + POSITION_MODE_RESOLUTION_RAD]) is None
     assert pot_frame_angle([], []) is None
+
+
+unit_component = st.floats(-1.0, 1.0, allow_nan=False) | st.sampled_from([0.0, -0.0])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.tuples(unit_component, unit_component, unit_component), st.floats(1.0 - 1.0e-7, 1.0 + 1.0e-7))
+def test_the_earth_vector_is_normalised_as_numpy_does_it_once_or_copied(raw: tuple[float, float, float],
+                                                                         scale: float) -> None:
+    """Each copy normalises again, looked up by the three floats' bytes: the stored tuple is, bit
+    for bit, what numpy's division by the norm gives, -0.0 kept apart from 0.0."""
+    assume(math.sqrt(sum(v * v for v in raw)) > 0.5)
+    earth = tuple(float(v) for v in np.asarray(raw) / np.linalg.norm(raw) * scale)
+    obs = Observation(1.0, -130.0, 0.5, 0.4, 0.0, 0.0, 0.0, earth, BETA_S_RAD)
+    vector = np.asarray(earth)
+    expected = vector / float(np.linalg.norm(vector))
+    assert [math.copysign(1.0, v) for v in obs.earth_unit_a] == [math.copysign(1.0, v) for v in expected]
+    assert obs.earth_unit_a == tuple(float(v) for v in expected)
+    copy = dataclasses.replace(obs, extra_variance_db2=0.5)
+    again = np.asarray(obs.earth_unit_a) / float(np.linalg.norm(obs.earth_unit_a))
+    assert copy.earth_unit_a == tuple(float(v) for v in again)
+    assert [math.copysign(1.0, v) for v in copy.earth_unit_a] == [math.copysign(1.0, v) for v in again]
+    assert dataclasses.replace(obs, earth_unit_a=np.asarray(earth)).earth_unit_a == obs.earth_unit_a
