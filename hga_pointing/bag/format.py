@@ -12,6 +12,7 @@ rosbag2 records them (:class:`OfferedQos`) and the split files
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -151,9 +152,27 @@ def qos_yaml(profiles: Sequence[OfferedQos]) -> str:
 
 
 def parse_qos(value: Any, where: str) -> tuple[OfferedQos, ...]:
-    """Profiles from metadata.yaml (a list) or MCAP channel metadata (YAML text)."""
+    """Profiles from metadata.yaml (a list) or MCAP channel metadata (YAML text).
+
+    Every channel of every split carries its text, mostly the same few: a text read once is
+    looked up after (the profiles are frozen); one that does not parse is parsed again here, so
+    that the error names where it is."""
     if value in (None, "", []):
         return ()
+    if isinstance(value, str):
+        try:
+            return _qos_of_text(value)
+        except BagError:
+            pass
+    return _parse_qos(value, where)
+
+
+@functools.lru_cache(maxsize=256)
+def _qos_of_text(text: str) -> tuple[OfferedQos, ...]:
+    return _parse_qos(text, "offered_qos_profiles")
+
+
+def _parse_qos(value: Any, where: str) -> tuple[OfferedQos, ...]:
     if isinstance(value, str):
         try:
             value = load_yaml(value)

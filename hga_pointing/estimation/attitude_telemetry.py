@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import islice
 
 from hga_pointing.constants import QUANTISATION_SIGMA
 
@@ -50,13 +51,12 @@ def crossings(times_s: Sequence[float], values_rad: Sequence[float], quantum_rad
     records (a gap in the data, a jump): it breaks the chain, as an entry with direction 0.
     """
     found: list[Crossing] = []
-    for k in range(1, len(values_rad)):
-        step = (values_rad[k] - values_rad[k - 1]) / quantum_rad
-        if abs(step) < 0.5:
+    for t0, t1, v0, v1 in zip(times_s, islice(times_s, 1, None), values_rad, islice(values_rad, 1, None), strict=False):
+        step = (v1 - v0) / quantum_rad
+        if -0.5 < step < 0.5:  # abs(step) < 0.5; a NaN step is kept, as a break (direction 0)
             continue
         direction = (1 if step > 0 else -1) if abs(abs(step) - 1.0) < 1e-6 else 0
-        found.append(Crossing(0.5 * (times_s[k] + times_s[k - 1]), 0.5 * (values_rad[k] + values_rad[k - 1]),
-                              direction, times_s[k] - times_s[k - 1]))
+        found.append(Crossing(0.5 * (t1 + t0), 0.5 * (v1 + v0), direction, t1 - t0))
     return found
 
 

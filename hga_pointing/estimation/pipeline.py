@@ -18,6 +18,7 @@ Design notes: docs/design.md, "estimation/pipeline.py: the reduction of a pass".
 from __future__ import annotations
 
 import math
+import operator
 from collections import Counter, deque
 from dataclasses import replace
 from typing import Any, TypeVar
@@ -66,6 +67,7 @@ from hga_pointing.sequencing.transients import TransientRejector
 HISTORY_S = 120.0
 """Telemetry kept for pairing, s."""
 ATTITUDE_NAMES = ("pitch_rad", "yaw_rad", "roll_rad")
+_ATTITUDE_ANGLE_OF = tuple(operator.attrgetter(name) for name in ATTITUDE_NAMES)
 ATTITUDE_LOOKBACK_S = 110.0
 """Attitude telemetry before a sample's window searched for quantum crossings, s (within
 :data:`HISTORY_S` of it, so the same records whatever the arrival order)."""
@@ -409,15 +411,15 @@ class CalibrationPass:
         (:func:`~hga_pointing.estimation.attitude_telemetry.dequantised`), and the mean of
         their sigmas (one error, nearly common to the window's records)."""
         upto = [a for a in self._attitude if a.time_s <= end]
-        history = [a for a in upto if a.time_s > end - ATTITUDE_LOOKBACK_S]
+        since = end - ATTITUDE_LOOKBACK_S
+        history = [a for a in upto if a.time_s > since]
         times = [a.time_s for a in history]
         window = [k for k, t in enumerate(times) if t > start]
+        accel = self.settings.attitude_accel_rad_per_s2
         out = []
-        for axis, (name, quantum) in enumerate(zip(ATTITUDE_NAMES, TELEMETRY_QUANTUM_RAD, strict=True)):
-            values = [getattr(a, name) for a in history]
-            extremes = _extended(self._attitude_extremes[axis], [getattr(a, name) for a in upto])
-            angles = dequantised(times, values, quantum, window, self.settings.attitude_accel_rad_per_s2,
-                                 extremes)
+        for axis, (angle_of, quantum) in enumerate(zip(_ATTITUDE_ANGLE_OF, TELEMETRY_QUANTUM_RAD, strict=True)):
+            extremes = _extended(self._attitude_extremes[axis], list(map(angle_of, upto)))
+            angles = dequantised(times, list(map(angle_of, history)), quantum, window, accel, extremes)
             out.append((float(np.mean([a for a, _ in angles])), float(np.mean([s for _, s in angles]))))
         return out
 
