@@ -158,6 +158,10 @@ def assess(prior_mean: NDArray[np.float64], prior_cov: NDArray[np.float64], mean
                          int(no_main_lobe), tuple(reasons), named)
 
 
+_UNDERFLOW_GUARD = 1.0e-150
+"""A whitened shift smaller than this (sigma) is scaled up before its norm is taken."""
+
+
 def widened_prior(prior_cov: NDArray[np.float64], prior_mean: NDArray[np.float64], mean: NDArray[np.float64],
                   scale: float) -> NDArray[np.float64]:
     """The prior covariance widened by ``scale`` along the whitened shift and by sqrt(scale) elsewhere.
@@ -171,6 +175,9 @@ def widened_prior(prior_cov: NDArray[np.float64], prior_mean: NDArray[np.float64
     """
     lower = np.linalg.cholesky(prior_cov)
     shift = np.linalg.solve(lower, np.asarray(mean, dtype=float) - np.asarray(prior_mean, dtype=float))
+    largest = float(np.max(np.abs(shift)))
+    if 0.0 < largest < _UNDERFLOW_GUARD:
+        shift = shift / largest  # its squares would underflow, and its norm with them: a direction only
     norm = float(np.linalg.norm(shift))
     if not (math.isfinite(norm) and norm > 0.0):
         return prior_cov * scale

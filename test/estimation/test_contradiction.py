@@ -8,7 +8,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
@@ -42,6 +42,20 @@ def test_the_shift_counts_only_the_directions_the_pass_observed() -> None:
     np.testing.assert_allclose(test.whitened_shift, [1.0, 0.0, 5.0, 0.0])
 
 
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 11), st.floats(0.01, 30.0))
+def test_the_tail_probability_is_scipy_stats_chi2_sf_bit_for_bit(seed: int, n: int, spread: float) -> None:
+    """The shift test calls scipy.special.chdtrc, not scipy.stats (whose import is a third of a
+    reduction tool's start-up): the same value, to the last bit."""
+    rng = np.random.default_rng(seed)
+    root = rng.normal(size=(n, n))
+    prior = root @ root.T + np.eye(n)
+    post = prior * rng.uniform(0.01, 0.8)
+    test = shift_test(np.zeros(n), prior, rng.normal(size=n) * spread, post)
+    assert test.dof == n
+    assert test.p_value == float(stats.chi2.sf(test.chi2, test.dof))
+
+
 def test_the_shift_of_a_right_prior_is_chi_square_over_many_passes() -> None:
     """A linear pass observing 3 of 5 correlated parameters, truths drawn from the prior:
     the shift statistic has the chi-square(3) mean and tail (pooled over 4 seeds, 2,000 passes)."""
@@ -69,6 +83,8 @@ def test_the_shift_of_a_right_prior_is_chi_square_over_many_passes() -> None:
 
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3), st.sampled_from([4.0, 16.0, 256.0]))
+@example([0.0, 0.0, 4.4705786272271245e-161], 4.0)  # its squares underflow: found by this test
+@example([1.0e-300, -2.0e-300, 3.0e-301], 16.0)
 def test_the_widened_prior_grows_s_along_the_shift_and_root_s_across(shift: list[float], scale: float) -> None:
     a = np.array([[2.0, 0.5, 0.0], [0.5, 1.0, 0.2], [0.0, 0.2, 0.7]])
     prior = a @ a.T
@@ -77,10 +93,14 @@ def test_the_widened_prior_grows_s_along_the_shift_and_root_s_across(shift: list
     widened = widened_prior(prior, np.zeros(3), mean, scale)
     inv = np.linalg.inv(lower)
     whitened = inv @ widened @ inv.T
-    if np.linalg.norm(shift) == 0.0:
+    largest = float(np.max(np.abs(shift)))
+    if largest == 0.0:
         np.testing.assert_allclose(widened, prior * scale)
         return
-    u = np.array(shift) / np.linalg.norm(shift)
+    # A shift whose largest entry is subnormal has lost its direction in lower @ shift already.
+    assume(largest >= 1.0e-300)
+    u = np.array(shift) / largest  # scaled first: the squares of a shift of 1e-160 underflow
+    u = u / np.linalg.norm(u)
     assert u @ whitened @ u == pytest.approx(scale, rel=1e-9)
     across = np.linalg.svd(u[None, :])[2][1:]  # an orthonormal basis of the rest
     np.testing.assert_allclose(across @ whitened @ across.T, math.sqrt(scale) * np.eye(2), atol=1e-9 * scale)
