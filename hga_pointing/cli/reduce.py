@@ -49,19 +49,20 @@ CHECK_RELATIVE = 1.0e-9
 relative to the recorded entry (a mean entry: to the larger of |value| and its 1-sigma)."""
 
 
-def bag_paths(source: Path) -> list[Path]:
+def bag_paths(source: Path, segments: list[str] | None = None) -> list[Path]:
     """The bag directories to read, in recording order (a pass bag of a campaign:
-    with the segments before and after it)."""
+    with the segments before and after it; ``segments``: the campaign index's segment
+    names, when the caller has read them already)."""
     from hga_pointing.bag.reader import list_passes, segment_dir
 
     if (source / "index.yaml").is_file():
         return [segment_dir(source, entry) for entry in list_passes(source)]
     campaign = source.parent
-    if (campaign / "index.yaml").is_file():
-        names = [entry.name for entry in list_passes(campaign)]
-        if source.name in names:
-            at = names.index(source.name)
-            return [campaign / name for name in names[max(0, at - 1): at + 2]]
+    if segments is None and (campaign / "index.yaml").is_file():
+        segments = [entry.name for entry in list_passes(campaign)]
+    if segments and source.name in segments:
+        at = segments.index(source.name)
+        return [campaign / name for name in segments[max(0, at - 1): at + 2]]
     return [source]
 
 
@@ -69,14 +70,16 @@ def pass_units(campaign: Path) -> list[tuple[list[Path], set[int]]] | None:
     """One (bags, calibration) unit per pass of a campaign directory, for reducing passes side by
     side: the pass with the segments :func:`bag_paths` reads for it as a pass bag.  None when that
     would not be the whole campaign read in order: a calibration recorded in more than one pass
-    segment, or none at all."""
-    from hga_pointing.bag.reader import list_passes
+    segment, or none at all.  The index is read once."""
+    from hga_pointing.bag.passes import load_index
 
-    passes = list_passes(campaign, passes_only=True)
+    index = load_index(campaign)
+    passes = index.passes()
     numbers = [e.calibration_number for e in passes]
     if not passes or len(set(numbers)) != len(numbers):
         return None
-    return [(bag_paths(campaign / e.name), {e.calibration_number}) for e in passes]
+    segments = [entry.name for entry in index.segments]
+    return [(bag_paths(campaign / e.name, segments), {e.calibration_number}) for e in passes]
 
 
 GC_THRESHOLDS = (100_000, 50, 1000)
