@@ -179,8 +179,8 @@ class CalibrationPass:
                 return
             self._attitude.append(rec)
             for gone in self._prune(self._attitude, rec.time_s):
-                self._attitude_extremes = [_widened(extreme, getattr(gone, name)) for extreme, name
-                                           in zip(self._attitude_extremes, ATTITUDE_NAMES, strict=True)]
+                self._attitude_extremes = [_widened(extreme, angle_of(gone)) for extreme, angle_of
+                                           in zip(self._attitude_extremes, _ATTITUDE_ANGLE_OF, strict=True)]
             self._drain()
 
     def on_gimbal(self, rec: GimbalRecord) -> None:
